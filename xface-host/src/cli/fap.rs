@@ -1,0 +1,139 @@
+//! `xface fap …`
+
+use std::fs::File;
+use std::io::{self, BufRead, BufReader};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::Context;
+use clap::Subcommand;
+use serde_json::json;
+
+use xface_host::formats::fap::{FapReader, FapSummary};
+use xface_host::mpeg4::{FapUnit, fap_info};
+
+#[derive(Subcommand, Debug)]
+pub enum FapCommand {
+    /// Show what a FAP file holds: header, frames, duration, the FAPs it moves.
+    Info {
+        /// The FAP file (`-` reads standard input).
+        file: PathBuf,
+        /// Print JSON instead of a table.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+pub fn run(command: FapCommand) -> anyhow::Result<ExitCode> {
+    match command {
+        FapCommand::Info { file, json } => {
+            let summary = if file.as_os_str() == "-" {
+                summarize(io::stdin().lock(), "<stdin>")?
+            } else {
+                let name = file.display().to_string();
+                let input = File::open(&file).with_context(|| format!("cannot open {name}"))?;
+                summarize(BufReader::new(input), &name)?
+            };
+            let label = file.display().to_string();
+            if json {
+                println!(
+                    "{}",
+                    serde_json::to_string_pretty(&info_json(&label, &summary))?
+                );
+            } else {
+                print!("{}", info_text(&label, &summary));
+            }
+            Ok(ExitCode::SUCCESS)
+        }
+    }
+}
+
+fn summarize(input: impl BufRead, name: &str) -> anyhow::Result<FapSummary> {
+    Ok(FapSummary::read(FapReader::new(input, name)?)?)
+}
+
+fn unit_name(unit: Option<FapUnit>) -> &'static str {
+    unit.map_or("-", FapUnit::name)
+}
+
+fn missing_text(summary: &FapSummary) -> String {
+    let ranges: Vec<String> = summary
+        .missing
+        .iter()
+        .map(|&(a, b)| {
+            if a == b {
+                a.to_string()
+            } else {
+                format!("{a}-{b}")
+            }
+        })
+        .collect();
+    ranges.join(", ")
+}
+
+fn info_text(file: &str, summary: &FapSummary) -> String {
+    let h = &summary.header;
+    let mut out = format!("{file}\n");
+    out += &format!("  version     {}\n", h.version);
+    out += &format!("  name        {}\n", h.name);
+    out += &format!("  frame rate  {} fps\n", h.fps);
+    out += &format!(
+        "  frames      {} (header), {} in the file\n",
+        h.frame_count, summary.records
+    );
+    if !summary.missing.is_empty() {
+        out += &format!(
+            "  missing     frames {} (played with no FAP set)\n",
+            missing_text(summary)
+        );
+    }
+    out += &format!("  duration    {:.3} s\n", h.duration());
+    let usage = |frames: u32| {
+        if frames == 0 {
+            "not used".to_owned()
+        } else {
+            format!("used in {frames} frames")
+        }
+    };
+    out += &format!("  FAP 1 viseme      {}\n", usage(summary.viseme_frames));
+    out += &format!("  FAP 2 expression  {}\n", usage(summary.expression_frames));
+    out += &format!("  non-zero FAPs ({}):\n", summary.nonzero.len());
+    out += "      FAP  name                    unit        min        max\n";
+    for range in &summary.nonzero {
+        let info = fap_info(range.fap);
+        out += &format!(
+            "    {:>5}  {:<22}  {:<5} {:>10} {:>10}\n",
+            range.fap.number(),
+            info.name,
+            unit_name(info.unit),
+            range.min,
+            range.max
+        );
+    }
+    out
+}
+
+fn info_json(file: &str, summary: &FapSummary) -> serde_json::Value {
+    let h = &summary.header;
+    let nonzero: Vec<serde_json::Value> = summary
+        .nonzero
+        .iter()
+        .map(|r| {
+            let info = fap_info(r.fap);
+            json!({"fap": r.fap.number(), "name": info.name, "unit": unit_name(info.unit), "min": r.min, "max": r.max})
+        })
+        .collect();
+    json!({
+        "file": file,
+        "version": h.version,
+        "name": h.name,
+        "fps": h.fps,
+        "frame_count": h.frame_count,
+        "records": summary.records,
+        "missing": summary.missing.iter().map(|&(a, b)| json!([a, b])).collect::<Vec<_>>(),
+        "duration_s": h.duration(),
+        "fap1_viseme_frames": summary.viseme_frames,
+        "fap2_expression_frames": summary.expression_frames,
+        "nonzero": nonzero,
+    })
+}

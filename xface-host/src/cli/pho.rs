@@ -1,0 +1,68 @@
+//! `xface pho …`
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::Context;
+use clap::{Subcommand, ValueEnum};
+use serde_json::json;
+
+use xface_host::formats::phonemes::{PhonemeFormat, detect_format, read_phonemes};
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+pub enum Format {
+    /// Xface .pho: `symbol end-seconds`.
+    Xface,
+    /// MBROLA .pho: `phoneme duration-ms [position% pitch]…`.
+    Mbrola,
+    /// Festival segments (`utt.save.segs`).
+    Festival,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum PhoCommand {
+    /// List the phonemes of a timing file with their exact times.
+    Info {
+        /// The file.
+        file: PathBuf,
+        /// Its format (default: guessed from the extension and contents).
+        #[arg(long, value_enum)]
+        format: Option<Format>,
+        /// Print JSON instead of a table.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+pub fn run(command: PhoCommand) -> anyhow::Result<ExitCode> {
+    let PhoCommand::Info { file, format, json } = command;
+    let text = std::fs::read_to_string(&file)
+        .with_context(|| format!("cannot read {}", file.display()))?;
+    let format = match format {
+        Some(Format::Xface) => PhonemeFormat::Xface,
+        Some(Format::Mbrola) => PhonemeFormat::Mbrola,
+        Some(Format::Festival) => PhonemeFormat::Festival,
+        None => detect_format(Some(&file), &text),
+    };
+    let timeline = read_phonemes(&text, &file.display().to_string(), format)?;
+    if json {
+        let phonemes: Vec<serde_json::Value> = timeline
+            .phonemes
+            .iter()
+            .map(|p| json!({"symbol": p.symbol, "start_s": p.start, "end_s": p.end}))
+            .collect();
+        let value = json!({"file": file.display().to_string(), "format": format.to_string(), "duration_s": timeline.duration(), "phonemes": phonemes});
+        println!("{}", serde_json::to_string_pretty(&value)?);
+    } else {
+        println!(
+            "{} ({format}): {} phonemes, {} s",
+            file.display(),
+            timeline.phonemes.len(),
+            timeline.duration()
+        );
+        for p in &timeline.phonemes {
+            println!("  {:>10.4} {:>10.4}  {}", p.start, p.end, p.symbol);
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}

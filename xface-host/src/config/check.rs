@@ -1,0 +1,625 @@
+//! Checking a face config against its meshes and the MPEG-4 tables.
+
+use std::collections::{BTreeMap, HashSet};
+use std::path::PathBuf;
+
+use xface_plugin_api::FapId;
+
+use super::located_ron::{Step, nearest};
+use super::{ConfigFile, FapuConfig, MeshSource, MorphSource, PartRole, Problem, Zone};
+use crate::mesh::{Mesh, ObjFile, load_obj};
+use crate::mpeg4::{Fapu, FeaturePointId, fap_info};
+
+/// What checking a config found: the meshes and parts, the FAPU, and every problem.
+#[derive(Debug)]
+pub struct FaceCheck {
+    /// Each mesh of the config, in order.
+    pub meshes: Vec<MeshStatus>,
+    /// Every part: those the config names and those the loaded meshes have.
+    pub parts: Vec<PartSummary>,
+    /// The FAPU, given or computed, when they could be had.
+    pub fapu: Option<Fapu>,
+    /// Everything that is wrong. A config with problems does not load.
+    pub problems: Vec<Problem>,
+    /// Things worth a look that do not stop the face from loading.
+    pub warnings: Vec<Problem>,
+}
+
+/// A mesh of the config, loaded or not.
+#[derive(Debug)]
+pub enum MeshStatus {
+    /// Loaded.
+    Loaded {
+        /// The path as the config writes it.
+        file: String,
+        /// The path resolved against the config's folder.
+        path: PathBuf,
+        /// The mesh.
+        obj: ObjFile,
+    },
+    /// Not loaded (missing, unsupported or broken; the reason is among the problems).
+    NotLoaded {
+        /// The path as the config writes it.
+        file: String,
+        /// The path resolved against the config's folder.
+        path: PathBuf,
+        /// Why, in a few words.
+        reason: String,
+    },
+}
+
+impl MeshStatus {
+    /// The loaded mesh, if any.
+    pub fn mesh(&self) -> Option<&Mesh> {
+        match self {
+            MeshStatus::Loaded { obj, .. } => Some(&obj.mesh),
+            MeshStatus::NotLoaded { .. } => None,
+        }
+    }
+}
+
+/// A part with its role and size.
+#[derive(Clone, PartialEq, Eq, Debug)]
+pub struct PartSummary {
+    /// Name.
+    pub name: String,
+    /// Role (`Other` when the config does not name the part).
+    pub role: PartRole,
+    /// Index of its mesh in the config.
+    pub mesh: usize,
+    /// Vertex count, when the mesh is loaded.
+    pub vertices: Option<usize>,
+    /// Triangle count, when the mesh is loaded.
+    pub triangles: Option<usize>,
+}
+
+/// Loads the meshes of a config and checks everything in it. Never stops at the first problem.
+pub fn check_face(file: &ConfigFile) -> FaceCheck {
+    let mut checker = Checker {
+        file,
+        problems: file.problems.clone(),
+        warnings: Vec::new(),
+    };
+    let meshes = checker.meshes();
+    let parts = checker.parts(&meshes);
+    let placed = checker.feature_points(&meshes, &parts);
+    let fapu = checker.fapu(&meshes, &parts);
+    checker.regions(&meshes, &parts, &placed);
+    checker.pivots();
+    checker.morph_targets(&meshes);
+    checker.phoneme_maps();
+    if file.config.schema != super::SCHEMA_VERSION {
+        let message = format!(
+            "expected schema {}, found {}",
+            super::SCHEMA_VERSION,
+            file.config.schema
+        );
+        checker
+            .problems
+            .insert(0, file.problem(&[Step::Field("schema")], message));
+    }
+    let mut problems = checker.problems;
+    problems.sort_by_key(|p| p.location.as_ref().map(|l| (l.line, l.column)));
+    FaceCheck {
+        meshes,
+        parts,
+        fapu,
+        problems,
+        warnings: checker.warnings,
+    }
+}
+
+struct Checker<'c> {
+    file: &'c ConfigFile,
+    problems: Vec<Problem>,
+    warnings: Vec<Problem>,
+}
+
+use Step::{Field, Index};
+
+/// A feature point placed on a part: (point, part name) → local vertex.
+type Placed = BTreeMap<(FeaturePointId, String), u32>;
+
+fn backquoted<'a>(names: impl IntoIterator<Item = &'a str>) -> String {
+    names
+        .into_iter()
+        .map(|n| format!("`{n}`"))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+fn did_you_mean(name: &str, candidates: &[&str]) -> String {
+    nearest(name, candidates)
+        .map(|n| format!("; did you mean `{n}`?"))
+        .unwrap_or_default()
+}
+
+impl Checker<'_> {
+    fn report(&mut self, path: &[Step], message: impl Into<String>) {
+        self.problems.push(self.file.problem(path, message));
+    }
+
+    fn meshes(&mut self) -> Vec<MeshStatus> {
+        let mut statuses = Vec::new();
+        for (i, mesh) in self.file.config.meshes.iter().enumerate() {
+            let MeshSource::File(name) = &mesh.source;
+            let path = self.file.resolve(name);
+            let here = [Field("meshes"), Index(i), Field("source")];
+            let not_loaded = |reason: &str| MeshStatus::NotLoaded {
+                file: name.clone(),
+                path: path.clone(),
+                reason: reason.to_owned(),
+            };
+            if !path.is_file() {
+                self.report(
+                    &here,
+                    format!(
+                        "mesh file `{name}` not found (looked for {})",
+                        path.display()
+                    ),
+                );
+                statuses.push(not_loaded("not found"));
+                continue;
+            }
+            let extension = path
+                .extension()
+                .and_then(|e| e.to_str())
+                .unwrap_or("")
+                .to_ascii_lowercase();
+            if extension != "obj" {
+                self.report(&here, format!("mesh file `{name}`: unsupported format `.{extension}`; only OBJ meshes are read (convert it, e.g. with Blender or MeshLab)"));
+                statuses.push(not_loaded("unsupported format"));
+                continue;
+            }
+            match load_obj(&path) {
+                Ok(obj) => {
+                    let warnings = obj.warnings.iter().map(|w| Problem {
+                        location: None,
+                        path: String::new(),
+                        message: w.clone(),
+                    });
+                    self.warnings.extend(warnings);
+                    statuses.push(MeshStatus::Loaded {
+                        file: name.clone(),
+                        path,
+                        obj,
+                    });
+                }
+                Err(e) => {
+                    self.report(&here, format!("mesh file `{name}` could not be read: {e}"));
+                    statuses.push(not_loaded("unreadable"));
+                }
+            }
+        }
+        statuses
+    }
+
+    fn parts(&mut self, meshes: &[MeshStatus]) -> Vec<PartSummary> {
+        let mut parts: Vec<PartSummary> = Vec::new();
+        for (m, mesh_config) in self.file.config.meshes.iter().enumerate() {
+            let loaded = meshes[m].mesh();
+            for (p, part) in mesh_config.parts.iter().enumerate() {
+                let here = [
+                    Field("meshes"),
+                    Index(m),
+                    Field("parts"),
+                    Index(p),
+                    Field("name"),
+                ];
+                if parts.iter().any(|known| known.name == part.name) {
+                    self.report(&here, format!("part `{}` is named twice", part.name));
+                    continue;
+                }
+                let found = loaded.map(|mesh| mesh.part(&part.name));
+                if let (Some(mesh), Some(None)) = (loaded, found) {
+                    let names: Vec<&str> = mesh.parts.iter().map(|p| p.name.as_str()).collect();
+                    let message = format!(
+                        "part `{}` is not in the mesh (its parts: {})",
+                        part.name,
+                        backquoted(names)
+                    );
+                    self.report(&here, message);
+                }
+                let found = found.flatten();
+                parts.push(PartSummary {
+                    name: part.name.clone(),
+                    role: part.role,
+                    mesh: m,
+                    vertices: found.map(|p| p.vertices.len()),
+                    triangles: found.map(|p| p.triangles.len()),
+                });
+            }
+            for part in loaded.iter().flat_map(|mesh| &mesh.parts) {
+                if !parts.iter().any(|known| known.name == part.name) {
+                    let (vertices, triangles) =
+                        (Some(part.vertices.len()), Some(part.triangles.len()));
+                    parts.push(PartSummary {
+                        name: part.name.clone(),
+                        role: PartRole::Other,
+                        mesh: m,
+                        vertices,
+                        triangles,
+                    });
+                }
+            }
+        }
+        parts
+    }
+
+    /// Checks a part name; returns the part when the config knows it.
+    fn part<'p>(
+        &mut self,
+        parts: &'p [PartSummary],
+        name: &str,
+        path: &[Step],
+    ) -> Option<&'p PartSummary> {
+        let found = parts.iter().find(|p| p.name == name);
+        if found.is_none() {
+            let names: Vec<&str> = parts.iter().map(|p| p.name.as_str()).collect();
+            let message = format!(
+                "unknown part `{name}`{} (known parts: {})",
+                did_you_mean(name, &names),
+                backquoted(names)
+            );
+            self.report(path, message);
+        }
+        found
+    }
+
+    fn vertex_in_range(&mut self, part: &PartSummary, vertex: u32, path: &[Step]) {
+        if let Some(count) = part.vertices.filter(|&count| vertex as usize >= count) {
+            let message = format!(
+                "vertex {vertex} is out of range: part `{}` has {count} vertices (0 to {})",
+                part.name,
+                count.saturating_sub(1)
+            );
+            self.report(path, message);
+        }
+    }
+
+    fn feature_points(&mut self, _meshes: &[MeshStatus], parts: &[PartSummary]) -> Placed {
+        let mut placed = Placed::new();
+        for (i, fp) in self.file.config.feature_points.iter().enumerate() {
+            let here = |field| [Field("feature_points"), Index(i), Field(field)];
+            let id = match fp.point.parse::<FeaturePointId>() {
+                Ok(id) => Some(id),
+                Err(e) => {
+                    self.report(&here("point"), e.to_string());
+                    None
+                }
+            };
+            let part = self.part(parts, &fp.part, &here("part")).cloned();
+            if let Some(part) = &part {
+                self.vertex_in_range(part, fp.vertex, &here("vertex"));
+            }
+            if let (Some(id), Some(part)) = (id, part)
+                && placed.insert((id, part.name.clone()), fp.vertex).is_some()
+            {
+                let message = format!("feature point {id} is placed on part `{}` twice", part.name);
+                self.report(&here("point"), message);
+            }
+        }
+        placed
+    }
+
+    fn fapu(&mut self, meshes: &[MeshStatus], parts: &[PartSummary]) -> Option<Fapu> {
+        match &self.file.config.fapu {
+            FapuConfig::Explicit(fapu) => {
+                let values = [
+                    ("es0", fapu.es0),
+                    ("irisd0", fapu.irisd0),
+                    ("ens0", fapu.ens0),
+                    ("mns0", fapu.mns0),
+                    ("mw0", fapu.mw0),
+                ];
+                let mut ok = true;
+                for (name, value) in values {
+                    if !(value.is_finite() && value > 0.0) {
+                        self.report(
+                            &[Field("fapu"), Index(0), Field(name)],
+                            format!("expected a FAPU distance above 0 for `{name}`, found {value}"),
+                        );
+                        ok = false;
+                    }
+                }
+                ok.then_some(*fapu)
+            }
+            FapuConfig::Computed => {
+                if meshes.iter().any(|m| m.mesh().is_none()) {
+                    return None;
+                }
+                let position = |id: FeaturePointId| self.feature_point_position(meshes, parts, id);
+                match Fapu::from_feature_points(position) {
+                    Ok(fapu) => Some(fapu),
+                    Err(e) => {
+                        self.report(&[Field("fapu")], e.to_string());
+                        None
+                    }
+                }
+            }
+        }
+    }
+
+    /// Rest position of a feature point, preferring its place on the skin.
+    fn feature_point_position(
+        &self,
+        meshes: &[MeshStatus],
+        parts: &[PartSummary],
+        id: FeaturePointId,
+    ) -> Option<[f32; 3]> {
+        let mut candidates: Vec<(&PartSummary, u32)> = self
+            .file
+            .config
+            .feature_points
+            .iter()
+            .filter(|fp| fp.point.parse::<FeaturePointId>().ok() == Some(id))
+            .filter_map(|fp| Some((parts.iter().find(|p| p.name == fp.part)?, fp.vertex)))
+            .collect();
+        candidates.sort_by_key(|(part, _)| part.role != PartRole::Skin);
+        candidates.into_iter().find_map(|(part, vertex)| {
+            let mesh = meshes[part.mesh].mesh()?;
+            mesh.part(&part.name)?.position(mesh, vertex)
+        })
+    }
+
+    fn regions(&mut self, _meshes: &[MeshStatus], parts: &[PartSummary], placed: &Placed) {
+        let mut names = HashSet::new();
+        for (r, region) in self.file.config.regions.iter().enumerate() {
+            let here = |field| [Field("regions"), Index(r), Field(field)];
+            if !names.insert(region.name.as_str()) {
+                self.report(
+                    &here("name"),
+                    format!("region `{}` is defined twice", region.name),
+                );
+            }
+            if region.deformer.trim().is_empty() {
+                self.report(
+                    &here("deformer"),
+                    "expected a deformer name such as `raised-cosine`, found an empty name",
+                );
+            }
+            let part = self.part(parts, &region.part, &here("part")).cloned();
+            let mut seen = HashSet::new();
+            for (z, zone_point) in region.points.iter().enumerate() {
+                let at = |field| {
+                    [
+                        Field("regions"),
+                        Index(r),
+                        Field("points"),
+                        Index(z),
+                        Field(field),
+                    ]
+                };
+                let id = match zone_point.point.parse::<FeaturePointId>() {
+                    Ok(id) => id,
+                    Err(e) => {
+                        self.report(&at("point"), e.to_string());
+                        continue;
+                    }
+                };
+                if !seen.insert(id) {
+                    self.report(
+                        &at("point"),
+                        format!(
+                            "feature point {id} appears twice in region `{}`",
+                            region.name
+                        ),
+                    );
+                }
+                if part.is_some() && !placed.contains_key(&(id, region.part.clone())) {
+                    let message = format!(
+                        "feature point {id} is not placed on part `{}`: add it to `feature_points`",
+                        region.part
+                    );
+                    self.report(&at("point"), message);
+                }
+                if let Some(part) = &part {
+                    self.zone(part, &zone_point.zone, &at("zone"));
+                }
+                for (k, influence) in zone_point.influences.iter().enumerate() {
+                    let path = [
+                        Field("regions"),
+                        Index(r),
+                        Field("points"),
+                        Index(z),
+                        Field("influences"),
+                        Index(k),
+                    ];
+                    self.influence(id, influence.fap, influence.weight, &path);
+                }
+            }
+        }
+    }
+
+    fn zone(&mut self, part: &PartSummary, zone: &Zone, path: &[Step]) {
+        match zone {
+            Zone::Indices(indices) => {
+                let Some(count) = part.vertices else { return };
+                let outside: Vec<String> = indices
+                    .iter()
+                    .filter(|&&i| i as usize >= count)
+                    .map(ToString::to_string)
+                    .collect();
+                if !outside.is_empty() {
+                    let shown = outside
+                        .iter()
+                        .take(5)
+                        .cloned()
+                        .collect::<Vec<_>>()
+                        .join(", ");
+                    let more = if outside.len() > 5 {
+                        format!(" and {} more", outside.len() - 5)
+                    } else {
+                        String::new()
+                    };
+                    let message = format!(
+                        "zone indices {shown}{more} are out of range: part `{}` has {count} vertices",
+                        part.name
+                    );
+                    self.report(path, message);
+                }
+            }
+            Zone::Radius(d) | Zone::Geodesic(d) => {
+                if !(d.is_finite() && *d > 0.0) {
+                    self.report(path, format!("expected a zone distance above 0, found {d}"));
+                }
+            }
+        }
+    }
+
+    fn influence(&mut self, point: FeaturePointId, fap: u32, weight: f32, path: &[Step]) {
+        let mut at = path.to_vec();
+        at.push(Field("fap"));
+        match FapId::new(fap) {
+            None => self.report(&at, format!("expected a FAP number 3 to 68, found {fap}")),
+            Some(id) if id.is_high_level() => self.report(
+                &at,
+                format!("expected a low-level FAP 3 to 68, found {fap}: FAP 1 and FAP 2 select visemes and expressions (morph targets), they move no feature point"),
+            ),
+            Some(id) => {
+                let info = fap_info(id);
+                if !info.feature_points.contains(&point) {
+                    let moves: Vec<String> = info.feature_points.iter().map(ToString::to_string).collect();
+                    let message = format!("{id} ({}) moves feature point {} in MPEG-4, not {point}", info.name, moves.join(", "));
+                    self.warnings.push(self.file.problem(&at, message));
+                }
+            }
+        }
+        if !weight.is_finite() {
+            let mut at = path.to_vec();
+            at.push(Field("weight"));
+            self.report(&at, format!("expected a finite weight, found {weight}"));
+        }
+    }
+
+    fn pivots(&mut self) {
+        let pivots = &self.file.config.pivots;
+        for (name, pivot) in [
+            ("left_eye", pivots.left_eye),
+            ("right_eye", pivots.right_eye),
+            ("jaw", pivots.jaw),
+            ("head", pivots.head),
+        ] {
+            if pivot.is_some_and(|p| p.iter().any(|c| !c.is_finite())) {
+                self.report(&[Field("pivots"), Field(name)], "expected a finite point");
+            }
+        }
+    }
+
+    fn morph_targets(&mut self, meshes: &[MeshStatus]) {
+        let mut names = HashSet::new();
+        for (t, target) in self.file.config.morph_targets.iter().enumerate() {
+            let here = |field| [Field("morph_targets"), Index(t), Field(field)];
+            if !names.insert(target.name.as_str()) {
+                self.report(
+                    &here("name"),
+                    format!("morph target `{}` is defined twice", target.name),
+                );
+            }
+            match &target.source {
+                MorphSource::Meshes(files) => {
+                    if files.len() != meshes.len() {
+                        let message = format!(
+                            "morph target `{}` has {} mesh files; the face has {} meshes, and each needs its target",
+                            target.name,
+                            files.len(),
+                            meshes.len()
+                        );
+                        self.report(&here("source"), message);
+                    }
+                    for (f, file) in files.iter().enumerate() {
+                        let path = [
+                            Field("morph_targets"),
+                            Index(t),
+                            Field("source"),
+                            Index(0),
+                            Index(f),
+                        ];
+                        self.morph_mesh(
+                            &target.name,
+                            file,
+                            meshes.get(f).and_then(MeshStatus::mesh),
+                            &path,
+                        );
+                    }
+                }
+                MorphSource::Faps(values) => {
+                    for (fap, value) in values {
+                        let path = [Field("morph_targets"), Index(t), Field("source")];
+                        if FapId::new(*fap).is_none_or(FapId::is_high_level) {
+                            self.report(
+                                &path,
+                                format!(
+                                    "morph target `{}`: expected FAP numbers 3 to 68, found {fap}",
+                                    target.name
+                                ),
+                            );
+                        } else if !value.is_finite() {
+                            self.report(
+                                &path,
+                                format!("morph target `{}`: FAP {fap} is {value}", target.name),
+                            );
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    fn morph_mesh(&mut self, target: &str, file: &str, rest: Option<&Mesh>, path: &[Step]) {
+        let resolved = self.file.resolve(file);
+        if !resolved.is_file() {
+            self.report(
+                path,
+                format!(
+                    "morph target `{target}`: mesh file `{file}` not found (looked for {})",
+                    resolved.display()
+                ),
+            );
+            return;
+        }
+        let is_obj = resolved
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("obj"));
+        if !is_obj {
+            self.report(path, format!("morph target `{target}`: mesh file `{file}` is not OBJ; only OBJ meshes are read"));
+            return;
+        }
+        match (load_obj(&resolved), rest) {
+            (Err(e), _) => self.report(path, format!("morph target `{target}`: {e}")),
+            (Ok(obj), Some(rest)) if obj.mesh.positions.len() != rest.positions.len() => {
+                let message = format!(
+                    "morph target `{target}`: `{file}` has {} vertices, the rest mesh {}; a target needs the same vertices in the same order",
+                    obj.mesh.positions.len(),
+                    rest.positions.len()
+                );
+                self.report(path, message);
+            }
+            _ => {}
+        }
+    }
+
+    fn phoneme_maps(&mut self) {
+        let targets: Vec<&str> = self
+            .file
+            .config
+            .morph_targets
+            .iter()
+            .map(|t| t.name.as_str())
+            .collect();
+        for (m, map) in self.file.config.phoneme_maps.iter().enumerate() {
+            for viseme in map.visemes.values() {
+                if !targets.contains(&viseme.as_str()) {
+                    let message = format!(
+                        "phoneme map `{}`/`{}` names morph target `{viseme}`, which the config does not define",
+                        map.language, map.phoneme_set
+                    );
+                    self.report(
+                        &[Field("phoneme_maps"), Index(m), Field("visemes")],
+                        message,
+                    );
+                }
+            }
+        }
+    }
+}

@@ -1,0 +1,261 @@
+//! The face config (RON, schema v1): reading with located errors, checking, and conversion
+//! from and to Xface's `.fdp`.
+//!
+//! **Invariant:** a config is never trusted half-read. Reading collects every unknown field;
+//! [`check_face`] then collects every semantic problem (missing files, indices out of range,
+//! unknown feature points or parts, FAP numbers outside 1..68), each with the file, line and
+//! column of the value at fault.
+
+mod check;
+pub mod fdp;
+pub mod located_ron;
+mod schema;
+
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+pub use check::{FaceCheck, MeshStatus, PartSummary, check_face};
+pub use located_ron::Step;
+pub use schema::*;
+
+use crate::diag::Location;
+use located_ron::Node;
+
+/// Something wrong in a config, with where it is.
+#[derive(Clone, PartialEq, Eq, Debug)]
+pub struct Problem {
+    /// The value's place in the file, when the config came from a file.
+    pub location: Option<Location>,
+    /// The value's path in the config, e.g. `regions[0].points[3].zone`.
+    pub path: String,
+    /// What is wrong.
+    pub message: String,
+}
+
+impl fmt::Display for Problem {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match &self.location {
+            Some(location) => write!(f, "{location}: {}", self.message),
+            None if self.path.is_empty() => f.write_str(&self.message),
+            None => write!(f, "{}: {}", self.path, self.message),
+        }
+    }
+}
+
+/// Why a config could not be read at all.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    /// The file could not be read.
+    #[error("{file}: {source}")]
+    Io {
+        /// The file.
+        file: String,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// The text is not a config: a syntax or type error, with every unknown field found.
+    #[error("{}", .0.iter().map(ToString::to_string).collect::<Vec<_>>().join("\n"))]
+    Invalid(Vec<Problem>),
+}
+
+/// A config read from a file, with its source kept for locating problems.
+#[derive(Clone, Debug)]
+pub struct ConfigFile {
+    /// The config.
+    pub config: FaceConfig,
+    /// The file as the user named it.
+    pub path: PathBuf,
+    /// Problems found while reading (unknown fields) that did not stop it.
+    pub problems: Vec<Problem>,
+    text: String,
+    tree: Option<Node>,
+}
+
+impl ConfigFile {
+    /// Reads and parses a config file.
+    pub fn read(path: &Path) -> Result<ConfigFile, ConfigError> {
+        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Io {
+            file: path.display().to_string(),
+            source,
+        })?;
+        ConfigFile::parse(text, path)
+    }
+
+    /// Parses config text; `path` names it and anchors its relative paths.
+    pub fn parse(text: String, path: &Path) -> Result<ConfigFile, ConfigError> {
+        let file = path.display().to_string();
+        let at = |offset: usize| Some(Location::of_offset(file.clone(), &text, offset));
+        let tree = located_ron::parse(&text).map_err(|e| {
+            let location = e.span.as_ref().and_then(|s| at(s.start));
+            ConfigError::Invalid(vec![Problem {
+                location,
+                path: String::new(),
+                message: e.message,
+            }])
+        })?;
+        let (result, unknown) = located_ron::deserialize::<FaceConfig>(&text, &tree);
+        let mut problems: Vec<Problem> = unknown
+            .iter()
+            .map(|field| {
+                let hint = field
+                    .suggestion()
+                    .map(|s| format!("; did you mean `{s}`?"))
+                    .unwrap_or_default();
+                let valid: Vec<String> = field.expected.iter().map(|f| format!("`{f}`")).collect();
+                Problem {
+                    location: at(field.span.start),
+                    path: String::new(),
+                    message: format!(
+                        "unknown field `{}`{hint} (valid fields: {})",
+                        field.name,
+                        valid.join(", ")
+                    ),
+                }
+            })
+            .collect();
+        match result {
+            Ok(config) => Ok(ConfigFile {
+                config,
+                path: path.to_owned(),
+                problems,
+                text,
+                tree: Some(tree),
+            }),
+            Err(e) => {
+                let location = e.span.as_ref().and_then(|s| at(s.start));
+                problems.insert(
+                    0,
+                    Problem {
+                        location,
+                        path: String::new(),
+                        message: e.message,
+                    },
+                );
+                problems.sort_by_key(|p| p.location.as_ref().map(|l| (l.line, l.column)));
+                Err(ConfigError::Invalid(problems))
+            }
+        }
+    }
+
+    /// A config built in memory (e.g. by `.fdp` import), with paths relative to `path`'s folder.
+    pub fn from_config(config: FaceConfig, path: &Path) -> ConfigFile {
+        ConfigFile {
+            config,
+            path: path.to_owned(),
+            problems: Vec::new(),
+            text: String::new(),
+            tree: None,
+        }
+    }
+
+    /// The folder relative paths in the config resolve against.
+    pub fn base_dir(&self) -> &Path {
+        match self.path.parent() {
+            Some(dir) if !dir.as_os_str().is_empty() => dir,
+            _ => Path::new("."),
+        }
+    }
+
+    /// A config-relative path resolved against [`ConfigFile::base_dir`].
+    pub fn resolve(&self, relative: &str) -> PathBuf {
+        normalize(&self.base_dir().join(relative))
+    }
+
+    /// A problem at `path`, located in the file when there is one.
+    pub fn problem(&self, path: &[Step], message: impl Into<String>) -> Problem {
+        let location = self.tree.as_ref().map(|tree| {
+            let node = tree.locate(path);
+            Location::of_offset(self.path.display().to_string(), &self.text, node.span.start)
+        });
+        Problem {
+            location,
+            path: path_text(path),
+            message: message.into(),
+        }
+    }
+}
+
+/// Rewrites paths relative to one folder into paths relative to another, so that a file
+/// converted from one place to another (an `.fdp` into a config, a config into an `.fdp`) still
+/// names the same mesh files.
+#[derive(Clone, Debug, Default)]
+pub struct PathRebase {
+    folders: Option<(PathBuf, PathBuf)>,
+}
+
+impl PathRebase {
+    /// Paths stay as they are (both files in one folder).
+    pub fn identity() -> PathRebase {
+        PathRebase::default()
+    }
+
+    /// From paths relative to `from` to paths relative to `to`; both folders must exist.
+    pub fn new(from: &Path, to: &Path) -> std::io::Result<PathRebase> {
+        let (from, to) = (from.canonicalize()?, to.canonicalize()?);
+        Ok(PathRebase {
+            folders: (from != to).then_some((from, to)),
+        })
+    }
+
+    /// The same file as `relative` (relative to the first folder), relative to the second,
+    /// with `/` separators.
+    pub fn rebase(&self, relative: &str) -> String {
+        let Some((from, to)) = &self.folders else {
+            return relative.to_owned();
+        };
+        let absolute = normalize(&from.join(relative));
+        let rebased = pathdiff::diff_paths(&absolute, to).unwrap_or(absolute);
+        rebased.to_string_lossy().replace('\\', "/")
+    }
+}
+
+/// Removes `.` and `name/..` from a path without touching the file system (the file need not
+/// exist).
+pub fn normalize(path: &Path) -> PathBuf {
+    use std::path::Component;
+    let mut out = PathBuf::new();
+    for component in path.components() {
+        match component {
+            Component::CurDir => {}
+            Component::ParentDir
+                if matches!(out.components().next_back(), Some(Component::Normal(_))) =>
+            {
+                out.pop();
+            }
+            other => out.push(other),
+        }
+    }
+    out
+}
+
+/// `regions[0].points[3].zone`.
+fn path_text(path: &[Step]) -> String {
+    let mut text = String::new();
+    for step in path {
+        match step {
+            Step::Field(name) => {
+                if !text.is_empty() {
+                    text.push('.');
+                }
+                text.push_str(name);
+            }
+            Step::Index(i) => text.push_str(&format!("[{i}]")),
+        }
+    }
+    text
+}
+
+/// A config as RON: struct names spelled out, one field per line, short lists on one line.
+pub fn to_ron(config: &FaceConfig) -> String {
+    let pretty = ron::ser::PrettyConfig::new()
+        .struct_names(true)
+        .depth_limit(6)
+        .indentor("    ".to_owned())
+        .separate_tuple_members(false);
+    let mut text =
+        String::from("// Xface-rs face config, schema v1. Paths are relative to this file.\n");
+    // Serializing plain data into a String cannot fail.
+    text.push_str(&ron::ser::to_string_pretty(config, pretty).unwrap_or_default());
+    text.push('\n');
+    text
+}

@@ -1,0 +1,323 @@
+//! The face config, schema version 1: what a face is made of and how it moves.
+//!
+//! A config is a RON file, e.g. `alice.face.ron`:
+//!
+//! ```ron
+//! FaceConfig(
+//!     schema: 1,
+//!     name: "alice",
+//!     meshes: [Mesh(source: File("alice.obj"), parts: [Part(name: "skin", role: Skin)])],
+//!     fapu: Explicit((es0: 69, irisd0: 16, ens0: 51, mns0: 30, mw0: 50)),
+//!     feature_points: [FeaturePoint(point: "2.1", part: "skin", vertex: 2395)],
+//!     regions: [
+//!         Region(
+//!             name: "jaw", part: "skin", deformer: "raised-cosine",
+//!             points: [
+//!                 ZonePoint(point: "2.1", zone: Radius(40.0),
+//!                     influences: [Influence(fap: 3, weight: 0.3)]),
+//!             ],
+//!         ),
+//!     ],
+//! )
+//! ```
+//!
+//! **Invariants:** paths are relative to the config file's folder; vertex indices count the
+//! vertices of their part in the order of the mesh file's `v` lines, from 0; FAP numbers are
+//! 1-based (the `.fdp` format's 0-based `fap` attribute is converted at import and export).
+
+use std::collections::BTreeMap;
+
+use serde::{Deserialize, Serialize};
+
+use crate::mpeg4::Fapu;
+
+/// The schema version this build reads and writes.
+pub const SCHEMA_VERSION: u32 = 1;
+
+/// A face: its meshes and parts, FAPU, feature points, deformation regions, pivots, morph
+/// targets and phoneme maps.
+#[derive(Clone, PartialEq, Debug, Serialize, Deserialize)]
+#[serde(rename = "FaceConfig")]
+pub struct FaceConfig {
+    /// Schema version; must be 1.
+    pub schema: u32,
+    /// A name for the face.
+    pub name: String,
+    /// The mesh files of the rest face.
+    pub meshes: Vec<MeshConfig>,
+    /// How the FAPU are obtained.
+    pub fapu: FapuConfig,
+    /// Where each MPEG-4 feature point is on the mesh.
+    #[serde(default)]
+    pub feature_points: Vec<FeaturePointConfig>,
+    /// Groups of feature points deformed together by one deformer.
+    #[serde(default)]
+    pub regions: Vec<RegionConfig>,
+    /// Rotation centres of the rigid parts.
+    #[serde(default)]
+    pub pivots: Pivots,
+    /// Shapes the keyframe blender can blend: visemes, expressions, modifiers.
+    #[serde(default)]
+    pub morph_targets: Vec<MorphTargetConfig>,
+    /// Phoneme → viseme tables, per language and phoneme set.
+    #[serde(default)]
+    pub phoneme_maps: Vec<PhonemeMapConfig>,
+    /// A camera hint (an `.fdp` file's global translation and rotation).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub view: Option<ViewConfig>,
+}
+
+/// One mesh file and the roles of its parts.
+#[derive(Clone, PartialEq, Debug, Serialize, Deserialize)]
+#[serde(rename = "Mesh")]
+pub struct MeshConfig {
+    /// Where the geometry comes from.
+    pub source: MeshSource,
+    /// Roles of the file's parts (OBJ objects or groups), by name. Parts not listed are
+    /// [`PartRole::Other`].
+    #[serde(default)]
+    pub parts: Vec<PartConfig>,
+}
+
+/// Where a mesh comes from.
+#[derive(Clone, PartialEq, Eq, Debug, Serialize, Deserialize)]
+pub enum MeshSource {
+    /// A mesh file, relative to the config's folder. OBJ is read; other formats (the `.wrl`
+    /// files an `.fdp` names) are reported as unsupported.
+    File(String),
+}
+
+/// The role of one part of a mesh.
+#[derive(Clone, PartialEq, Eq, Debug, Serialize, Deserialize)]
+#[serde(rename = "Part")]
+pub struct PartConfig {
+    /// The part's name: the OBJ object or group name (for an imported `.fdp`, the VRML
+    /// submesh name such as `alice.wrl_3`).
+    pub name: String,
+    /// What the part is.
+    pub role: PartRole,
+}
+
+/// What a part of the face is.
+#[derive(Clone, Copy, PartialEq, Eq, Hash, Debug, Serialize, Deserialize)]
+pub enum PartRole {
+    /// The deformable skin.
+    Skin,
+    /// The left eyeball (the face's own left, +x), rotated by FAPs 23, 25.
+    LeftEye,
+    /// The right eyeball, rotated by FAPs 24, 26.
+    RightEye,
+    /// Upper teeth, following the head.
+    UpperTeeth,
+    /// Lower teeth, following the jaw.
+    LowerTeeth,
+    /// The tongue.
+    Tongue,
+    /// Hair, following the head.
+    Hair,
+    /// Anything else.
+    Other,
+}
+
+impl PartRole {
+    /// Every role.
+    pub const ALL: [PartRole; 8] = [
+        PartRole::Skin,
+        PartRole::LeftEye,
+        PartRole::RightEye,
+        PartRole::UpperTeeth,
+        PartRole::LowerTeeth,
+        PartRole::Tongue,
+        PartRole::Hair,
+        PartRole::Other,
+    ];
+
+    /// The role's name as written in a config.
+    pub fn name(self) -> &'static str {
+        match self {
+            PartRole::Skin => "Skin",
+            PartRole::LeftEye => "LeftEye",
+            PartRole::RightEye => "RightEye",
+            PartRole::UpperTeeth => "UpperTeeth",
+            PartRole::LowerTeeth => "LowerTeeth",
+            PartRole::Tongue => "Tongue",
+            PartRole::Hair => "Hair",
+            PartRole::Other => "Other",
+        }
+    }
+}
+
+/// Where the FAPU come from.
+#[derive(Clone, PartialEq, Debug, Serialize, Deserialize)]
+pub enum FapuConfig {
+    /// Given distances (ES0, IRISD0, ENS0, MNS0, MW0 in mesh units).
+    Explicit(Fapu),
+    /// Computed from the feature points 3.1–3.6, 9.15, 2.2, 8.3 and 8.4 on the rest mesh.
+    Computed,
+}
+
+/// An MPEG-4 feature point placed on a vertex.
+#[derive(Clone, PartialEq, Eq, Debug, Serialize, Deserialize)]
+#[serde(rename = "FeaturePoint")]
+pub struct FeaturePointConfig {
+    /// `group.index`, e.g. `"2.1"`.
+    pub point: String,
+    /// The part the vertex belongs to. A point may be placed on several parts (2.1 on the
+    /// skin and on the lower teeth).
+    pub part: String,
+    /// Vertex index within the part, in file order, from 0.
+    pub vertex: u32,
+}
+
+/// Feature points deformed together by one deformer.
+#[derive(Clone, PartialEq, Debug, Serialize, Deserialize)]
+#[serde(rename = "Region")]
+pub struct RegionConfig {
+    /// A name, unique in the config.
+    pub name: String,
+    /// The part whose vertices the region moves.
+    pub part: String,
+    /// The deformer, by registry name: `raised-cosine`, `rbf`, `ffd` or a plugin's name.
+    pub deformer: String,
+    /// The deformer's parameters as RON, passed to it unparsed; `None` for its defaults.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub params: Option<Box<ron::value::RawValue>>,
+    /// The feature points of the region, each with its zone of influence and FAP influences.
+    pub points: Vec<ZonePoint>,
+}
+
+/// A feature point of a region: the vertices it may move and the FAPs that move it.
+#[derive(Clone, PartialEq, Debug, Serialize, Deserialize)]
+#[serde(rename = "ZonePoint")]
+pub struct ZonePoint {
+    /// The feature point, `group.index`; it must be placed on the region's part.
+    pub point: String,
+    /// Its zone of influence.
+    pub zone: Zone,
+    /// The FAPs that move it.
+    #[serde(default)]
+    pub influences: Vec<InfluenceConfig>,
+}
+
+/// A zone of influence: which vertices of the part a feature point moves.
+#[derive(Clone, PartialEq, Debug, Serialize, Deserialize)]
+pub enum Zone {
+    /// These vertices (part indices in file order).
+    Indices(#[serde(serialize_with = "one_line_list")] Vec<u32>),
+    /// Every vertex within this Euclidean distance of the feature point, at rest.
+    Radius(f32),
+    /// Every vertex within this distance of the feature point along the mesh's edges.
+    Geodesic(f32),
+}
+
+/// One FAP moving a feature point.
+#[derive(Clone, PartialEq, Debug, Serialize, Deserialize)]
+#[serde(rename = "Influence")]
+pub struct InfluenceConfig {
+    /// The FAP number, 3 to 68.
+    pub fap: u32,
+    /// Weight: the feature point moves by `2·weight·FAP·FAPU` along the FAP's direction.
+    pub weight: f32,
+    /// How the distance from the feature point is measured for the falloff.
+    #[serde(default)]
+    pub falloff: Falloff,
+}
+
+/// How distance is measured for a falloff (Xface's `RaisedCosInfluence` types).
+#[derive(Clone, Copy, PartialEq, Eq, Debug, Default, Serialize, Deserialize)]
+pub enum Falloff {
+    /// Euclidean distance (`RaisedCosInfluenceSph`).
+    #[default]
+    Spherical,
+    /// Distance along x only (`RaisedCosInfluenceWaveX`).
+    AlongX,
+    /// Distance along y only (`RaisedCosInfluenceWaveY`).
+    AlongY,
+    /// Distance along z only (`RaisedCosInfluenceWaveZ`).
+    AlongZ,
+}
+
+/// Rotation centres in the face frame, in mesh units.
+#[derive(Clone, PartialEq, Debug, Default, Serialize, Deserialize)]
+#[serde(rename = "Pivots")]
+pub struct Pivots {
+    /// Centre of the left eyeball.
+    #[serde(default)]
+    pub left_eye: Option<[f32; 3]>,
+    /// Centre of the right eyeball.
+    #[serde(default)]
+    pub right_eye: Option<[f32; 3]>,
+    /// The jaw's hinge.
+    #[serde(default)]
+    pub jaw: Option<[f32; 3]>,
+    /// Centre of head rotation (feature point 7.1, the top of the spine).
+    #[serde(default)]
+    pub head: Option<[f32; 3]>,
+}
+
+/// A shape the keyframe blender can blend toward.
+#[derive(Clone, PartialEq, Debug, Serialize, Deserialize)]
+#[serde(rename = "MorphTarget")]
+pub struct MorphTargetConfig {
+    /// Name, e.g. `aah` or `SmileClosed`; unique in the config.
+    pub name: String,
+    /// Its channel.
+    pub category: MorphCategory,
+    /// Its shape.
+    pub source: MorphSource,
+}
+
+/// The channel a morph target belongs to (Xface's entity categories).
+#[derive(Clone, Copy, PartialEq, Eq, Debug, Serialize, Deserialize)]
+pub enum MorphCategory {
+    /// Mouth shapes for speech.
+    Viseme,
+    /// Facial expressions (and `Rest`).
+    Expression,
+    /// Eye and head modifiers: blink, look left/right/up/down.
+    Modifier,
+}
+
+/// Where a morph target's shape comes from.
+#[derive(Clone, PartialEq, Debug, Serialize, Deserialize)]
+pub enum MorphSource {
+    /// Mesh files with the same topology as the rest meshes, in the same order.
+    Meshes(Vec<String>),
+    /// A pose given as FAP values (FAP number → value in its FAP unit), deformed by the
+    /// regions like any FAP frame.
+    Faps(BTreeMap<u32, f32>),
+}
+
+/// A phoneme → viseme table.
+#[derive(Clone, PartialEq, Eq, Debug, Serialize, Deserialize)]
+#[serde(rename = "PhonemeMap")]
+pub struct PhonemeMapConfig {
+    /// Language, e.g. `english`.
+    pub language: String,
+    /// Phoneme set the symbols come from, e.g. `festival`, `sapi`, `mbrola-it`.
+    pub phoneme_set: String,
+    /// Phoneme symbol → name of a viseme morph target.
+    pub visemes: BTreeMap<String, String>,
+}
+
+/// The camera an `.fdp` file suggests.
+#[derive(Clone, PartialEq, Debug, Serialize, Deserialize)]
+#[serde(rename = "View")]
+pub struct ViewConfig {
+    /// Global translation.
+    pub translation: [f32; 3],
+    /// Rotation axis.
+    pub rotation_axis: [f32; 3],
+    /// Rotation angle in radians.
+    pub rotation_angle: f32,
+}
+
+/// Writes a list of numbers on one line (`[1, 2, 3]`), so a zone of hundreds of indices takes
+/// one line of a config rather than hundreds.
+fn one_line_list<S: serde::Serializer>(values: &[u32], serializer: S) -> Result<S::Ok, S::Error> {
+    let text: Vec<String> = values.iter().map(ToString::to_string).collect();
+    let raw =
+        ron::value::RawValue::from_boxed_ron(format!("[{}]", text.join(", ")).into_boxed_str())
+            .map_err(serde::ser::Error::custom)?;
+    raw.serialize(serializer)
+}

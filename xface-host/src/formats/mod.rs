@@ -1,0 +1,5 @@
+//! Readers and writers of the original Xface's files and of phoneme timings.
+
+pub mod fap;
+pub mod fdp;
+pub mod phonemes;

@@ -1,0 +1,20 @@
+//! The Xface-rs host runtime.
+//!
+//! It reads what a researcher brings — a face mesh (OBJ), its RON face config, the original
+//! Xface's `.fap`, `.fdp` and `.pho` files — into one model of an MPEG-4 face, and reports
+//! every problem with the file, line and column where it is.
+//!
+//! Code map:
+//! - [`mpeg4`]: the standard's tables (FAPs, feature points, FAPU).
+//! - [`formats`]: readers and writers of the Xface file formats and of phoneme timings.
+//! - [`mesh`]: OBJ meshes, with vertices numbered in file order.
+//! - [`config`]: the RON face config (schema v1), its validation, and `.fdp` import/export.
+//! - [`diag`]: located errors shared by every reader.
+
+pub mod config;
+pub mod diag;
+pub mod formats;
+pub mod mesh;
+pub mod mpeg4;
+
+pub use xface_plugin_api as plugin_api;

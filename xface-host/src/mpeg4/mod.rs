@@ -1,0 +1,18 @@
+//! The MPEG-4 face model of ISO/IEC 14496-2: FAPs, feature points and FAPU, as data tables a
+//! reader can check against the standard.
+//!
+//! **Invariant:** FAP numbers are 1-based here and everywhere inside the host.
+
+mod faps;
+mod fapu;
+mod feature_points;
+
+pub use faps::{
+    Directionality, EXPRESSIONS, FAP_TABLE, FapInfo, FapMotion, PositiveMotion, VISEMES,
+    fap_by_name, fap_info,
+};
+pub use fapu::{ANGLE_UNIT, FapUnit, Fapu, MissingFeaturePoints};
+pub use feature_points::{
+    FEATURE_POINTS, FeaturePointId, FeaturePointInfo, UnknownFeaturePoint, feature_point_info,
+    group_size,
+};
