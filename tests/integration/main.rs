@@ -1,1 +1,10 @@
-//! Integration tests.
+//! Integration tests across the workspace, on the real data of `../shared` where it exists
+//! (tests that need it print `SKIPPED: …` and pass when it does not).
+
+#![allow(clippy::unwrap_used)]
+
+mod face_config;
+mod fap_files;
+mod fdp_import;
+mod meshes;
+mod mpeg4_tables;

@@ -96,8 +96,10 @@ pub fn import_fdp(
         }
     }
 
+    // Grouped by part, in the order the parts first appear, like the regions (and so like an
+    // exported `.fdp`, which makes import after export the identity).
     let mut feature_points: Vec<FeaturePointConfig> = Vec::new();
-    for item in &fdp.items {
+    for item in items_by_part(&fdp.items) {
         let placed = feature_points
             .iter()
             .any(|f| f.point == item.name && f.part == item.affects);
@@ -167,6 +169,21 @@ pub fn import_fdp(
         phoneme_maps: Vec::new(),
         view,
     })
+}
+
+/// The items grouped by the submesh they affect, parts in order of first appearance, items in
+/// file order within a part.
+fn items_by_part(items: &[FdpItem]) -> Vec<&FdpItem> {
+    let mut parts: Vec<&str> = Vec::new();
+    for item in items {
+        if !parts.contains(&item.affects.as_str()) {
+            parts.push(&item.affects);
+        }
+    }
+    parts
+        .iter()
+        .flat_map(|part| items.iter().filter(move |i| i.affects == *part))
+        .collect()
 }
 
 fn import_fapu(fapu: &FdpFapu) -> Result<Fapu, ConversionError> {

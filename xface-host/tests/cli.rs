@@ -1,0 +1,217 @@
+//! The `xface` command line as a user runs it.
+
+#![allow(clippy::unwrap_used)]
+
+use std::fs;
+use std::path::Path;
+use std::process::{Command, Output};
+
+use xface_tests::shared_file;
+
+fn xface(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_xface"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+fn stdout(output: &Output) -> String {
+    String::from_utf8_lossy(&output.stdout).into_owned()
+}
+
+fn stderr(output: &Output) -> String {
+    String::from_utf8_lossy(&output.stderr).into_owned()
+}
+
+fn example(name: &str) -> String {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../configs/examples")
+        .join(name)
+        .display()
+        .to_string()
+}
+
+#[test]
+fn fap_info_on_joy() {
+    let Some(joy) = shared_file("data/xface/faps/joy.fap") else {
+        return;
+    };
+    let output = xface(&["fap", "info", joy.to_str().unwrap()]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let text = stdout(&output);
+    assert!(text.contains("  frame rate  25 fps\n"), "{text}");
+    assert!(
+        text.contains("  frames      108 (header), 108 in the file\n"),
+        "{text}"
+    );
+    assert!(text.contains("  duration    4.320 s\n"), "{text}");
+    assert!(text.contains("  FAP 1 viseme      not used\n"), "{text}");
+    assert!(
+        text.contains("        3  open_jaw                MNS           -6        315\n"),
+        "{text}"
+    );
+
+    let output = xface(&["fap", "info", "--json", joy.to_str().unwrap()]);
+    let json = stdout(&output);
+    assert!(json.contains("\"fps\": 25.0"), "{json}");
+    assert!(json.contains("\"frame_count\": 108"), "{json}");
+}
+
+#[test]
+fn fap_info_reports_a_cut_file_with_its_place() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("cut.fap");
+    let mask: Vec<&str> = (0..68).map(|i| if i == 2 { "1" } else { "0" }).collect();
+    fs::write(
+        &path,
+        format!("2.1 cut 25 2\n{m}\n0 100\n{m}\n1", m = mask.join(" ")),
+    )
+    .unwrap();
+    let output = xface(&["fap", "info", path.to_str().unwrap()]);
+    assert_eq!(output.status.code(), Some(2));
+    let expected = format!(
+        "error: {}:5:2: expected 1 values for frame 1 (as its mask asks), found 0 at the end of the line\n",
+        path.display()
+    );
+    assert_eq!(stderr(&output), expected);
+}
+
+#[test]
+fn face_check_passes_the_example_and_fails_a_typo() {
+    let output = xface(&["face", "check", &example("grid.face.ron")]);
+    assert_eq!(output.status.code(), Some(0), "{}", stdout(&output));
+    assert!(stdout(&output).ends_with("ok: no problems\n"));
+
+    let dir = tempfile::tempdir().unwrap();
+    let text = fs::read_to_string(example("grid.face.ron"))
+        .unwrap()
+        .replace("deformer:", "deformr:");
+    fs::copy(example("grid.obj"), dir.path().join("grid.obj")).unwrap();
+    let path = dir.path().join("typo.face.ron");
+    fs::write(&path, text).unwrap();
+    let output = xface(&["face", "check", path.to_str().unwrap()]);
+    assert_eq!(output.status.code(), Some(1));
+    let text = stdout(&output);
+    let shown = path.display();
+    assert!(
+        text.contains(&format!(
+            "{shown}:35:13: unknown field `deformr`; did you mean `deformer`?"
+        )),
+        "{text}"
+    );
+    // The typo also leaves the region without its deformer.
+    assert!(
+        text.contains(&format!("{shown}:32:9: missing field `deformer`")),
+        "{text}"
+    );
+}
+
+#[test]
+fn fdp_import_then_face_check_names_the_missing_meshes() {
+    let Some(alice) = shared_file("data/xface/alice.fdp") else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("alice.face.ron");
+    let output = xface(&[
+        "fdp",
+        "import",
+        alice.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    assert!(
+        stdout(&output)
+            .contains("35 feature-point zones in 3 regions, 43 influences, 29 morph targets")
+    );
+
+    let output = xface(&["face", "check", out.to_str().unwrap()]);
+    assert_eq!(output.status.code(), Some(1));
+    let text = stdout(&output);
+    assert!(text.contains("alice.wrl: not loaded (not found)"), "{text}");
+    assert!(
+        text.contains("FAPU (given): ES0=69 IRISD0=16 ENS0=51 MNS0=30 MW0=50"),
+        "{text}"
+    );
+    assert!(text.contains("problems (30):"), "{text}");
+    assert!(text.contains("morph target `aah`: mesh file `"), "{text}");
+
+    // A second import does not replace the first without --force.
+    let output = xface(&[
+        "fdp",
+        "import",
+        alice.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(output.status.code(), Some(2));
+    assert_eq!(
+        stderr(&output),
+        format!(
+            "error: {} already exists; pass --force to replace it\n",
+            out.display()
+        )
+    );
+}
+
+#[test]
+fn fdp_export_writes_an_fdp_that_imports_again() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("grid.fdp");
+    let output = xface(&[
+        "fdp",
+        "export",
+        &example("grid.face.ron"),
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let warnings = stderr(&output);
+    assert!(
+        warnings.contains("morph target `open` is defined by FAP values"),
+        "{warnings}"
+    );
+    let text = fs::read_to_string(&out).unwrap();
+    assert!(
+        text.contains(r#"<fapu ENS0="40" ES0="60" IRISD0="20" MNS0="10" MW0="40"/>"#),
+        "{text}"
+    );
+    // The radius zone of 2.1 is resolved on the mesh: the grid vertices within 25 units of
+    // the chin at (0, -60), and the geodesic zone of 8.3 its neighbours along the edges.
+    assert!(
+        text.contains("<indices>75 76 77 83 84 85 86 87 92 93 94 95 96 </indices>"),
+        "{text}"
+    );
+    assert!(
+        text.contains("<indices>59 60 68 69 70 78 79 </indices>"),
+        "{text}"
+    );
+    let back = dir.path().join("back.face.ron");
+    let output = xface(&[
+        "fdp",
+        "import",
+        out.to_str().unwrap(),
+        "-o",
+        back.to_str().unwrap(),
+    ]);
+    assert!(output.status.success(), "{}", stderr(&output));
+}
+
+#[test]
+fn pho_info_reads_festival_segments() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("hello.segs");
+    fs::write(&path, "#\n0.2100 100 pau\n0.2825 100 hh\n0.3400 100 ax\n").unwrap();
+    let output = xface(&["pho", "info", path.to_str().unwrap()]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let text = stdout(&output);
+    assert!(
+        text.starts_with(&format!(
+            "{} (Festival segments): 3 phonemes, 0.34 s\n",
+            path.display()
+        )),
+        "{text}"
+    );
+    assert!(text.contains("    0.2100     0.2825  hh\n"), "{text}");
+}
