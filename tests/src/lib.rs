@@ -1,6 +1,7 @@
 //! Helpers for the integration tests: where the shared real data is, and skipping visibly
 //! when it is not there (a user's fresh clone has no `../shared`).
 
+use std::io::Write;
 use std::path::PathBuf;
 
 /// The shared data folder (`../shared` beside the repository), if present.
@@ -17,9 +18,12 @@ pub fn shared_file(relative: &str) -> Option<PathBuf> {
     {
         Some(path) => Some(path),
         None => {
-            eprintln!(
-                "SKIPPED: ../shared/{relative} is not available (tests on real data need ../shared)"
+            // Written straight to stderr: the test harness captures `eprintln!` in passing
+            // tests, and a skip must be seen.
+            let notice = format!(
+                "SKIPPED: ../shared/{relative} is not available (tests on real data need ../shared)\n"
             );
+            let _ = std::io::stderr().write_all(notice.as_bytes());
             None
         }
     }

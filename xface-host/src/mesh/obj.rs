@@ -417,6 +417,61 @@ mod tests {
     }
 
     #[test]
+    fn materials_and_textures_are_recorded() {
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::write(
+            dir.path().join("face.mtl"),
+            "newmtl skin\nKd 0.8 0.6 0.5\nmap_Kd skin.png\nnewmtl eye\nKd 1 1 1\n",
+        )
+        .unwrap();
+        std::fs::write(dir.path().join("skin.png"), b"not really a png").unwrap();
+        let text = "mtllib face.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nusemtl skin\nf 1 2 3\nusemtl eye\nf 2 4 3\n";
+        std::fs::write(dir.path().join("face.obj"), text).unwrap();
+        let obj = load_obj(&dir.path().join("face.obj")).unwrap();
+        assert!(obj.warnings.is_empty(), "{:?}", obj.warnings);
+        let mesh = &obj.mesh;
+        let skin = mesh
+            .materials
+            .iter()
+            .position(|m| m.name == "skin")
+            .unwrap();
+        assert_eq!(mesh.materials[skin].diffuse, Some([0.8, 0.6, 0.5]));
+        assert_eq!(
+            mesh.materials[skin].diffuse_texture,
+            Some(dir.path().join("skin.png"))
+        );
+        let surfaces: Vec<(Option<&str>, usize)> = mesh.parts[0]
+            .surfaces
+            .iter()
+            .map(|s| (s.material.map(|m| mesh.materials[m].name.as_str()), s.count))
+            .collect();
+        assert_eq!(surfaces, [(Some("skin"), 1), (Some("eye"), 1)]);
+    }
+
+    #[test]
+    fn a_missing_texture_is_a_warning() {
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::write(
+            dir.path().join("face.mtl"),
+            "newmtl skin\nmap_Kd gone.png\n",
+        )
+        .unwrap();
+        let text = "mtllib face.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl skin\nf 1 2 3\n";
+        let obj = parse_obj(text, "face.obj", dir.path()).unwrap();
+        assert_eq!(obj.warnings.len(), 1);
+        assert!(
+            obj.warnings[0].starts_with("face.obj: material `skin`: texture "),
+            "{}",
+            obj.warnings[0]
+        );
+        assert!(
+            obj.warnings[0].ends_with("gone.png not found"),
+            "{}",
+            obj.warnings[0]
+        );
+    }
+
+    #[test]
     fn a_missing_material_library_is_a_warning() {
         let obj = parse("mtllib nowhere.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n").unwrap();
         assert_eq!(obj.warnings.len(), 1);
