@@ -9,12 +9,17 @@
 //! - [`formats`]: readers and writers of the Xface file formats and of phoneme timings.
 //! - [`mesh`]: OBJ meshes, with vertices numbered in file order.
 //! - [`config`]: the RON face config (schema v1), its validation, and `.fdp` import/export.
+//! - [`plugins`]: the deformer registry, built-in and dynamic.
+//! - [`face`]: a loaded face and its per-frame pipeline (controls, deformers, rigid parts,
+//!   normals).
 //! - [`diag`]: located errors shared by every reader.
 
 pub mod config;
 pub mod diag;
+pub mod face;
 pub mod formats;
 pub mod mesh;
 pub mod mpeg4;
+pub mod plugins;
 
 pub use xface_plugin_api as plugin_api;

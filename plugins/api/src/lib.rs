@@ -1,10 +1,25 @@
-//! Plain data types shared by the Xface-rs host and its plugins.
+//! What Xface-rs plugins share with the host.
 //!
-//! **API boundary:** everything here is plain data with no I/O, so a deformer or an animation
-//! source can depend on this crate alone. FAP numbers are 1-based everywhere (FAP 3 is
-//! `open_jaw`), exactly as in ISO/IEC 14496-2; only file formats that store 0-based indices
-//! convert at their edge.
+//! **API boundary:** plain data and traits, no I/O. A deformer plugin implements [`Deformer`]
+//! (and [`BoundDeformer`]) against [`Region`] data; a dynamic one also calls
+//! [`export_deformers!`]. FAP numbers are 1-based everywhere (FAP 3 is `open_jaw`), as in
+//! ISO/IEC 14496-2; only file formats that store 0-based indices convert at their edge.
+//!
+//! Code map:
+//! - [`FapFrame`], [`FapId`]: one frame of MPEG-4 FAP values.
+//! - [`Deformer`], [`BoundDeformer`], [`Region`], [`SparseWeights`]: the deformer interface.
+//! - [`ffi`]: its `abi_stable` mirror, the root module of a plugin library, and the adapters.
 
+mod deformer;
 mod fap;
+// abi_stable's derive and trait macros generate the unsafe FFI glue (none is written by hand),
+// and `#[sabi_trait]` places impls in a generated module, which `non_local_definitions` flags.
+#[allow(unsafe_code, non_local_definitions)]
+pub mod ffi;
 
+pub use deformer::{
+    Anchors, BoundDeformer, ControlPoint, Deformer, DeformerError, Falloff, InfluenceSpec,
+    LinearDeformer, ParamInfo, Region, SparseWeights, Vec3, parse_params,
+    point_weights_to_influences,
+};
 pub use fap::{Expression, FAP_COUNT, FapFrame, FapId, Viseme};

@@ -6,8 +6,12 @@ use std::process::ExitCode;
 use clap::Subcommand;
 
 use xface_host::config::{
-    ConfigError, ConfigFile, FaceCheck, FapuConfig, MeshStatus, MorphCategory, check_face,
+    ConfigError, ConfigFile, FaceCheck, FapuConfig, MeshStatus, MorphCategory,
 };
+use xface_host::face::{Face, load_face};
+use xface_host::plugins::Registry;
+
+use super::DeformerOverride;
 
 #[derive(Subcommand, Debug)]
 pub enum FaceCommand {
@@ -16,11 +20,13 @@ pub enum FaceCommand {
     Check {
         /// The face config (.face.ron).
         config: PathBuf,
+        #[command(flatten)]
+        deformer: DeformerOverride,
     },
 }
 
-pub fn run(command: FaceCommand) -> anyhow::Result<ExitCode> {
-    let FaceCommand::Check { config } = command;
+pub fn run(command: FaceCommand, registry: &Registry) -> anyhow::Result<ExitCode> {
+    let FaceCommand::Check { config, deformer } = command;
     let file = match ConfigFile::read(&config) {
         Ok(file) => file,
         Err(ConfigError::Invalid(problems)) => {
@@ -30,8 +36,8 @@ pub fn run(command: FaceCommand) -> anyhow::Result<ExitCode> {
         }
         Err(e) => return Err(e.into()),
     };
-    let check = check_face(&file);
-    print!("{}", summary(&file, &check));
+    let (check, face) = load_face(&file, registry, &deformer.options()?);
+    print!("{}", summary(&file, &check, face.as_ref()));
     if !check.warnings.is_empty() {
         println!("warnings ({}):", check.warnings.len());
         for warning in &check.warnings {
@@ -54,7 +60,7 @@ fn print_problems(problems: &[xface_host::config::Problem]) {
     }
 }
 
-fn summary(file: &ConfigFile, check: &FaceCheck) -> String {
+fn summary(file: &ConfigFile, check: &FaceCheck, face: Option<&Face>) -> String {
     let config = &file.config;
     let unknown = || "?".to_owned();
     let mut out = format!(
@@ -115,15 +121,21 @@ fn summary(file: &ConfigFile, check: &FaceCheck) -> String {
         on_parts.len()
     );
     out += &format!("regions ({}):\n", config.regions.len());
-    for region in &config.regions {
+    for (r, region) in config.regions.iter().enumerate() {
         let influences: usize = region.points.iter().map(|p| p.influences.len()).sum();
+        // Once loaded: the deformer actually bound (an override may replace the config's) and
+        // the vertices the zones resolved to.
+        let bound = face.and_then(|f| f.regions.get(r));
+        let deformer = bound.map_or(region.deformer.as_str(), |b| b.deformer.as_str());
+        let vertices = bound.map_or_else(|| "?".to_owned(), |b| b.vertices.len().to_string());
         out += &format!(
-            "    {:<14} on {:<14} deformer {:<14} {:>3} points {:>3} influences\n",
+            "    {:<14} on {:<14} deformer {:<14} {:>3} points {:>3} influences {:>6} vertices\n",
             region.name,
             region.part,
-            region.deformer,
+            deformer,
             region.points.len(),
-            influences
+            influences,
+            vertices
         );
     }
     let count = |category| {

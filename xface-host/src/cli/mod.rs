@@ -3,10 +3,13 @@
 //! Exit codes: 0 success, 1 the input was read and has problems (`face check`), 2 the
 //! command failed.
 
+mod bench;
+mod deform;
 mod face;
 mod fap;
 mod fdp;
 mod pho;
+mod plugins;
 
 use std::fs;
 use std::io::Write;
@@ -15,11 +18,18 @@ use std::process::ExitCode;
 
 use anyhow::{Context, bail};
 use clap::{Parser, Subcommand};
+use xface_host::config::{ConfigFile, DeformerChoice};
+use xface_host::face::{Face, LoadOptions, load_face};
+use xface_host::plugins::Registry;
 
 /// Xface-rs: MPEG-4 talking heads — faces, FAP streams, deformers.
 #[derive(Parser, Debug)]
 #[command(name = "xface", version, about, propagate_version = true)]
 pub struct Cli {
+    /// Load a deformer plugin library (repeatable); the folders in XFACE_PLUGIN_PATH are
+    /// searched too.
+    #[arg(long = "plugin", value_name = "PATH", global = true)]
+    plugins: Vec<PathBuf>,
     #[command(subcommand)]
     command: Command,
 }
@@ -38,6 +48,13 @@ enum Command {
     /// Phoneme timing files (Xface .pho, MBROLA .pho, Festival segments).
     #[command(subcommand)]
     Pho(pho::PhoCommand),
+    /// Deformer plugins.
+    #[command(subcommand)]
+    Plugins(plugins::PluginsCommand),
+    /// Deform a face by a FAP file and write the mesh as OBJ.
+    Deform(deform::DeformArgs),
+    /// Time the per-frame path of a face playing a FAP file.
+    Bench(bench::BenchArgs),
 }
 
 /// Runs a parsed command line.
@@ -45,8 +62,74 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     match cli.command {
         Command::Fap(command) => fap::run(command),
         Command::Fdp(command) => fdp::run(command),
-        Command::Face(command) => face::run(command),
+        Command::Face(command) => face::run(command, &registry(&cli.plugins)?),
         Command::Pho(command) => pho::run(command),
+        Command::Plugins(command) => plugins::run(command, &registry(&cli.plugins)?),
+        Command::Deform(args) => deform::run(args, &registry(&cli.plugins)?),
+        Command::Bench(args) => bench::run(args, &registry(&cli.plugins)?),
+    }
+}
+
+/// The built-in deformers, the libraries in `XFACE_PLUGIN_PATH`, and those given with
+/// `--plugin`. A library named on the command line must load; one found on the path that does
+/// not is reported and skipped.
+fn registry(plugins: &[PathBuf]) -> anyhow::Result<Registry> {
+    let mut registry = Registry::with_builtins();
+    for error in registry.load_plugin_path() {
+        eprintln!("warning: {error}");
+    }
+    for path in plugins {
+        registry.load_library(path)?;
+    }
+    Ok(registry)
+}
+
+/// Which deformer to use for every region, from `--deformer NAME` and `--params RON`.
+#[derive(clap::Args, Debug, Clone)]
+struct DeformerOverride {
+    /// Use this deformer for every region (e.g. raised-cosine, rbf, ffd, or a plugin's).
+    #[arg(long)]
+    deformer: Option<String>,
+    /// Params for --deformer, as RON, e.g. "(support: 40.0)".
+    #[arg(long, requires = "deformer")]
+    params: Option<String>,
+}
+
+impl DeformerOverride {
+    fn options(&self) -> anyhow::Result<LoadOptions> {
+        let params = match &self.params {
+            Some(text) => Some(
+                ron::value::RawValue::from_boxed_ron(text.clone().into_boxed_str())
+                    .map_err(|e| anyhow::anyhow!("--params is not valid RON: {e}"))?,
+            ),
+            None => None,
+        };
+        let deformer = self
+            .deformer
+            .clone()
+            .map(|name| DeformerChoice { name, params });
+        Ok(LoadOptions { deformer })
+    }
+}
+
+/// Loads a face, or fails with every problem found.
+fn load(config: &Path, registry: &Registry, options: &LoadOptions) -> anyhow::Result<Face> {
+    let file = ConfigFile::read(config)?;
+    let (check, face) = load_face(&file, registry, options);
+    for warning in &check.warnings {
+        eprintln!("warning: {warning}");
+    }
+    match face {
+        Some(face) => Ok(face),
+        None => {
+            let problems: Vec<String> = check.problems.iter().map(|p| format!("  {p}")).collect();
+            bail!(
+                "{} does not load ({} problems):\n{}",
+                config.display(),
+                problems.len(),
+                problems.join("\n")
+            )
+        }
     }
 }
 
@@ -62,11 +145,17 @@ struct Output {
 }
 
 impl Output {
-    /// Writes `contents`, refusing to replace a file unless `--force`. Writes to a temporary
-    /// file first, so a failure leaves no half-written output.
+    /// Writes `contents` to the output file (see [`write_file`]).
     fn write(&self, contents: &str) -> anyhow::Result<()> {
-        let path = &self.output;
-        if path.exists() && !self.force {
+        write_file(&self.output, contents, self.force)
+    }
+}
+
+/// Writes `contents` to `path`, refusing to replace a file unless `force`. Writes to a
+/// temporary file first, so a failure leaves no half-written output.
+fn write_file(path: &Path, contents: &str, force: bool) -> anyhow::Result<()> {
+    {
+        if path.exists() && !force {
             bail!(
                 "{} already exists; pass --force to replace it",
                 path.display()

@@ -16,9 +16,10 @@
 use std::path::Path;
 
 use super::{
-    ConfigFile, FaceCheck, FaceConfig, Falloff, FapuConfig, FeaturePointConfig, InfluenceConfig,
-    MeshConfig, MeshSource, MorphCategory, MorphSource, MorphTargetConfig, PartConfig, PartRole,
-    PathRebase, Pivots, RegionConfig, SCHEMA_VERSION, ViewConfig, Zone, ZonePoint, check_face,
+    ConfigFile, FaceCheck, FaceConfig, Falloff, FapConventions, FapuConfig, FeaturePointConfig,
+    InfluenceConfig, MeshConfig, MeshSource, MorphCategory, MorphSource, MorphTargetConfig,
+    PartConfig, PartRole, PathRebase, Pivots, RegionConfig, SCHEMA_VERSION, ViewConfig, Zone,
+    ZonePoint, check_face,
 };
 use crate::formats::fdp::{
     BindItem, FdpBind, FdpCategory, FdpEntity, FdpFapu, FdpFile, FdpInfluence, FdpItem, FdpMesh,
@@ -162,6 +163,9 @@ pub fn import_fdp(
         name: name.to_owned(),
         meshes,
         fapu: FapuConfig::Explicit(import_fapu(&fdp.fapu)?),
+        // alice's weights were tuned with Xface's units and directions.
+        fap_conventions: FapConventions::Xface,
+        every_region: None,
         feature_points,
         regions,
         pivots,

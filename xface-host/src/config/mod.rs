@@ -163,9 +163,31 @@ impl ConfigFile {
 
     /// A problem at `path`, located in the file when there is one.
     pub fn problem(&self, path: &[Step], message: impl Into<String>) -> Problem {
+        self.problem_within(path, None, message)
+    }
+
+    /// A problem at a `(line, column)` (from 1) inside the value at `path`, such as a place
+    /// in a deformer's params.
+    pub fn problem_within(
+        &self,
+        path: &[Step],
+        within: Option<(u32, u32)>,
+        message: impl Into<String>,
+    ) -> Problem {
         let location = self.tree.as_ref().map(|tree| {
             let node = tree.locate(path);
-            Location::of_offset(self.path.display().to_string(), &self.text, node.span.start)
+            let file = self.path.display().to_string();
+            let mut location = Location::of_offset(file, &self.text, node.span.start);
+            if let Some((line, column)) = within {
+                let (line, column) = (line.max(1) as usize, column.max(1) as usize);
+                location.column = if line == 1 {
+                    location.column + column - 1
+                } else {
+                    column
+                };
+                location.line += line - 1;
+            }
+            location
         });
         Problem {
             location,

@@ -29,6 +29,8 @@ use std::collections::BTreeMap;
 
 use serde::{Deserialize, Serialize};
 
+pub use xface_plugin_api::Falloff;
+
 use crate::mpeg4::Fapu;
 
 /// The schema version this build reads and writes.
@@ -47,6 +49,13 @@ pub struct FaceConfig {
     pub meshes: Vec<MeshConfig>,
     /// How the FAPU are obtained.
     pub fapu: FapuConfig,
+    /// Whose reading of FAP units and directions to follow.
+    #[serde(default)]
+    pub fap_conventions: FapConventions,
+    /// A deformer for every region, overriding each region's own (to switch a whole face for
+    /// comparison).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub every_region: Option<DeformerChoice>,
     /// Where each MPEG-4 feature point is on the mesh.
     #[serde(default)]
     pub feature_points: Vec<FeaturePointConfig>,
@@ -156,6 +165,33 @@ pub enum FapuConfig {
     Computed,
 }
 
+/// How FAP values become feature-point motion.
+#[derive(Clone, Copy, PartialEq, Eq, Debug, Default, Serialize, Deserialize)]
+pub enum FapConventions {
+    /// ISO/IEC 14496-2: each FAP's own unit and direction; rotational FAPs (eyeballs 23–26,
+    /// head 48–50, tongue roll 47) and pupil dilation (29, 30) move no influence — the eyes and
+    /// the head turn as rigid parts.
+    #[default]
+    Mpeg4,
+    /// The original Xface, for faces tuned in XfaceEd (imported `.fdp` files): FAP 19 in MNS
+    /// instead of IRISD, Xface's direction vectors (the upper eyelids also move forward, by
+    /// half), and every FAP an influence names treated as a translation. Eyes and head still
+    /// turn as rigid parts by the standard (Xface's own rotations are a known bug: angles read
+    /// as degrees, axes swapped).
+    Xface,
+}
+
+/// A deformer by name, with params.
+#[derive(Clone, PartialEq, Debug, Serialize, Deserialize)]
+#[serde(rename = "DeformerChoice")]
+pub struct DeformerChoice {
+    /// Registry name.
+    pub name: String,
+    /// Params as RON; `None` for the deformer's defaults.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub params: Option<Box<ron::value::RawValue>>,
+}
+
 /// An MPEG-4 feature point placed on a vertex.
 #[derive(Clone, PartialEq, Eq, Debug, Serialize, Deserialize)]
 #[serde(rename = "FeaturePoint")]
@@ -221,20 +257,6 @@ pub struct InfluenceConfig {
     /// How the distance from the feature point is measured for the falloff.
     #[serde(default)]
     pub falloff: Falloff,
-}
-
-/// How distance is measured for a falloff (Xface's `RaisedCosInfluence` types).
-#[derive(Clone, Copy, PartialEq, Eq, Debug, Default, Serialize, Deserialize)]
-pub enum Falloff {
-    /// Euclidean distance (`RaisedCosInfluenceSph`).
-    #[default]
-    Spherical,
-    /// Distance along x only (`RaisedCosInfluenceWaveX`).
-    AlongX,
-    /// Distance along y only (`RaisedCosInfluenceWaveY`).
-    AlongY,
-    /// Distance along z only (`RaisedCosInfluenceWaveZ`).
-    AlongZ,
 }
 
 /// Rotation centres in the face frame, in mesh units.

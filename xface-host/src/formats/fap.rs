@@ -392,6 +392,39 @@ fn tokenize(line: &str, tokens: &mut Vec<Token>) {
     }));
 }
 
+/// A whole FAP file in memory: one frame per index below the header's count, missing frames
+/// empty (no FAP present).
+#[derive(Clone, PartialEq, Debug)]
+pub struct FapSequence {
+    /// The header.
+    pub header: FapHeader,
+    /// Frame `i` of the file.
+    pub frames: Vec<FapFrame>,
+}
+
+impl FapSequence {
+    /// Reads every frame.
+    pub fn read<R: BufRead>(reader: FapReader<R>) -> Result<FapSequence, FapError> {
+        let header = reader.header().clone();
+        let mut frames = vec![FapFrame::new(); header.frame_count as usize];
+        for record in reader {
+            let record = record?;
+            frames[record.index as usize] = record.frame;
+        }
+        Ok(FapSequence { header, frames })
+    }
+
+    /// Reads a FAP file.
+    pub fn read_file(path: &std::path::Path) -> Result<FapSequence, FapError> {
+        let file = path.display().to_string();
+        let input = std::fs::File::open(path).map_err(|source| FapError::Io {
+            file: file.clone(),
+            source,
+        })?;
+        FapSequence::read(FapReader::new(io::BufReader::new(input), file)?)
+    }
+}
+
 /// What a whole FAP file holds, for `xface fap info`.
 #[derive(Clone, PartialEq, Debug)]
 pub struct FapSummary {

@@ -11,6 +11,8 @@ use std::fs;
 use std::io;
 use std::path::Path;
 
+use xface_plugin_api::Vec3;
+
 use crate::diag::{Location, SyntaxError, Word, quoted, words};
 
 use super::{Material, Mesh, Part, Surface};
@@ -111,6 +113,29 @@ pub fn parse_obj(text: &str, file: &str, folder: &Path) -> Result<ObjFile, MeshE
         },
         warnings,
     })
+}
+
+/// The OBJ text `original` with its `v` lines, in order, moved to `positions` (vertex colours
+/// kept); every other line is kept as it is, so the result diffs against the original. Vertex
+/// normals (`vn`) are left as they were.
+pub fn with_positions(original: &str, positions: &[Vec3]) -> String {
+    let mut out = String::with_capacity(original.len());
+    let mut next = positions.iter();
+    for line in original.lines() {
+        let fields: Vec<&str> = line.split_whitespace().collect();
+        match (fields.first(), fields.len()) {
+            (Some(&"v"), 4..) => {
+                let p = next.next().copied().unwrap_or([f32::NAN; 3]);
+                out.push_str(&format!("v {} {} {}", p[0], p[1], p[2]));
+                if fields.len() == 7 {
+                    out.push_str(&format!(" {} {} {}", fields[4], fields[5], fields[6]));
+                }
+            }
+            _ => out.push_str(line),
+        }
+        out.push('\n');
+    }
+    out
 }
 
 struct Prepared {
@@ -389,6 +414,24 @@ mod tests {
         let obj = parse(text).unwrap();
         assert_eq!(obj.mesh.parts[0].triangles.len(), 2);
         assert_eq!(obj.mesh.colors.as_ref().unwrap()[1], [0.0, 1.0, 0.0]);
+    }
+
+    #[test]
+    fn positions_are_written_back_in_file_order() {
+        let text = "# header\nv 0 0 0\nv 1 0 0 0.5 0.5 0.5\nv 1 1 0\nvt 0 0\nf 3 1 2\n";
+        let moved = with_positions(text, &[[0.0, -1.5, 0.0], [1.0, 0.0, 2.0], [1.0, 1.0, 0.25]]);
+        assert_eq!(
+            moved,
+            "# header\nv 0 -1.5 0\nv 1 0 2 0.5 0.5 0.5\nv 1 1 0.25\nvt 0 0\nf 3 1 2\n"
+        );
+        let again = parse("v 0 0 0\nv 1 0 0\nv 1 1 0\nf 3 1 2\n").unwrap().mesh;
+        let reread = parse(&with_positions(
+            "v 0 0 0\nv 1 0 0\nv 1 1 0\nf 3 1 2\n",
+            &again.positions,
+        ))
+        .unwrap()
+        .mesh;
+        assert_eq!(reread, again);
     }
 
     #[test]

@@ -1,0 +1,33 @@
+//! `xface plugins …`
+
+use std::process::ExitCode;
+
+use clap::Subcommand;
+use xface_host::plugins::Registry;
+use xface_plugin_api::ffi::PLUGIN_ABI_VERSION;
+
+#[derive(Subcommand, Debug)]
+pub enum PluginsCommand {
+    /// List every deformer: name, origin, version, parameters with defaults and meaning.
+    List,
+}
+
+pub fn run(command: PluginsCommand, registry: &Registry) -> anyhow::Result<ExitCode> {
+    let PluginsCommand::List = command;
+    println!(
+        "plugin ABI {PLUGIN_ABI_VERSION}; {} deformers",
+        registry.entries().len()
+    );
+    for entry in registry.entries() {
+        let d = &entry.deformer;
+        println!("\n{} {} ({})", d.name(), d.version(), entry.origin);
+        println!("  {}", d.description());
+        for param in d.params() {
+            println!(
+                "  - {} = {}: {}",
+                param.name, param.default, param.description
+            );
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,441 @@
+//! Loading a face: check the config, resolve zones, bind each region's deformer, fuse the
+//! linear ones.
+
+use std::collections::BTreeMap;
+
+use xface_plugin_api::{
+    ControlPoint, DeformerError, FapId, InfluenceSpec, Region, SparseWeights, Vec3,
+};
+
+use super::controls::{Control, Ignored};
+use super::rigid::{Eye, Head};
+use super::{BoundRegion, Face, FusedWeights};
+use crate::config::{
+    ConfigFile, DeformerChoice, FaceCheck, MeshStatus, PartRole, Problem, RegionConfig, Step, Zone,
+    check_face,
+};
+use crate::mesh::{Mesh, Part};
+use crate::mpeg4::FeaturePointId;
+use crate::plugins::Registry;
+
+use Step::{Field, Index};
+
+/// Choices made when loading, beyond the config.
+#[derive(Clone, Debug, Default)]
+pub struct LoadOptions {
+    /// Use this deformer for every region (e.g. `xface … --deformer rbf`), ahead of the
+    /// config's `every_region` and each region's own.
+    pub deformer: Option<DeformerChoice>,
+}
+
+/// Checks a config and, when it has no problems, loads the face. The check's problems then
+/// include those found while binding the deformers (unknown names, bad params, degenerate
+/// zones), and its warnings what the face ignores.
+pub fn load_face(
+    file: &ConfigFile,
+    registry: &Registry,
+    options: &LoadOptions,
+) -> (FaceCheck, Option<Face>) {
+    let mut check = check_face(file);
+    if !check.problems.is_empty() {
+        return (check, None);
+    }
+    let mut builder = Builder {
+        file,
+        check: &check,
+        registry,
+        options,
+        problems: Vec::new(),
+        warnings: Vec::new(),
+    };
+    let face = builder.build();
+    let (problems, warnings) = (builder.problems, builder.warnings);
+    check.problems.extend(problems);
+    check.warnings.extend(warnings);
+    let face = if check.problems.is_empty() {
+        face
+    } else {
+        None
+    };
+    (check, face)
+}
+
+struct Builder<'a> {
+    file: &'a ConfigFile,
+    check: &'a FaceCheck,
+    registry: &'a Registry,
+    options: &'a LoadOptions,
+    problems: Vec<Problem>,
+    warnings: Vec<Problem>,
+}
+
+/// A part of the loaded face: its mesh and where the mesh's vertices start.
+#[derive(Clone, Copy)]
+struct PartRef<'m> {
+    mesh: &'m Mesh,
+    part: &'m Part,
+    offset: usize,
+    role: PartRole,
+}
+
+impl PartRef<'_> {
+    fn face_vertex(&self, local: u32) -> u32 {
+        (self.offset + self.part.vertices[local as usize] as usize) as u32
+    }
+}
+
+impl<'a> Builder<'a> {
+    fn build(&mut self) -> Option<Face> {
+        let meshes: Vec<&Mesh> = self
+            .check
+            .meshes
+            .iter()
+            .filter_map(MeshStatus::mesh)
+            .collect();
+        let mut offsets = vec![0];
+        for mesh in &meshes {
+            offsets.push(offsets[offsets.len() - 1] + mesh.positions.len());
+        }
+        let parts = self.parts(&meshes, &offsets);
+        let rest: Vec<Vec3> = meshes
+            .iter()
+            .flat_map(|m| m.positions.iter().copied())
+            .collect();
+        let triangles = parts
+            .iter()
+            .flat_map(|p| p.part.triangles.iter().map(|t| t.map(|v| p.face_vertex(v))))
+            .collect();
+
+        let mut controls = Vec::new();
+        let mut regions = Vec::new();
+        let mut triplets: BTreeMap<u32, Vec<(u32, f32)>> = BTreeMap::new();
+        let mut nonlinear = Vec::new();
+        for (r, config) in self.file.config.regions.iter().enumerate() {
+            let Some(part) = find(&parts, &config.part) else {
+                continue;
+            };
+            let first_control = controls.len();
+            let Some((region, bound)) = self.bind_region(r, config, part, &mut controls) else {
+                controls.truncate(first_control);
+                continue;
+            };
+            let vertices: Vec<u32> = region
+                .part_vertices
+                .iter()
+                .map(|&l| part.face_vertex(l))
+                .collect();
+            match bound
+                .linear_weights()
+                .filter(|w| w.rows() == vertices.len() && w.cols == region.influences.len())
+            {
+                Some(weights) => {
+                    for (row, &v) in vertices.iter().enumerate() {
+                        let entries = triplets.entry(v).or_default();
+                        entries
+                            .extend(weights.row(row).map(|(c, w)| (c + first_control as u32, w)));
+                    }
+                }
+                None => nonlinear.push(regions.len()),
+            }
+            regions.push(BoundRegion {
+                name: config.name.clone(),
+                deformer: self.choice(config).0.name.clone(),
+                vertices,
+                controls: first_control..controls.len(),
+                bound,
+            });
+        }
+        let fused = FusedWeights {
+            rows: triplets.keys().copied().collect(),
+            weights: SparseWeights::from_rows(controls.len(), triplets.into_values()),
+        };
+        let eyes = self.eyes(&parts);
+        let head = self.head(&parts);
+        Some(Face {
+            name: self.file.config.name.clone(),
+            meshes: meshes.into_iter().cloned().collect(),
+            mesh_files: self
+                .check
+                .meshes
+                .iter()
+                .map(|m| match m {
+                    MeshStatus::Loaded { path, .. } | MeshStatus::NotLoaded { path, .. } => {
+                        path.clone()
+                    }
+                })
+                .collect(),
+            regions,
+            controls,
+            fused,
+            nonlinear,
+            eyes,
+            head,
+            rest,
+            offsets,
+            triangles,
+        })
+    }
+
+    /// Every part of every mesh with its role, in the check's order (meshes in config order,
+    /// named parts first), so that everything summed over parts is summed in one order.
+    fn parts<'m>(&self, meshes: &[&'m Mesh], offsets: &[usize]) -> Vec<PartRef<'m>> {
+        let mut parts = Vec::new();
+        for summary in &self.check.parts {
+            let Some(mesh) = meshes.get(summary.mesh).copied() else {
+                continue;
+            };
+            if let Some(part) = mesh.parts.iter().find(|p| p.name == summary.name) {
+                parts.push(PartRef {
+                    mesh,
+                    part,
+                    offset: offsets[summary.mesh],
+                    role: summary.role,
+                });
+            }
+        }
+        parts
+    }
+
+    /// The deformer a region uses, and the config path its choice comes from.
+    fn choice(&self, config: &'a RegionConfig) -> (DeformerChoice, Vec<Step>) {
+        if let Some(choice) = &self.options.deformer {
+            return (choice.clone(), Vec::new());
+        }
+        if let Some(choice) = &self.file.config.every_region {
+            return (choice.clone(), vec![Field("every_region")]);
+        }
+        let own = DeformerChoice {
+            name: config.deformer.clone(),
+            params: config.params.clone(),
+        };
+        (own, Vec::new())
+    }
+
+    fn feature_point_vertex(&self, point: FeaturePointId, part: &str) -> Option<u32> {
+        self.file
+            .config
+            .feature_points
+            .iter()
+            .find(|f| f.part == part && f.point.parse::<FeaturePointId>().ok() == Some(point))
+            .map(|f| f.vertex)
+    }
+
+    /// Resolves a region's zones into a [`Region`] and binds its deformer.
+    fn bind_region(
+        &mut self,
+        r: usize,
+        config: &'a RegionConfig,
+        part: PartRef<'_>,
+        controls: &mut Vec<Control>,
+    ) -> Option<(Region, Box<dyn xface_plugin_api::BoundDeformer>)> {
+        let mut zones: Vec<(ControlPoint, u32, Vec<u32>)> = Vec::new();
+        for point in &config.points {
+            let id: FeaturePointId = point.point.parse().ok()?;
+            let centre = self.feature_point_vertex(id, &config.part)?;
+            let zone = match &point.zone {
+                Zone::Indices(indices) => indices.clone(),
+                Zone::Radius(radius) => part.part.within_radius(part.mesh, centre, *radius),
+                Zone::Geodesic(limit) => part.part.within_geodesic(part.mesh, centre, *limit),
+            };
+            let position = part.part.position(part.mesh, centre)?;
+            zones.push((
+                ControlPoint {
+                    name: point.point.clone(),
+                    position,
+                    vertex: None,
+                    zone: Vec::new(),
+                },
+                centre,
+                zone,
+            ));
+        }
+        let mut part_vertices: Vec<u32> = zones
+            .iter()
+            .flat_map(|(_, _, zone)| zone.iter().copied())
+            .collect();
+        part_vertices.sort_unstable();
+        part_vertices.dedup();
+        let region_index = |local: u32| part_vertices.binary_search(&local).ok().map(|i| i as u32);
+
+        let mut region = Region {
+            name: config.name.clone(),
+            ..Region::default()
+        };
+        for (p, (mut point, centre, zone)) in zones.into_iter().enumerate() {
+            point.vertex = region_index(centre);
+            point.zone = zone.iter().filter_map(|&v| region_index(v)).collect();
+            region.points.push(point);
+            for (k, influence) in config.points[p].influences.iter().enumerate() {
+                let fap = FapId::new(influence.fap)?;
+                let fapu = self.check.fapu?;
+                match Control::new(
+                    fap,
+                    influence.weight,
+                    &fapu,
+                    self.file.config.fap_conventions,
+                ) {
+                    Ok(control) => {
+                        controls.push(control);
+                        region.influences.push(InfluenceSpec {
+                            point: p as u32,
+                            falloff: influence.falloff,
+                            weight: influence.weight,
+                            fap: fap.number(),
+                        });
+                    }
+                    Err(reason) => {
+                        let why = match reason {
+                            Ignored::Rotation => {
+                                "it turns a rigid part (the eyes or the head), which no influence does under Mpeg4 conventions"
+                            }
+                            Ignored::Dilation => {
+                                "pupil dilation moves no feature point under Mpeg4 conventions"
+                            }
+                            Ignored::HighLevel => "FAP 1 and FAP 2 drive morph targets",
+                        };
+                        let path = [
+                            Field("regions"),
+                            Index(r),
+                            Field("points"),
+                            Index(p),
+                            Field("influences"),
+                            Index(k),
+                            Field("fap"),
+                        ];
+                        self.warnings.push(
+                            self.file
+                                .problem(&path, format!("{fap} influence ignored: {why}")),
+                        );
+                    }
+                }
+            }
+        }
+        region.vertices = part_vertices
+            .iter()
+            .filter_map(|&l| part.part.position(part.mesh, l))
+            .collect();
+        region.boundary = part
+            .part
+            .edges()
+            .into_iter()
+            .flat_map(|(a, b)| match (region_index(a), region_index(b)) {
+                (Some(inside), None) | (None, Some(inside)) => Some(inside),
+                _ => None,
+            })
+            .collect();
+        region.boundary.sort_unstable();
+        region.boundary.dedup();
+        region.part_vertices = part_vertices;
+
+        let (choice, choice_path) = self.choice(config);
+        let (name_path, params_path) = if choice_path.is_empty() {
+            (
+                vec![Field("regions"), Index(r), Field("deformer")],
+                vec![Field("regions"), Index(r), Field("params")],
+            )
+        } else {
+            (
+                vec![Field("every_region"), Field("name")],
+                vec![Field("every_region"), Field("params")],
+            )
+        };
+        let entry = match self.registry.get(&choice.name) {
+            Ok(entry) => entry,
+            Err(e) => {
+                self.problems.push(
+                    self.file
+                        .problem(&name_path, format!("region `{}`: {e}", config.name)),
+                );
+                return None;
+            }
+        };
+        let params = choice.params.as_ref().map(|p| p.get_ron());
+        let bound = entry.deformer.bind(&region, params).and_then(|bound| {
+            // Try it once, so a deformer that cannot run fails here rather than mid-playback.
+            let mut out = vec![[0.0; 3]; region.vertices.len()];
+            bound
+                .apply(&vec![[0.0; 3]; region.influences.len()], &mut out)
+                .map(|()| bound)
+        });
+        match bound {
+            Ok(bound) => Some((region, bound)),
+            Err(e) => {
+                let message = format!("region `{}` (deformer `{}`): {e}", config.name, choice.name);
+                let problem = match &e {
+                    DeformerError::Params { position, .. } => {
+                        self.file.problem_within(&params_path, *position, message)
+                    }
+                    _ => self.file.problem(&name_path, message),
+                };
+                self.problems.push(problem);
+                None
+            }
+        }
+    }
+
+    fn eyes(&mut self, parts: &[PartRef<'_>]) -> Vec<Eye> {
+        let pivots = &self.file.config.pivots;
+        let mut eyes = Vec::new();
+        for &part in parts {
+            let name = &part.part.name;
+            let (pivot, yaw, pitch, field) = match part.role {
+                PartRole::LeftEye => (pivots.left_eye, 23, 25, "left_eye"),
+                PartRole::RightEye => (pivots.right_eye, 24, 26, "right_eye"),
+                _ => continue,
+            };
+            let vertices: Vec<u32> = (0..part.part.vertices.len() as u32)
+                .map(|l| part.face_vertex(l))
+                .collect();
+            let pivot = pivot.unwrap_or_else(|| {
+                let message = format!("part `{name}` has no pivot in `pivots.{field}`: it turns about the centre of its vertices");
+                self.warnings.push(self.file.problem(&[Field("pivots")], message));
+                centroid(part)
+            });
+            let fap = |n| FapId::new(n).expect("eye FAPs are in range");
+            eyes.push(Eye {
+                vertices,
+                pivot,
+                yaw: fap(yaw),
+                pitch: fap(pitch),
+            });
+        }
+        eyes
+    }
+
+    fn head(&mut self, parts: &[PartRef<'_>]) -> Option<Head> {
+        if let Some(pivot) = self.file.config.pivots.head {
+            return Some(Head { pivot });
+        }
+        let spine: FeaturePointId = "7.1".parse().expect("7.1 is a feature point");
+        let placed = self
+            .file
+            .config
+            .feature_points
+            .iter()
+            .find(|f| f.point.parse::<FeaturePointId>().ok() == Some(spine));
+        let pivot = placed.and_then(|f| {
+            let part = find(parts, &f.part)?;
+            part.part.position(part.mesh, f.vertex)
+        });
+        if pivot.is_none() {
+            let message = "the head has no pivot (`pivots.head` or feature point 7.1): FAPs 48-50 will not turn it";
+            self.warnings
+                .push(self.file.problem(&[Field("pivots")], message));
+        }
+        pivot.map(|pivot| Head { pivot })
+    }
+}
+
+fn find<'m>(parts: &[PartRef<'m>], name: &str) -> Option<PartRef<'m>> {
+    parts.iter().find(|p| p.part.name == name).copied()
+}
+
+fn centroid(part: PartRef<'_>) -> Vec3 {
+    let count = part.part.vertices.len().max(1) as f32;
+    let mut sum = [0.0; 3];
+    for &v in &part.part.vertices {
+        let p = part.mesh.positions[v as usize];
+        (0..3).for_each(|k| sum[k] += p[k]);
+    }
+    sum.map(|s| s / count)
+}

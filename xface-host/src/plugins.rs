@@ -1,0 +1,336 @@
+//! The deformer registry: the built-in deformers, linked statically, and plugins loaded from
+//! dynamic libraries.
+//!
+//! Each library is opened with `lib_header_from_path` and `init_root_module`, not
+//! `RootModule::load_from_file`: abi_stable keeps one root module per type for the whole
+//! process, so the second library loaded that way would silently be the first one again.
+//! Libraries are never unloaded (abi_stable's rule: their code may still be referenced).
+
+use std::fmt;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use abi_stable::library::{LibraryError, lib_header_from_path};
+use xface_plugin_api::Deformer;
+use xface_plugin_api::ffi::{DeformerLibraryRef, DynamicDeformer, PLUGIN_ABI_VERSION};
+
+use crate::config::located_ron::nearest;
+
+/// Where a deformer comes from.
+#[derive(Clone, PartialEq, Eq, Debug)]
+pub enum Origin {
+    /// Linked into the host.
+    BuiltIn,
+    /// Loaded from this dynamic library.
+    Library(PathBuf),
+}
+
+impl fmt::Display for Origin {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Origin::BuiltIn => f.write_str("built-in"),
+            Origin::Library(path) => write!(f, "{}", path.display()),
+        }
+    }
+}
+
+/// A deformer and where it came from.
+#[derive(Clone)]
+pub struct Entry {
+    /// The deformer.
+    pub deformer: Arc<dyn Deformer>,
+    /// Its origin.
+    pub origin: Origin,
+}
+
+/// Why a plugin library could not be loaded.
+#[derive(Debug, thiserror::Error)]
+pub enum PluginError {
+    /// The path does not exist.
+    #[error("plugin {0}: no such file")]
+    Missing(PathBuf),
+    /// The file is not a loadable dynamic library.
+    #[error("plugin {path}: not a loadable library: {reason}")]
+    NotALibrary {
+        /// The file.
+        path: PathBuf,
+        /// The loader's reason.
+        reason: String,
+    },
+    /// The library is not an Xface-rs plugin.
+    #[error(
+        "plugin {0}: not an Xface-rs plugin (it exports no Xface-rs root module; was it built with export_deformers!?)"
+    )]
+    NotAPlugin(PathBuf),
+    /// The plugin was built for another plugin ABI version.
+    #[error(
+        "plugin {path}: built for plugin ABI {plugin}, but this host speaks plugin ABI {host}; rebuild the plugin against xface-plugin-api {host}"
+    )]
+    WrongVersion {
+        /// The library.
+        path: PathBuf,
+        /// The plugin's ABI version.
+        plugin: String,
+        /// The host's ABI version.
+        host: String,
+    },
+    /// The plugin's types do not have the host's layout.
+    #[error(
+        "plugin {path}: its plugin interface does not match this host's (built against a different xface-plugin-api or abi_stable): {reason}"
+    )]
+    WrongLayout {
+        /// The library.
+        path: PathBuf,
+        /// What differs.
+        reason: String,
+    },
+    /// A deformer of that name is already registered.
+    #[error(
+        "plugin {path}: deformer `{name}` is already provided by {existing}; a name can be registered once"
+    )]
+    Duplicate {
+        /// The library.
+        path: PathBuf,
+        /// The deformer's name.
+        name: String,
+        /// Where the first one came from.
+        existing: Origin,
+    },
+    /// Another failure of the loader.
+    #[error("plugin {path}: {reason}")]
+    Other {
+        /// The library.
+        path: PathBuf,
+        /// The loader's message.
+        reason: String,
+    },
+}
+
+/// A name the registry does not know.
+#[derive(Clone, PartialEq, Eq, Debug, thiserror::Error)]
+#[error("unknown deformer `{name}`{}; known deformers: {}", .suggestion.as_ref().map(|s| format!(" (did you mean `{s}`?)")).unwrap_or_default(), .known.join(", "))]
+pub struct UnknownDeformer {
+    /// The name asked for.
+    pub name: String,
+    /// A close known name.
+    pub suggestion: Option<String>,
+    /// Every known name.
+    pub known: Vec<String>,
+}
+
+/// The deformers a host can use, by name.
+#[derive(Clone, Default)]
+pub struct Registry {
+    entries: Vec<Entry>,
+}
+
+/// The environment variable listing folders of plugin libraries (like `PATH`).
+pub const PLUGIN_PATH_VARIABLE: &str = "XFACE_PLUGIN_PATH";
+
+impl Registry {
+    /// No deformers.
+    pub fn empty() -> Registry {
+        Registry::default()
+    }
+
+    /// The built-in deformers: `raised-cosine`, `rbf` and `ffd`.
+    pub fn with_builtins() -> Registry {
+        let builtins: [Arc<dyn Deformer>; 3] = [
+            Arc::new(xface_raised_cosine::RaisedCosine),
+            Arc::new(xface_rbf::Rbf),
+            Arc::new(xface_ffd::Ffd),
+        ];
+        Registry {
+            entries: builtins
+                .into_iter()
+                .map(|deformer| Entry {
+                    deformer,
+                    origin: Origin::BuiltIn,
+                })
+                .collect(),
+        }
+    }
+
+    /// Every deformer, in registration order.
+    pub fn entries(&self) -> &[Entry] {
+        &self.entries
+    }
+
+    /// The deformer with this name.
+    pub fn get(&self, name: &str) -> Result<&Entry, UnknownDeformer> {
+        self.entries
+            .iter()
+            .find(|e| e.deformer.name() == name)
+            .ok_or_else(|| {
+                let known: Vec<String> = self
+                    .entries
+                    .iter()
+                    .map(|e| e.deformer.name().to_owned())
+                    .collect();
+                let names: Vec<&str> = known.iter().map(String::as_str).collect();
+                let suggestion = nearest(name, &names).map(str::to_owned);
+                UnknownDeformer {
+                    name: name.to_owned(),
+                    suggestion,
+                    known,
+                }
+            })
+    }
+
+    /// Adds a deformer (e.g. a static plugin of one's own). Fails if the name is taken.
+    pub fn register(
+        &mut self,
+        deformer: Arc<dyn Deformer>,
+        origin: Origin,
+    ) -> Result<(), PluginError> {
+        if let Some(existing) = self
+            .entries
+            .iter()
+            .find(|e| e.deformer.name() == deformer.name())
+        {
+            let path = match &origin {
+                Origin::Library(path) => path.clone(),
+                Origin::BuiltIn => PathBuf::from("<built-in>"),
+            };
+            return Err(PluginError::Duplicate {
+                path,
+                name: deformer.name().to_owned(),
+                existing: existing.origin.clone(),
+            });
+        }
+        self.entries.push(Entry { deformer, origin });
+        Ok(())
+    }
+
+    /// Loads a plugin library and registers its deformers; returns their names.
+    pub fn load_library(&mut self, path: &Path) -> Result<Vec<String>, PluginError> {
+        if !path.exists() {
+            return Err(PluginError::Missing(path.to_owned()));
+        }
+        let library = lib_header_from_path(path)
+            .and_then(|header| header.init_root_module::<DeformerLibraryRef>())
+            .map_err(|e| library_error(path, e))?;
+        let mut names = Vec::new();
+        for exported in (library.deformers())() {
+            let deformer = DynamicDeformer::new(exported);
+            names.push(deformer.name().to_owned());
+            self.register(Arc::new(deformer), Origin::Library(path.to_owned()))?;
+        }
+        Ok(names)
+    }
+
+    /// Loads every library in the folders of `XFACE_PLUGIN_PATH`; returns the failures (a bad
+    /// library does not stop the others).
+    pub fn load_plugin_path(&mut self) -> Vec<PluginError> {
+        let Some(value) = std::env::var_os(PLUGIN_PATH_VARIABLE) else {
+            return Vec::new();
+        };
+        let mut errors = Vec::new();
+        for folder in std::env::split_paths(&value).filter(|f| !f.as_os_str().is_empty()) {
+            let Ok(listing) = std::fs::read_dir(&folder) else {
+                errors.push(PluginError::Other {
+                    path: folder.clone(),
+                    reason: format!("{PLUGIN_PATH_VARIABLE} names a folder that cannot be read"),
+                });
+                continue;
+            };
+            let mut libraries: Vec<PathBuf> = listing
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|p| {
+                    p.extension().and_then(|e| e.to_str()) == Some(std::env::consts::DLL_EXTENSION)
+                })
+                .collect();
+            libraries.sort();
+            errors.extend(
+                libraries
+                    .iter()
+                    .filter_map(|library| self.load_library(library).err()),
+            );
+        }
+        errors
+    }
+}
+
+fn library_error(path: &Path, error: LibraryError) -> PluginError {
+    let path = path.to_owned();
+    match error {
+        LibraryError::OpenError { err, .. } => PluginError::NotALibrary {
+            path,
+            reason: err.to_string(),
+        },
+        LibraryError::GetSymbolError { .. } => PluginError::NotAPlugin(path),
+        LibraryError::IncompatibleVersionNumber { actual_version, .. } => {
+            PluginError::WrongVersion {
+                path,
+                plugin: actual_version.to_string(),
+                host: PLUGIN_ABI_VERSION.to_owned(),
+            }
+        }
+        LibraryError::AbiInstability(reason) => PluginError::WrongLayout {
+            path,
+            reason: reason.to_string(),
+        },
+        other => PluginError::Other {
+            path,
+            reason: other.to_string(),
+        },
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn builtins_are_registered_once() {
+        let mut registry = Registry::with_builtins();
+        let names: Vec<&str> = registry
+            .entries()
+            .iter()
+            .map(|e| e.deformer.name())
+            .collect();
+        assert_eq!(names, ["raised-cosine", "rbf", "ffd"]);
+        let err = registry
+            .register(
+                Arc::new(xface_rbf::Rbf),
+                Origin::Library("librbf.so".into()),
+            )
+            .unwrap_err();
+        assert_eq!(
+            err.to_string(),
+            "plugin librbf.so: deformer `rbf` is already provided by built-in; a name can be registered once"
+        );
+    }
+
+    #[test]
+    fn unknown_names_list_the_known_ones() {
+        let err = Registry::with_builtins().get("raised-cosin").err().unwrap();
+        assert_eq!(
+            err.to_string(),
+            "unknown deformer `raised-cosin` (did you mean `raised-cosine`?); known deformers: raised-cosine, rbf, ffd"
+        );
+    }
+
+    #[test]
+    fn missing_and_non_library_files_are_clear_errors() {
+        let mut registry = Registry::empty();
+        let err = registry
+            .load_library(Path::new("/nonexistent/libnothing.so"))
+            .unwrap_err();
+        assert_eq!(
+            err.to_string(),
+            "plugin /nonexistent/libnothing.so: no such file"
+        );
+        let dir = tempfile::tempdir().unwrap();
+        let fake = dir.path().join("libfake.so");
+        std::fs::write(&fake, "this is not a library").unwrap();
+        let err = registry.load_library(&fake).unwrap_err().to_string();
+        assert!(
+            err.starts_with(&format!(
+                "plugin {}: not a loadable library: ",
+                fake.display()
+            )),
+            "{err}"
+        );
+    }
+}
