@@ -3,8 +3,10 @@
 
 #![allow(clippy::unwrap_used)]
 
+mod deformers;
 mod face_config;
 mod fap_files;
 mod fdp_import;
 mod meshes;
 mod mpeg4_tables;
+mod plugins;

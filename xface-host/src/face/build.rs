@@ -20,6 +20,17 @@ use crate::plugins::Registry;
 
 use Step::{Field, Index};
 
+/// Where a region's deformer was chosen.
+#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+enum ChoiceSource {
+    /// [`LoadOptions::deformer`] (the command line).
+    Options,
+    /// The config's `every_region`.
+    EveryRegion,
+    /// The region itself.
+    Region,
+}
+
 /// Choices made when loading, beyond the config.
 #[derive(Clone, Debug, Default)]
 pub struct LoadOptions {
@@ -196,19 +207,56 @@ impl<'a> Builder<'a> {
         parts
     }
 
-    /// The deformer a region uses, and the config path its choice comes from.
-    fn choice(&self, config: &'a RegionConfig) -> (DeformerChoice, Vec<Step>) {
+    /// The deformer a region uses, and where that choice was made.
+    fn choice(&self, config: &'a RegionConfig) -> (DeformerChoice, ChoiceSource) {
         if let Some(choice) = &self.options.deformer {
-            return (choice.clone(), Vec::new());
+            return (choice.clone(), ChoiceSource::Options);
         }
         if let Some(choice) = &self.file.config.every_region {
-            return (choice.clone(), vec![Field("every_region")]);
+            return (choice.clone(), ChoiceSource::EveryRegion);
         }
         let own = DeformerChoice {
             name: config.deformer.clone(),
             params: config.params.clone(),
         };
-        (own, Vec::new())
+        (own, ChoiceSource::Region)
+    }
+
+    /// A problem with the deformer of region `r`, placed where its choice was made: the
+    /// region, the config's `every_region`, or the command line (no place in the file).
+    fn deformer_problem(
+        &self,
+        r: usize,
+        source: ChoiceSource,
+        in_params: Option<Option<(u32, u32)>>,
+        message: String,
+    ) -> Problem {
+        let field = if in_params.is_some() {
+            "params"
+        } else {
+            "name"
+        };
+        let path = match source {
+            ChoiceSource::Options => {
+                let flag = if in_params.is_some() {
+                    "--params"
+                } else {
+                    "--deformer"
+                };
+                return Problem {
+                    location: None,
+                    path: String::new(),
+                    message: format!("{flag}: {message}"),
+                };
+            }
+            ChoiceSource::EveryRegion => vec![Field("every_region"), Field(field)],
+            ChoiceSource::Region if in_params.is_some() => {
+                vec![Field("regions"), Index(r), Field("params")]
+            }
+            ChoiceSource::Region => vec![Field("regions"), Index(r), Field("deformer")],
+        };
+        self.file
+            .problem_within(&path, in_params.flatten(), message)
     }
 
     fn feature_point_vertex(&self, point: FeaturePointId, part: &str) -> Option<u32> {
@@ -327,25 +375,17 @@ impl<'a> Builder<'a> {
         region.boundary.dedup();
         region.part_vertices = part_vertices;
 
-        let (choice, choice_path) = self.choice(config);
-        let (name_path, params_path) = if choice_path.is_empty() {
-            (
-                vec![Field("regions"), Index(r), Field("deformer")],
-                vec![Field("regions"), Index(r), Field("params")],
-            )
-        } else {
-            (
-                vec![Field("every_region"), Field("name")],
-                vec![Field("every_region"), Field("params")],
-            )
-        };
+        let (choice, source) = self.choice(config);
         let entry = match self.registry.get(&choice.name) {
             Ok(entry) => entry,
             Err(e) => {
-                self.problems.push(
-                    self.file
-                        .problem(&name_path, format!("region `{}`: {e}", config.name)),
+                let problem = self.deformer_problem(
+                    r,
+                    source,
+                    None,
+                    format!("region `{}`: {e}", config.name),
                 );
+                self.problems.push(problem);
                 return None;
             }
         };
@@ -361,13 +401,12 @@ impl<'a> Builder<'a> {
             Ok(bound) => Some((region, bound)),
             Err(e) => {
                 let message = format!("region `{}` (deformer `{}`): {e}", config.name, choice.name);
-                let problem = match &e {
-                    DeformerError::Params { position, .. } => {
-                        self.file.problem_within(&params_path, *position, message)
-                    }
-                    _ => self.file.problem(&name_path, message),
+                let in_params = match &e {
+                    DeformerError::Params { position, .. } => Some(*position),
+                    _ => None,
                 };
-                self.problems.push(problem);
+                self.problems
+                    .push(self.deformer_problem(r, source, in_params, message));
                 None
             }
         }
