@@ -7,6 +7,7 @@ mod deformers;
 mod face_config;
 mod fap_files;
 mod fdp_import;
+mod makehuman;
 mod meshes;
 mod mpeg4_tables;
 mod plugins;

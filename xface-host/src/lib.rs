@@ -10,6 +10,7 @@
 //! - [`mesh`]: OBJ meshes, with vertices numbered in file order.
 //! - [`config`]: the RON face config (schema v1), its validation, and `.fdp` import/export.
 //! - [`plugins`]: the deformer registry, built-in and dynamic.
+//! - [`placement`]: feature points placed on a mesh by rules (from its blendshapes).
 //! - [`face`]: a loaded face and its per-frame pipeline (controls, deformers, rigid parts,
 //!   normals).
 //! - [`diag`]: located errors shared by every reader.
@@ -20,6 +21,7 @@ pub mod face;
 pub mod formats;
 pub mod mesh;
 pub mod mpeg4;
+pub mod placement;
 pub mod plugins;
 
 pub use xface_plugin_api as plugin_api;

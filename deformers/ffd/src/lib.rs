@@ -46,6 +46,10 @@ impl Default for FfdParams {
 /// Relative size below which a singular value counts as zero.
 const RANK_TOLERANCE: f64 = 1e-9;
 
+/// How much the anchor fit is damped, relative to its scale: lattice motion the anchors do not
+/// constrain stays small instead of growing without bound.
+const DAMPING: f64 = 1e-3;
+
 impl Deformer for Ffd {
     fn name(&self) -> &str {
         "ffd"
@@ -231,13 +235,19 @@ pub fn solve(region: &Region, params: &FfdParams) -> Result<SparseWeights, Defor
         let g = basis_matrix(&lattice, &anchor_positions);
         let d = lattice.interior();
         let q = DMatrix::<f64>::identity(d, d) - &f_pinv * &f;
-        let gq = &g * &q;
-        let gq_svd = gq.svd(true, true);
-        let tolerance = RANK_TOLERANCE * gq_svd.singular_values.max().max(f64::MIN_POSITIVE);
-        let gq_pinv = gq_svd
-            .pseudo_inverse(tolerance)
-            .map_err(|e| DeformerError::Failed(e.to_string()))?;
-        (DMatrix::<f64>::identity(d, d) - &q * gq_pinv * &g) * f_pinv
+        // Within F's null space, move the anchors least; damped (μ = DAMPING · ‖GQ‖²) so that
+        // lattice directions the anchors barely see are not amplified: minimise
+        // ‖G ΔP‖² + μ ‖ΔP‖² subject to F ΔP = T, i.e. y = −(AᵀA + μI)⁻¹ Aᵀ G F⁺ T with A = GQ.
+        let a = &g * &q;
+        let normal = a.transpose() * &a;
+        let mu = DAMPING * normal.norm().max(f64::MIN_POSITIVE);
+        let damped = (normal + DMatrix::<f64>::identity(d, d) * mu)
+            .cholesky()
+            .ok_or_else(|| {
+                DeformerError::Failed("the damped anchor system is not positive definite".into())
+            })?;
+        let correction = damped.solve(&(a.transpose() * &g));
+        (DMatrix::<f64>::identity(d, d) - correction) * f_pinv
     };
 
     let vertex_basis = basis_matrix(&lattice, &region.vertices);

@@ -1,6 +1,6 @@
 //! `xface face …`
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use clap::Subcommand;
@@ -9,6 +9,7 @@ use xface_host::config::{
     ConfigError, ConfigFile, FaceCheck, FapuConfig, MeshStatus, MorphCategory,
 };
 use xface_host::face::{Face, load_face};
+use xface_host::placement::place_from_file;
 use xface_host::plugins::Registry;
 
 use super::DeformerOverride;
@@ -23,10 +24,19 @@ pub enum FaceCommand {
         #[command(flatten)]
         deformer: DeformerOverride,
     },
+    /// Place feature points on a mesh by the rules of a placement file, and print them with
+    /// the FAPU they give, as config sections.
+    Place {
+        /// The placement file (.placement.ron).
+        rules: PathBuf,
+    },
 }
 
 pub fn run(command: FaceCommand, registry: &Registry) -> anyhow::Result<ExitCode> {
-    let FaceCommand::Check { config, deformer } = command;
+    let (config, deformer) = match command {
+        FaceCommand::Check { config, deformer } => (config, deformer),
+        FaceCommand::Place { rules } => return place(&rules),
+    };
     let file = match ConfigFile::read(&config) {
         Ok(file) => file,
         Err(ConfigError::Invalid(problems)) => {
@@ -51,6 +61,28 @@ pub fn run(command: FaceCommand, registry: &Registry) -> anyhow::Result<ExitCode
         print_problems(&check.problems);
         Ok(ExitCode::from(1))
     }
+}
+
+fn place(rules: &Path) -> anyhow::Result<ExitCode> {
+    let placement = place_from_file(rules)?;
+    let f = placement.fapu;
+    println!("    // Placed by `xface face place {}`.", rules.display());
+    println!(
+        "    fapu: Explicit((es0: {}, irisd0: {}, ens0: {}, mns0: {}, mw0: {})),",
+        f.es0, f.irisd0, f.ens0, f.mns0, f.mw0
+    );
+    println!("    feature_points: [");
+    for point in placement.feature_points() {
+        println!(
+            "        FeaturePoint(point: {:?}, part: {:?}, vertex: {}),",
+            point.point, point.part, point.vertex
+        );
+    }
+    println!("    ],");
+    if let Some([x, y, z]) = placement.head_pivot {
+        println!("    pivots: Pivots(head: Some(({x}, {y}, {z}))),");
+    }
+    Ok(ExitCode::SUCCESS)
 }
 
 fn print_problems(problems: &[xface_host::config::Problem]) {

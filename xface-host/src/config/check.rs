@@ -19,6 +19,8 @@ pub struct FaceCheck {
     pub parts: Vec<PartSummary>,
     /// The FAPU, given or computed, when they could be had.
     pub fapu: Option<Fapu>,
+    /// The morph targets given as meshes, loaded (one mesh per config mesh), by name.
+    pub morph_meshes: BTreeMap<String, Vec<Mesh>>,
     /// Everything that is wrong. A config with problems does not load.
     pub problems: Vec<Problem>,
     /// Things worth a look that do not stop the face from loading.
@@ -58,6 +60,30 @@ impl MeshStatus {
     }
 }
 
+impl FaceCheck {
+    /// The vertices (part indices, ascending) of a feature point's zone on a part whose mesh is
+    /// loaded: the zone's indices, or those its rule selects around vertex `centre`.
+    pub fn zone_vertices(&self, part_name: &str, centre: u32, zone: &Zone) -> Option<Vec<u32>> {
+        let summary = self.parts.iter().find(|p| p.name == part_name)?;
+        let mesh = self.meshes.get(summary.mesh)?.mesh()?;
+        let part = mesh.part(part_name)?;
+        Some(match zone {
+            Zone::Indices(indices) => {
+                let mut sorted = indices.clone();
+                sorted.sort_unstable();
+                sorted.dedup();
+                sorted
+            }
+            Zone::Radius(radius) => part.within_radius(mesh, centre, *radius),
+            Zone::Geodesic(limit) => part.within_geodesic(mesh, centre, *limit),
+            Zone::MovedBy(target, fraction) => {
+                let morph = self.morph_meshes.get(target)?.get(summary.mesh)?;
+                part.moved_by(mesh, morph, *fraction)
+            }
+        })
+    }
+}
+
 /// A part with its role and size.
 #[derive(Clone, PartialEq, Eq, Debug)]
 pub struct PartSummary {
@@ -84,9 +110,9 @@ pub fn check_face(file: &ConfigFile) -> FaceCheck {
     let parts = checker.parts(&meshes);
     let placed = checker.feature_points(&meshes, &parts);
     let fapu = checker.fapu(&meshes, &parts);
+    let morph_meshes = checker.morph_targets(&meshes);
     checker.regions(&meshes, &parts, &placed);
     checker.pivots();
-    checker.morph_targets(&meshes);
     checker.phoneme_maps();
     if file.config.schema != super::SCHEMA_VERSION {
         let message = format!(
@@ -104,6 +130,7 @@ pub fn check_face(file: &ConfigFile) -> FaceCheck {
         meshes,
         parts,
         fapu,
+        morph_meshes,
         problems,
         warnings: checker.warnings,
     }
@@ -464,6 +491,31 @@ impl Checker<'_> {
                     self.report(path, format!("expected a zone distance above 0, found {d}"));
                 }
             }
+            Zone::MovedBy(target, fraction) => {
+                let config = &self.file.config;
+                let known = config.morph_targets.iter().find(|t| t.name == *target);
+                match known.map(|t| &t.source) {
+                    None => {
+                        let names: Vec<&str> = config.morph_targets.iter().map(|t| t.name.as_str()).collect();
+                        let message = format!(
+                            "zone: unknown morph target `{target}`{}",
+                            did_you_mean(target, &names)
+                        );
+                        self.report(path, message);
+                    }
+                    Some(MorphSource::Faps(_)) => self.report(
+                        path,
+                        format!("zone: morph target `{target}` is defined by FAPs; a zone needs one given as meshes"),
+                    ),
+                    Some(MorphSource::Meshes(_)) => {}
+                }
+                if !(*fraction > 0.0 && *fraction <= 1.0) {
+                    let message = format!(
+                        "zone: expected a fraction of the largest motion above 0 and at most 1, found {fraction}"
+                    );
+                    self.report(path, message);
+                }
+            }
         }
     }
 
@@ -506,7 +558,9 @@ impl Checker<'_> {
         }
     }
 
-    fn morph_targets(&mut self, meshes: &[MeshStatus]) {
+    /// Checks the morph targets and loads the meshes of those given as meshes.
+    fn morph_targets(&mut self, meshes: &[MeshStatus]) -> BTreeMap<String, Vec<Mesh>> {
+        let mut loaded = BTreeMap::new();
         let mut names = HashSet::new();
         for (t, target) in self.file.config.morph_targets.iter().enumerate() {
             let here = |field| [Field("morph_targets"), Index(t), Field(field)];
@@ -527,6 +581,7 @@ impl Checker<'_> {
                         );
                         self.report(&here("source"), message);
                     }
+                    let mut target_meshes = Vec::new();
                     for (f, file) in files.iter().enumerate() {
                         let path = [
                             Field("morph_targets"),
@@ -535,12 +590,11 @@ impl Checker<'_> {
                             Index(0),
                             Index(f),
                         ];
-                        self.morph_mesh(
-                            &target.name,
-                            file,
-                            meshes.get(f).and_then(MeshStatus::mesh),
-                            &path,
-                        );
+                        let rest = meshes.get(f).and_then(MeshStatus::mesh);
+                        target_meshes.extend(self.morph_mesh(&target.name, file, rest, &path));
+                    }
+                    if target_meshes.len() == files.len() && files.len() == meshes.len() {
+                        loaded.insert(target.name.clone(), target_meshes);
                     }
                 }
                 MorphSource::Faps(values) => {
@@ -564,9 +618,17 @@ impl Checker<'_> {
                 }
             }
         }
+        loaded
     }
 
-    fn morph_mesh(&mut self, target: &str, file: &str, rest: Option<&Mesh>, path: &[Step]) {
+    /// Loads the mesh of a morph target and checks it against its rest mesh.
+    fn morph_mesh(
+        &mut self,
+        target: &str,
+        file: &str,
+        rest: Option<&Mesh>,
+        path: &[Step],
+    ) -> Option<Mesh> {
         let resolved = self.file.resolve(file);
         if !resolved.is_file() {
             self.report(
@@ -576,17 +638,20 @@ impl Checker<'_> {
                     resolved.display()
                 ),
             );
-            return;
+            return None;
         }
         let is_obj = resolved
             .extension()
             .is_some_and(|e| e.eq_ignore_ascii_case("obj"));
         if !is_obj {
             self.report(path, format!("morph target `{target}`: mesh file `{file}` is not OBJ; only OBJ meshes are read"));
-            return;
+            return None;
         }
         match (load_obj(&resolved), rest) {
-            (Err(e), _) => self.report(path, format!("morph target `{target}`: {e}")),
+            (Err(e), _) => {
+                self.report(path, format!("morph target `{target}`: {e}"));
+                None
+            }
             (Ok(obj), Some(rest)) if obj.mesh.positions.len() != rest.positions.len() => {
                 let message = format!(
                     "morph target `{target}`: `{file}` has {} vertices, the rest mesh {}; a target needs the same vertices in the same order",
@@ -594,8 +659,9 @@ impl Checker<'_> {
                     rest.positions.len()
                 );
                 self.report(path, message);
+                None
             }
-            _ => {}
+            (Ok(obj), _) => Some(obj.mesh),
         }
     }
 

@@ -540,25 +540,9 @@ fn export_items(
     items
 }
 
-/// The vertices of a radius or geodesic zone, from the loaded mesh.
+/// The vertices of a zone given by a rule, from the loaded meshes.
 fn resolve_zone(check: Option<&FaceCheck>, part_name: &str, center: u32, zone: &Zone) -> Vec<u32> {
-    let Some(check) = check else {
-        return Vec::new();
-    };
-    let found = check
-        .parts
-        .iter()
-        .find(|p| p.name == part_name)
-        .and_then(|summary| {
-            let mesh = check.meshes.get(summary.mesh)?.mesh()?;
-            Some((mesh, mesh.part(part_name)?))
-        });
-    let Some((mesh, part)) = found else {
-        return Vec::new();
-    };
-    match zone {
-        Zone::Radius(r) => part.within_radius(mesh, center, *r),
-        Zone::Geodesic(g) => part.within_geodesic(mesh, center, *g),
-        Zone::Indices(indices) => indices.clone(),
-    }
+    check
+        .and_then(|c| c.zone_vertices(part_name, center, zone))
+        .unwrap_or_default()
 }

@@ -244,6 +244,9 @@ pub enum Zone {
     Radius(f32),
     /// Every vertex within this distance of the feature point along the mesh's edges.
     Geodesic(f32),
+    /// Every vertex that this morph target (given as meshes) moves by at least this fraction
+    /// of its largest motion on the part: `MovedBy("jawOpen", 0.1)` is the jaw.
+    MovedBy(String, f32),
 }
 
 /// One FAP moving a feature point.

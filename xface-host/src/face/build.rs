@@ -11,7 +11,7 @@ use super::controls::{Control, Ignored};
 use super::rigid::{Eye, Head};
 use super::{BoundRegion, Face, FusedWeights};
 use crate::config::{
-    ConfigFile, DeformerChoice, FaceCheck, MeshStatus, PartRole, Problem, RegionConfig, Step, Zone,
+    ConfigFile, DeformerChoice, FaceCheck, MeshStatus, PartRole, Problem, RegionConfig, Step,
     check_face,
 };
 use crate::mesh::{Mesh, Part};
@@ -280,11 +280,9 @@ impl<'a> Builder<'a> {
         for point in &config.points {
             let id: FeaturePointId = point.point.parse().ok()?;
             let centre = self.feature_point_vertex(id, &config.part)?;
-            let zone = match &point.zone {
-                Zone::Indices(indices) => indices.clone(),
-                Zone::Radius(radius) => part.part.within_radius(part.mesh, centre, *radius),
-                Zone::Geodesic(limit) => part.part.within_geodesic(part.mesh, centre, *limit),
-            };
+            let zone = self
+                .check
+                .zone_vertices(&config.part, centre, &point.zone)?;
             let position = part.part.position(part.mesh, centre)?;
             zones.push((
                 ControlPoint {

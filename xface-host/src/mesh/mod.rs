@@ -132,6 +132,31 @@ impl Part {
             .collect()
     }
 
+    /// Local vertices that `target` (a mesh of the same vertices) moves by at least
+    /// `fraction` of the largest motion among the part's vertices, ascending.
+    pub fn moved_by(&self, rest: &Mesh, target: &Mesh, fraction: f32) -> Vec<u32> {
+        let motion: Vec<f32> = self
+            .vertices
+            .iter()
+            .map(|&g| {
+                match (
+                    rest.positions.get(g as usize),
+                    target.positions.get(g as usize),
+                ) {
+                    (Some(&a), Some(&b)) => distance(a, b),
+                    _ => 0.0,
+                }
+            })
+            .collect();
+        let largest = motion.iter().copied().fold(0.0, f32::max);
+        if largest == 0.0 {
+            return Vec::new();
+        }
+        (0..motion.len() as u32)
+            .filter(|&v| motion[v as usize] >= fraction * largest)
+            .collect()
+    }
+
     /// The part's edges as pairs of local indices, each once, smaller index first.
     pub fn edges(&self) -> BTreeSet<(u32, u32)> {
         self.triangles
