@@ -348,9 +348,9 @@ impl Placer<'_> {
                 for v in 0..self.part.vertices.len() as u32 {
                     let p = self.position(v);
                     if (low..=high).contains(&p[1]) {
-                        for k in 0..3 {
-                            bounds.0[k] = bounds.0[k].min(p[k]);
-                            bounds.1[k] = bounds.1[k].max(p[k]);
+                        for (k, &c) in p.iter().enumerate() {
+                            bounds.0[k] = bounds.0[k].min(c);
+                            bounds.1[k] = bounds.1[k].max(c);
                         }
                     }
                 }
