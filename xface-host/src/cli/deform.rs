@@ -126,6 +126,7 @@ fn write_meshes(
     force: bool,
 ) -> anyhow::Result<Vec<PathBuf>> {
     let mut written = Vec::new();
+    let world = face.world_positions(pose);
     for (m, original) in originals.iter().enumerate() {
         let path = if originals.len() == 1 {
             output.to_owned()
@@ -137,7 +138,7 @@ fn write_meshes(
         };
         write_file(
             &path,
-            &with_positions(original, &pose.positions[face.mesh_range(m)]),
+            &with_positions(original, &world[face.mesh_range(m)]),
             force,
         )?;
         written.push(path);
@@ -148,7 +149,7 @@ fn write_meshes(
 /// The largest distance any vertex moved from rest, and which vertex.
 fn largest_displacement(face: &Face, pose: &Pose) -> (f32, usize) {
     let rest = face.meshes.iter().flat_map(|m| m.positions.iter());
-    rest.zip(&pose.positions)
+    rest.zip(&face.world_positions(pose))
         .map(|(a, b)| {
             ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
         })

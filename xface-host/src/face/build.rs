@@ -4,7 +4,7 @@
 use std::collections::BTreeMap;
 
 use xface_plugin_api::{
-    ControlPoint, DeformerError, FapId, InfluenceSpec, Region, SparseWeights, Vec3,
+    ControlPoint, DeformerError, FapId, InfluenceSpec, Region, Vec3,
 };
 
 use super::controls::{Control, Ignored};
@@ -112,14 +112,15 @@ impl<'a> Builder<'a> {
             .iter()
             .flat_map(|m| m.positions.iter().copied())
             .collect();
-        let triangles = parts
+        let triangles: Vec<[u32; 3]> = parts
             .iter()
             .flat_map(|p| p.part.triangles.iter().map(|t| t.map(|v| p.face_vertex(v))))
             .collect();
 
         let mut controls = Vec::new();
         let mut regions = Vec::new();
-        let mut triplets: BTreeMap<u32, Vec<(u32, f32)>> = BTreeMap::new();
+        // Per control, the face vertices it moves and by how much.
+        let mut columns: BTreeMap<u32, Vec<(u32, f32)>> = BTreeMap::new();
         let mut nonlinear = Vec::new();
         for (r, config) in self.file.config.regions.iter().enumerate() {
             let Some(part) = find(&parts, &config.part) else {
@@ -141,9 +142,9 @@ impl<'a> Builder<'a> {
             {
                 Some(weights) => {
                     for (row, &v) in vertices.iter().enumerate() {
-                        let entries = triplets.entry(v).or_default();
-                        entries
-                            .extend(weights.row(row).map(|(c, w)| (c + first_control as u32, w)));
+                        for (c, w) in weights.row(row) {
+                            columns.entry(c + first_control as u32).or_default().push((v, w));
+                        }
                     }
                 }
                 None => nonlinear.push(regions.len()),
@@ -156,12 +157,15 @@ impl<'a> Builder<'a> {
                 bound,
             });
         }
-        let fused = FusedWeights {
-            rows: triplets.keys().copied().collect(),
-            weights: SparseWeights::from_rows(controls.len(), triplets.into_values()),
-        };
+        let fused = FusedWeights::from_columns(controls.len(), &columns);
         let eyes = self.eyes(&parts);
         let head = self.head(&parts);
+        let mut moving: Vec<u32> = fused.rows.clone();
+        moving.extend(nonlinear.iter().flat_map(|&r: &usize| regions[r].vertices.iter().copied()));
+        moving.extend(eyes.iter().flat_map(|e| e.vertices.iter().copied()));
+        moving.sort_unstable();
+        moving.dedup();
+        let normals = super::NormalUpdate::new(&triangles, &moving, &rest);
         Some(Face {
             name: self.file.config.name.clone(),
             meshes: meshes.into_iter().cloned().collect(),
@@ -179,11 +183,13 @@ impl<'a> Builder<'a> {
             controls,
             fused,
             nonlinear,
+            moving,
             eyes,
             head,
             rest,
             offsets,
             triangles,
+            normals,
         })
     }
 

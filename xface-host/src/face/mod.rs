@@ -6,9 +6,11 @@
 //! 2. **Deformers** — each region maps its controls to vertex displacements. Linear regions are
 //!    fused at load into one sparse matrix over all vertices, so this is one product per frame;
 //!    the others run one by one. Displacements of overlapping regions add up.
-//! 3. **Rigid parts** — the eyeballs turn about their pivots (FAPs 23–26), then the whole head
-//!    about its pivot (FAPs 48–50), by the standard's angles and axes ([`rigid`]).
-//! 4. **Normals** — recomputed from the deformed triangles (Xface did not).
+//! 3. **Rigid parts** — the eyeballs turn about their pivots (FAPs 23–26), by the standard's
+//!    angles and axes ([`rigid`]); the whole head's rotation (FAPs 48–50) is given as a
+//!    transform ([`Pose::head`]), as a renderer wants it, not applied to every vertex.
+//! 4. **Normals** — recomputed from the deformed triangles (Xface did not), for the vertices
+//!    a frame can move and their neighbours.
 //!
 //! **Invariant:** vertex indices here are the concatenation of the config's meshes in order,
 //! each mesh's vertices in file order ([`Face::mesh_range`]).
@@ -17,10 +19,12 @@ mod build;
 pub mod controls;
 pub mod rigid;
 
+use std::collections::BTreeMap;
 use std::ops::Range;
 use std::path::PathBuf;
 
-use xface_plugin_api::{BoundDeformer, DeformerError, FapFrame, SparseWeights, Vec3};
+use glam::Mat3;
+use xface_plugin_api::{BoundDeformer, DeformerError, FapFrame, Vec3};
 
 pub use build::{LoadOptions, load_face};
 
@@ -42,11 +46,15 @@ pub struct Face {
     fused: FusedWeights,
     /// Indices into `regions` of the regions without linear weights.
     nonlinear: Vec<usize>,
+    /// Face vertices that any frame may move (by a region or an eye), ascending: the only ones
+    /// reset and rewritten per frame; every other vertex stays at rest.
+    moving: Vec<u32>,
     eyes: Vec<Eye>,
     head: Option<Head>,
     rest: Vec<Vec3>,
     offsets: Vec<usize>,
     triangles: Vec<[u32; 3]>,
+    normals: NormalUpdate,
 }
 
 /// A region bound to its deformer.
@@ -62,20 +70,75 @@ pub struct BoundRegion {
     bound: Box<dyn BoundDeformer>,
 }
 
-/// All linear regions' weights in one matrix: `rows[i]` is the face vertex of compressed row
-/// `i` of `weights`, whose columns are the face's controls.
+/// All linear regions' weights in one matrix, stored by control (compressed columns): control
+/// `c` moves face vertex `rows[k]` by `weights[k]` times its displacement, for `k` in
+/// `starts[c]..starts[c + 1]`. By column, so a frame skips every control whose FAP is zero or
+/// absent — most of them, in most frames.
 struct FusedWeights {
+    starts: Vec<u32>,
+    entries: Vec<(u32, f32)>,
+    /// The face vertices any column touches, ascending.
     rows: Vec<u32>,
-    weights: SparseWeights,
+}
+
+impl FusedWeights {
+    fn from_columns(controls: usize, columns: &BTreeMap<u32, Vec<(u32, f32)>>) -> FusedWeights {
+        let mut starts = Vec::with_capacity(controls + 1);
+        let mut entries = Vec::new();
+        for c in 0..controls as u32 {
+            starts.push(entries.len() as u32);
+            entries.extend(columns.get(&c).into_iter().flatten().copied());
+        }
+        starts.push(entries.len() as u32);
+        let mut rows: Vec<u32> = entries.iter().map(|&(r, _)| r).collect();
+        rows.sort_unstable();
+        rows.dedup();
+        FusedWeights { starts, entries, rows }
+    }
+}
+
+/// Which normals a frame can change, and the triangles they are summed from: the vertices of
+/// every triangle that touches a moving vertex, and every triangle around those, with which of
+/// its corners need it.
+#[derive(Clone, Debug, Default)]
+struct NormalUpdate {
+    rest: Vec<Vec3>,
+    vertices: Vec<u32>,
+    triangles: Vec<([u32; 3], [bool; 3])>,
+}
+
+impl NormalUpdate {
+    fn new(triangles: &[[u32; 3]], moving: &[u32], rest: &[Vec3]) -> NormalUpdate {
+        let vertex_count = rest.len();
+        let mut is_moving = vec![false; vertex_count];
+        moving.iter().for_each(|&v| is_moving[v as usize] = true);
+        let mut affected = vec![false; vertex_count];
+        for t in triangles.iter().filter(|t| t.iter().any(|&v| is_moving[v as usize])) {
+            t.iter().for_each(|&v| affected[v as usize] = true);
+        }
+        let vertices = (0..vertex_count as u32).filter(|&v| affected[v as usize]).collect();
+        let around = triangles
+            .iter()
+            .filter(|t| t.iter().any(|&v| affected[v as usize]))
+            .map(|&t| (t, t.map(|v| affected[v as usize])))
+            .collect();
+        NormalUpdate { rest: rest_normals(triangles, rest), vertices, triangles: around }
+    }
 }
 
 /// Where a frame's geometry goes; reused from frame to frame so no frame allocates.
+///
+/// Positions and normals are in the head's own frame: the head's rotation (FAPs 48–50) is
+/// [`Pose::head`], for a renderer to apply as a model matrix or [`Face::world_positions`] to
+/// bake in.
 #[derive(Clone, Debug, Default)]
 pub struct Pose {
     /// Positions of every face vertex.
     pub positions: Vec<Vec3>,
     /// Unit normals of every face vertex.
     pub normals: Vec<Vec3>,
+    /// The head's rotation and the point it turns about, when the face has a head pivot.
+    pub head: Option<(Mat3, Vec3)>,
     /// Regions whose (plugin) deformer failed this frame, with why; they stay at rest.
     pub failures: Vec<(String, DeformerError)>,
     controls: Vec<Vec3>,
@@ -93,6 +156,11 @@ impl Face {
         self.offsets[m]..self.offsets[m + 1]
     }
 
+    /// Every triangle of every part, as face vertex indices.
+    pub fn triangles(&self) -> &[[u32; 3]] {
+        &self.triangles
+    }
+
     /// Number of control channels (FAP influences).
     pub fn control_count(&self) -> usize {
         self.controls.len()
@@ -100,26 +168,24 @@ impl Face {
 
     /// Stored entries of the fused matrix of the linear regions.
     pub fn fused_entries(&self) -> usize {
-        self.fused.weights.stored()
+        self.fused.entries.len()
+    }
+
+    /// Number of face vertices a frame can move.
+    pub fn moving_vertices(&self) -> usize {
+        self.moving.len()
     }
 
     /// A pose at rest, sized for this face.
     pub fn rest_pose(&self) -> Pose {
-        let mut pose = Pose {
+        Pose {
             positions: self.rest.clone(),
-            normals: vec![[0.0; 3]; self.rest.len()],
+            normals: self.normals.rest.clone(),
+            head: None,
             failures: Vec::new(),
             controls: vec![[0.0; 3]; self.controls.len()],
-            region: Vec::with_capacity(
-                self.regions
-                    .iter()
-                    .map(|r| r.vertices.len())
-                    .max()
-                    .unwrap_or(0),
-            ),
-        };
-        self.update_normals(&mut pose);
-        pose
+            region: Vec::with_capacity(self.regions.iter().map(|r| r.vertices.len()).max().unwrap_or(0)),
+        }
     }
 
     /// Deforms the face for one frame: positions and normals.
@@ -130,86 +196,113 @@ impl Face {
 
     /// Steps 1–3 of a frame (controls, deformers, rigid parts), without the normals.
     pub fn deform_positions(&self, frame: &FapFrame, pose: &mut Pose) {
-        if pose.positions.len() != self.rest.len() {
+        if pose.positions.len() != self.rest.len() || pose.controls.len() != self.controls.len() {
             *pose = self.rest_pose();
         }
         for (control, out) in self.controls.iter().zip(pose.controls.iter_mut()) {
             *out = control.displacement(frame);
         }
-        pose.positions.copy_from_slice(&self.rest);
+        for &v in &self.moving {
+            pose.positions[v as usize] = self.rest[v as usize];
+        }
         pose.failures.clear();
         self.add_fused(pose);
         for &r in &self.nonlinear {
-            let region = &self.regions[r];
-            pose.region.clear();
-            pose.region.resize(region.vertices.len(), [0.0; 3]);
-            // A failing plugin leaves its region at rest for this frame and says so in
-            // `failures`, rather than stopping playback.
-            match region
-                .bound
-                .apply(&pose.controls[region.controls.clone()], &mut pose.region)
-            {
-                Ok(()) => {
-                    for (&v, d) in region.vertices.iter().zip(&pose.region) {
-                        let p = &mut pose.positions[v as usize];
-                        (0..3).for_each(|k| p[k] += d[k]);
-                    }
-                }
-                Err(e) => pose.failures.push((region.name.clone(), e)),
-            }
+            self.add_nonlinear(r, pose);
         }
         for eye in &self.eyes {
             eye.apply(frame, &mut pose.positions);
         }
-        if let Some(head) = &self.head {
-            head.apply(frame, &mut pose.positions);
-        }
+        pose.head = self.head.as_ref().map(|head| (Head::rotation(frame), head.pivot));
     }
 
     fn add_fused(&self, pose: &mut Pose) {
-        let w = &self.fused.weights;
-        for (i, &row) in self.fused.rows.iter().enumerate() {
-            let (start, end) = (w.row_starts[i] as usize, w.row_starts[i + 1] as usize);
-            let mut sum = [0.0f32; 3];
-            for (&c, &weight) in w.columns[start..end].iter().zip(&w.values[start..end]) {
-                let d = pose.controls[c as usize];
-                sum[0] += weight * d[0];
-                sum[1] += weight * d[1];
-                sum[2] += weight * d[2];
+        let w = &self.fused;
+        for (c, d) in pose.controls.iter().enumerate() {
+            if *d == [0.0; 3] {
+                continue;
             }
-            let p = &mut pose.positions[row as usize];
-            p[0] += sum[0];
-            p[1] += sum[1];
-            p[2] += sum[2];
+            let (start, end) = (w.starts[c] as usize, w.starts[c + 1] as usize);
+            for &(row, weight) in &w.entries[start..end] {
+                let p = &mut pose.positions[row as usize];
+                p[0] += weight * d[0];
+                p[1] += weight * d[1];
+                p[2] += weight * d[2];
+            }
         }
     }
 
-    /// Area-weighted vertex normals of the current positions.
+    fn add_nonlinear(&self, r: usize, pose: &mut Pose) {
+        let region = &self.regions[r];
+        pose.region.clear();
+        pose.region.resize(region.vertices.len(), [0.0; 3]);
+        // A failing plugin leaves its region at rest for this frame and says so in
+        // `failures`, rather than stopping playback.
+        match region.bound.apply(&pose.controls[region.controls.clone()], &mut pose.region) {
+            Ok(()) => {
+                for (&v, d) in region.vertices.iter().zip(&pose.region) {
+                    let p = &mut pose.positions[v as usize];
+                    (0..3).for_each(|k| p[k] += d[k]);
+                }
+            }
+            Err(e) => pose.failures.push((region.name.clone(), e)),
+        }
+    }
+
+    /// Recomputes the normals a frame can have changed (area-weighted vertex normals).
     pub fn update_normals(&self, pose: &mut Pose) {
-        pose.normals.iter_mut().for_each(|n| *n = [0.0; 3]);
-        for t in &self.triangles {
-            let [a, b, c] = t.map(|v| pose.positions[v as usize]);
-            let (e1, e2) = (
-                [b[0] - a[0], b[1] - a[1], b[2] - a[2]],
-                [c[0] - a[0], c[1] - a[1], c[2] - a[2]],
-            );
-            let n = [
-                e1[1] * e2[2] - e1[2] * e2[1],
-                e1[2] * e2[0] - e1[0] * e2[2],
-                e1[0] * e2[1] - e1[1] * e2[0],
-            ];
-            for &v in t {
+        if pose.normals.len() != self.rest.len() {
+            pose.normals = self.normals.rest.clone();
+        }
+        for &v in &self.normals.vertices {
+            pose.normals[v as usize] = [0.0; 3];
+        }
+        for (t, needs) in &self.normals.triangles {
+            let n = triangle_normal(*t, &pose.positions);
+            for (&v, _) in t.iter().zip(needs).filter(|(_, needs)| **needs) {
                 let slot = &mut pose.normals[v as usize];
                 (0..3).for_each(|k| slot[k] += n[k]);
             }
         }
-        for n in &mut pose.normals {
-            let length = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
-            *n = if length > 0.0 {
-                [n[0] / length, n[1] / length, n[2] / length]
-            } else {
-                [0.0, 0.0, 1.0]
-            };
+        for &v in &self.normals.vertices {
+            normalize(&mut pose.normals[v as usize]);
         }
     }
+
+    /// The positions with the head's rotation applied: where each vertex is in the scene.
+    pub fn world_positions(&self, pose: &Pose) -> Vec<Vec3> {
+        match pose.head {
+            Some((rotation, pivot)) => {
+                let pivot = glam::Vec3::from(pivot);
+                pose.positions.iter().map(|&p| (pivot + rotation * (glam::Vec3::from(p) - pivot)).to_array()).collect()
+            }
+            None => pose.positions.clone(),
+        }
+    }
+}
+
+/// A triangle's normal, as long as twice its area.
+fn triangle_normal(t: [u32; 3], positions: &[Vec3]) -> Vec3 {
+    let [a, b, c] = t.map(|v| positions[v as usize]);
+    let (e1, e2) = ([b[0] - a[0], b[1] - a[1], b[2] - a[2]], [c[0] - a[0], c[1] - a[1], c[2] - a[2]]);
+    [e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2], e1[0] * e2[1] - e1[1] * e2[0]]
+}
+
+fn normalize(n: &mut Vec3) {
+    let length = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+    *n = if length > 0.0 { [n[0] / length, n[1] / length, n[2] / length] } else { [0.0, 0.0, 1.0] };
+}
+
+/// The area-weighted unit normals of a mesh at rest.
+fn rest_normals(triangles: &[[u32; 3]], positions: &[Vec3]) -> Vec<Vec3> {
+    let mut normals = vec![[0.0; 3]; positions.len()];
+    for &t in triangles {
+        let n = triangle_normal(t, positions);
+        for v in t {
+            let slot = &mut normals[v as usize];
+            (0..3).for_each(|k| slot[k] += n[k]);
+        }
+    }
+    normals.iter_mut().for_each(normalize);
+    normals
 }

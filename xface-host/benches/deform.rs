@@ -1,0 +1,80 @@
+//! Bind and per-frame cost of each deformer, on the faces at hand.
+//!
+//! `cargo bench -p xface-host --bench deform`. Faces: the example grid (always), the MakeHuman
+//! head (when ../shared is there). Frames: joy.fap when ../shared is there, else a frame with
+//! every FAP the face's regions use set.
+
+use std::hint::black_box;
+use std::path::{Path, PathBuf};
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use xface_host::config::{ConfigFile, DeformerChoice};
+use xface_host::face::{Face, LoadOptions, load_face};
+use xface_host::formats::fap::FapSequence;
+use xface_host::plugins::Registry;
+use xface_plugin_api::{FapFrame, FapId};
+
+const DEFORMERS: [&str; 3] = ["raised-cosine", "rbf", "ffd"];
+
+fn repository(relative: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join(relative)
+}
+
+fn faces() -> Vec<(&'static str, PathBuf)> {
+    let mut faces = vec![("grid", repository("configs/examples/grid.face.ron"))];
+    if repository("../shared/data/meshes/makehuman-head/anny_head_neutral.obj").exists() {
+        faces.push(("makehuman", repository("tests/data/makehuman-head.face.ron")));
+    }
+    faces
+}
+
+fn load(config: &Path, deformer: &str) -> Face {
+    let file = ConfigFile::read(config).expect("bench configs read");
+    let options = LoadOptions { deformer: Some(DeformerChoice { name: deformer.to_owned(), params: None }) };
+    let (check, face) = load_face(&file, &Registry::with_builtins(), &options);
+    face.unwrap_or_else(|| panic!("{:?}", check.problems))
+}
+
+fn frames() -> Vec<FapFrame> {
+    let joy = repository("../shared/data/xface/faps/joy.fap");
+    match FapSequence::read_file(&joy) {
+        Ok(sequence) => sequence.frames,
+        Err(_) => {
+            let mut frame = FapFrame::new();
+            FapId::all().filter(|f| !f.is_high_level()).for_each(|f| frame.set(f, 100.0));
+            vec![frame]
+        }
+    }
+}
+
+fn bind(c: &mut Criterion) {
+    for (name, config) in faces() {
+        for deformer in DEFORMERS {
+            c.bench_function(&format!("bind/{name}/{deformer}"), |b| b.iter(|| black_box(load(&config, deformer))));
+        }
+    }
+}
+
+fn frame(c: &mut Criterion) {
+    let frames = frames();
+    for (name, config) in faces() {
+        for deformer in DEFORMERS {
+            let face = load(&config, deformer);
+            let mut pose = face.rest_pose();
+            let mut next = frames.iter().cycle();
+            c.bench_function(&format!("deform/{name}/{deformer}"), |b| {
+                b.iter(|| face.deform_positions(black_box(next.next().expect("cycle")), &mut pose))
+            });
+            c.bench_function(&format!("frame/{name}/{deformer}"), |b| {
+                b.iter(|| face.deform(black_box(next.next().expect("cycle")), &mut pose))
+            });
+        }
+    }
+}
+
+criterion_group! {
+    name = benches;
+    config = Criterion::default().sample_size(20);
+    targets = frame, bind
+}
+criterion_main!(benches);
