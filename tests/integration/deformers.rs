@@ -43,9 +43,19 @@ fn all_normals(triangles: &[[u32; 3]], positions: &[[f32; 3]]) -> Vec<[f32; 3]> 
     for t in triangles {
         let [a, b, c] = t.map(|v| glam::Vec3::from(positions[v as usize]));
         let n = (b - a).cross(c - a);
-        t.iter().for_each(|&v| normals[v as usize] = (glam::Vec3::from(normals[v as usize]) + n).to_array());
+        t.iter().for_each(|&v| {
+            normals[v as usize] = (glam::Vec3::from(normals[v as usize]) + n).to_array()
+        });
     }
-    normals.iter().map(|&n| glam::Vec3::from(n).try_normalize().unwrap_or(glam::Vec3::Z).to_array()).collect()
+    normals
+        .iter()
+        .map(|&n| {
+            glam::Vec3::from(n)
+                .try_normalize()
+                .unwrap_or(glam::Vec3::Z)
+                .to_array()
+        })
+        .collect()
 }
 
 #[test]
@@ -81,11 +91,18 @@ fn every_deformer_puts_the_chin_on_its_target_and_leaves_the_rest_alone() {
         // grid's chin forward and tilts its normals; far from it they stay. The frame's normals
         // are those of recomputing every one of them.
         face.deform(&frame(&[(3, 300.0), (14, 500.0)]), &mut pose);
-        assert!(pose.normals[CHIN - 9][1].abs() > 1e-3, "{deformer}: {:?}", pose.normals[CHIN - 9]);
+        assert!(
+            pose.normals[CHIN - 9][1].abs() > 1e-3,
+            "{deformer}: {:?}",
+            pose.normals[CHIN - 9]
+        );
         assert_eq!(pose.normals[CORNER], [0.0, 0.0, 1.0], "{deformer}");
         let all = all_normals(face.triangles(), &pose.positions);
         for (v, (n, m)) in pose.normals.iter().zip(&all).enumerate() {
-            assert!((0..3).all(|k| (n[k] - m[k]).abs() < 1e-6), "{deformer}: vertex {v}: {n:?} vs {m:?}");
+            assert!(
+                (0..3).all(|k| (n[k] - m[k]).abs() < 1e-6),
+                "{deformer}: vertex {v}: {n:?} vs {m:?}"
+            );
         }
     }
 }
@@ -146,9 +163,16 @@ fn the_eyes_and_the_head_turn_by_the_standard() {
         "the right eye does not follow FAP 23"
     );
     face.deform(&frame(&[(48, 20_000.0)]), &mut pose);
-    assert_eq!(pose.positions[CORNER], face.meshes[0].positions[CORNER], "the head's turn is a transform");
+    assert_eq!(
+        pose.positions[CORNER], face.meshes[0].positions[CORNER],
+        "the head's turn is a transform"
+    );
     let world = face.world_positions(&pose);
-    assert!(world[CORNER][2] > 1.0, "a nod brings the top of the face forward: {:?}", world[CORNER]);
+    assert!(
+        world[CORNER][2] > 1.0,
+        "a nod brings the top of the face forward: {:?}",
+        world[CORNER]
+    );
 }
 
 #[test]

@@ -261,3 +261,41 @@ fn plugins_list_shows_where_each_deformer_comes_from() {
         );
     }
 }
+
+#[test]
+fn plugins_are_found_in_the_folders_of_xface_plugin_path() {
+    let dir = tempfile::tempdir().unwrap();
+    let gaussian = library("xface_example_gaussian");
+    let copy = dir.path().join(gaussian.file_name().unwrap());
+    std::fs::copy(gaussian, &copy).unwrap();
+    std::fs::write(
+        dir.path().join("notes.txt"),
+        "not a library, and not named like one",
+    )
+    .unwrap();
+    let output = Command::new(&built()["xface"])
+        .env("XFACE_PLUGIN_PATH", dir.path())
+        .args(["plugins", "list"])
+        .output()
+        .unwrap();
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let text = String::from_utf8_lossy(&output.stdout);
+    assert!(
+        text.contains(&format!("gaussian 0.1.0 ({})", copy.display())),
+        "{text}"
+    );
+
+    let output = Command::new(&built()["xface"])
+        .args(["--plugin", "/nonexistent/libplugin.so", "plugins", "list"])
+        .output()
+        .unwrap();
+    assert_eq!(output.status.code(), Some(2));
+    assert_eq!(
+        String::from_utf8_lossy(&output.stderr),
+        "error: plugin /nonexistent/libplugin.so: no such file\n"
+    );
+}

@@ -17,20 +17,30 @@ use xface_plugin_api::{FapFrame, FapId};
 const DEFORMERS: [&str; 3] = ["raised-cosine", "rbf", "ffd"];
 
 fn repository(relative: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join(relative)
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("..")
+        .join(relative)
 }
 
 fn faces() -> Vec<(&'static str, PathBuf)> {
     let mut faces = vec![("grid", repository("configs/examples/grid.face.ron"))];
     if repository("../shared/data/meshes/makehuman-head/anny_head_neutral.obj").exists() {
-        faces.push(("makehuman", repository("tests/data/makehuman-head.face.ron")));
+        faces.push((
+            "makehuman",
+            repository("tests/data/makehuman-head.face.ron"),
+        ));
     }
     faces
 }
 
 fn load(config: &Path, deformer: &str) -> Face {
     let file = ConfigFile::read(config).expect("bench configs read");
-    let options = LoadOptions { deformer: Some(DeformerChoice { name: deformer.to_owned(), params: None }) };
+    let options = LoadOptions {
+        deformer: Some(DeformerChoice {
+            name: deformer.to_owned(),
+            params: None,
+        }),
+    };
     let (check, face) = load_face(&file, &Registry::with_builtins(), &options);
     face.unwrap_or_else(|| panic!("{:?}", check.problems))
 }
@@ -41,7 +51,9 @@ fn frames() -> Vec<FapFrame> {
         Ok(sequence) => sequence.frames,
         Err(_) => {
             let mut frame = FapFrame::new();
-            FapId::all().filter(|f| !f.is_high_level()).for_each(|f| frame.set(f, 100.0));
+            FapId::all()
+                .filter(|f| !f.is_high_level())
+                .for_each(|f| frame.set(f, 100.0));
             vec![frame]
         }
     }
@@ -50,7 +62,9 @@ fn frames() -> Vec<FapFrame> {
 fn bind(c: &mut Criterion) {
     for (name, config) in faces() {
         for deformer in DEFORMERS {
-            c.bench_function(&format!("bind/{name}/{deformer}"), |b| b.iter(|| black_box(load(&config, deformer))));
+            c.bench_function(&format!("bind/{name}/{deformer}"), |b| {
+                b.iter(|| black_box(load(&config, deformer)))
+            });
         }
     }
 }

@@ -215,3 +215,63 @@ fn pho_info_reads_festival_segments() {
     );
     assert!(text.contains("    0.2100     0.2825  hh\n"), "{text}");
 }
+
+#[test]
+fn deform_writes_every_frame_in_file_order() {
+    let dir = tempfile::tempdir().unwrap();
+    let fap = dir.path().join("jaw.fap");
+    let mask: Vec<&str> = (1..=68).map(|n| if n == 3 { "1" } else { "0" }).collect();
+    fs::write(
+        &fap,
+        format!(
+            "2.1 jaw 25 3\n{m}\n0 0\n{m}\n1 300\n{m}\n2 600\n",
+            m = mask.join(" ")
+        ),
+    )
+    .unwrap();
+    let out = dir.path().join("frames");
+    let output = xface(&[
+        "deform",
+        "--face",
+        &example("grid.face.ron"),
+        "--fap",
+        fap.to_str().unwrap(),
+        "--all-frames",
+        out.to_str().unwrap(),
+    ]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let original = fs::read_to_string(example("grid.obj")).unwrap();
+    let chin = |text: &str| -> f32 {
+        // Skin vertex 94 is the chin; the OBJ keeps the file's vertex order.
+        let line = text
+            .lines()
+            .filter(|l| l.starts_with("v "))
+            .nth(94)
+            .unwrap();
+        line.split_whitespace().nth(2).unwrap().parse().unwrap()
+    };
+    let frames: Vec<String> = (0..3)
+        .map(|i| fs::read_to_string(out.join(format!("jaw_{i:05}.obj"))).unwrap())
+        .collect();
+    assert_eq!(
+        frames[0], original,
+        "frame 0 has open_jaw 0: the file comes back unchanged"
+    );
+    // MNS0 = 10, weight 0.5: 300 lowers the chin by 300 * 10/1024, 600 by twice that.
+    assert!((chin(&frames[1]) - (-60.0 - 300.0 * 10.0 / 1024.0)).abs() < 1e-4);
+    assert!((chin(&frames[2]) - (-60.0 - 600.0 * 10.0 / 1024.0)).abs() < 1e-4);
+    let again = xface(&[
+        "deform",
+        "--face",
+        &example("grid.face.ron"),
+        "--fap",
+        fap.to_str().unwrap(),
+        "--all-frames",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(
+        again.status.code(),
+        Some(2),
+        "existing frames are not replaced without --force"
+    );
+}

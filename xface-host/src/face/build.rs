@@ -3,9 +3,7 @@
 
 use std::collections::BTreeMap;
 
-use xface_plugin_api::{
-    ControlPoint, DeformerError, FapId, InfluenceSpec, Region, Vec3,
-};
+use xface_plugin_api::{ControlPoint, DeformerError, FapId, InfluenceSpec, Region, Vec3};
 
 use super::controls::{Control, Ignored};
 use super::rigid::{Eye, Head};
@@ -143,7 +141,10 @@ impl<'a> Builder<'a> {
                 Some(weights) => {
                     for (row, &v) in vertices.iter().enumerate() {
                         for (c, w) in weights.row(row) {
-                            columns.entry(c + first_control as u32).or_default().push((v, w));
+                            columns
+                                .entry(c + first_control as u32)
+                                .or_default()
+                                .push((v, w));
                         }
                     }
                 }
@@ -161,7 +162,11 @@ impl<'a> Builder<'a> {
         let eyes = self.eyes(&parts);
         let head = self.head(&parts);
         let mut moving: Vec<u32> = fused.rows.clone();
-        moving.extend(nonlinear.iter().flat_map(|&r: &usize| regions[r].vertices.iter().copied()));
+        moving.extend(
+            nonlinear
+                .iter()
+                .flat_map(|&r: &usize| regions[r].vertices.iter().copied()),
+        );
         moving.extend(eyes.iter().flat_map(|e| e.vertices.iter().copied()));
         moving.sort_unstable();
         moving.dedup();

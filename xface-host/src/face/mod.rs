@@ -93,7 +93,11 @@ impl FusedWeights {
         let mut rows: Vec<u32> = entries.iter().map(|&(r, _)| r).collect();
         rows.sort_unstable();
         rows.dedup();
-        FusedWeights { starts, entries, rows }
+        FusedWeights {
+            starts,
+            entries,
+            rows,
+        }
     }
 }
 
@@ -113,16 +117,25 @@ impl NormalUpdate {
         let mut is_moving = vec![false; vertex_count];
         moving.iter().for_each(|&v| is_moving[v as usize] = true);
         let mut affected = vec![false; vertex_count];
-        for t in triangles.iter().filter(|t| t.iter().any(|&v| is_moving[v as usize])) {
+        for t in triangles
+            .iter()
+            .filter(|t| t.iter().any(|&v| is_moving[v as usize]))
+        {
             t.iter().for_each(|&v| affected[v as usize] = true);
         }
-        let vertices = (0..vertex_count as u32).filter(|&v| affected[v as usize]).collect();
+        let vertices = (0..vertex_count as u32)
+            .filter(|&v| affected[v as usize])
+            .collect();
         let around = triangles
             .iter()
             .filter(|t| t.iter().any(|&v| affected[v as usize]))
             .map(|&t| (t, t.map(|v| affected[v as usize])))
             .collect();
-        NormalUpdate { rest: rest_normals(triangles, rest), vertices, triangles: around }
+        NormalUpdate {
+            rest: rest_normals(triangles, rest),
+            vertices,
+            triangles: around,
+        }
     }
 }
 
@@ -184,7 +197,13 @@ impl Face {
             head: None,
             failures: Vec::new(),
             controls: vec![[0.0; 3]; self.controls.len()],
-            region: Vec::with_capacity(self.regions.iter().map(|r| r.vertices.len()).max().unwrap_or(0)),
+            region: Vec::with_capacity(
+                self.regions
+                    .iter()
+                    .map(|r| r.vertices.len())
+                    .max()
+                    .unwrap_or(0),
+            ),
         }
     }
 
@@ -213,7 +232,10 @@ impl Face {
         for eye in &self.eyes {
             eye.apply(frame, &mut pose.positions);
         }
-        pose.head = self.head.as_ref().map(|head| (Head::rotation(frame), head.pivot));
+        pose.head = self
+            .head
+            .as_ref()
+            .map(|head| (Head::rotation(frame), head.pivot));
     }
 
     fn add_fused(&self, pose: &mut Pose) {
@@ -238,7 +260,10 @@ impl Face {
         pose.region.resize(region.vertices.len(), [0.0; 3]);
         // A failing plugin leaves its region at rest for this frame and says so in
         // `failures`, rather than stopping playback.
-        match region.bound.apply(&pose.controls[region.controls.clone()], &mut pose.region) {
+        match region
+            .bound
+            .apply(&pose.controls[region.controls.clone()], &mut pose.region)
+        {
             Ok(()) => {
                 for (&v, d) in region.vertices.iter().zip(&pose.region) {
                     let p = &mut pose.positions[v as usize];
@@ -274,7 +299,10 @@ impl Face {
         match pose.head {
             Some((rotation, pivot)) => {
                 let pivot = glam::Vec3::from(pivot);
-                pose.positions.iter().map(|&p| (pivot + rotation * (glam::Vec3::from(p) - pivot)).to_array()).collect()
+                pose.positions
+                    .iter()
+                    .map(|&p| (pivot + rotation * (glam::Vec3::from(p) - pivot)).to_array())
+                    .collect()
             }
             None => pose.positions.clone(),
         }
@@ -284,13 +312,24 @@ impl Face {
 /// A triangle's normal, as long as twice its area.
 fn triangle_normal(t: [u32; 3], positions: &[Vec3]) -> Vec3 {
     let [a, b, c] = t.map(|v| positions[v as usize]);
-    let (e1, e2) = ([b[0] - a[0], b[1] - a[1], b[2] - a[2]], [c[0] - a[0], c[1] - a[1], c[2] - a[2]]);
-    [e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2], e1[0] * e2[1] - e1[1] * e2[0]]
+    let (e1, e2) = (
+        [b[0] - a[0], b[1] - a[1], b[2] - a[2]],
+        [c[0] - a[0], c[1] - a[1], c[2] - a[2]],
+    );
+    [
+        e1[1] * e2[2] - e1[2] * e2[1],
+        e1[2] * e2[0] - e1[0] * e2[2],
+        e1[0] * e2[1] - e1[1] * e2[0],
+    ]
 }
 
 fn normalize(n: &mut Vec3) {
     let length = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
-    *n = if length > 0.0 { [n[0] / length, n[1] / length, n[2] / length] } else { [0.0, 0.0, 1.0] };
+    *n = if length > 0.0 {
+        [n[0] / length, n[1] / length, n[2] / length]
+    } else {
+        [0.0, 0.0, 1.0]
+    };
 }
 
 /// The area-weighted unit normals of a mesh at rest.
