@@ -326,7 +326,8 @@ fn triangle_normal(t: [u32; 3], positions: &[Vec3]) -> Vec3 {
 fn normalize(n: &mut Vec3) {
     let length = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
     *n = if length > 0.0 {
-        [n[0] / length, n[1] / length, n[2] / length]
+        let inverse = 1.0 / length;
+        [n[0] * inverse, n[1] * inverse, n[2] * inverse]
     } else {
         [0.0, 0.0, 1.0]
     };
