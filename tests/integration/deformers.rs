@@ -18,6 +18,7 @@ pub fn load(config: &Path, registry: &Registry, deformer: Option<&str>) -> Face 
             name: name.to_owned(),
             params: None,
         }),
+        ..Default::default()
     };
     let (check, face) = load_face(&file, registry, &options);
     face.unwrap_or_else(|| panic!("{:#?}", check.problems))

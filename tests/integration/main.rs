@@ -3,6 +3,7 @@
 
 #![allow(clippy::unwrap_used)]
 
+mod builtin_head;
 mod deformers;
 mod face_config;
 mod fap_files;
@@ -11,3 +12,4 @@ mod makehuman;
 mod meshes;
 mod mpeg4_tables;
 mod plugins;
+mod quality;

@@ -40,6 +40,7 @@ fn load(config: &Path, deformer: &str) -> Face {
             name: deformer.to_owned(),
             params: None,
         }),
+        ..Default::default()
     };
     let (check, face) = load_face(&file, &Registry::with_builtins(), &options);
     face.unwrap_or_else(|| panic!("{:?}", check.problems))

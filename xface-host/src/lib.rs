@@ -5,6 +5,7 @@
 //! every problem with the file, line and column where it is.
 //!
 //! Code map:
+//! - [`builtin`]: the built-in head, generated.
 //! - [`mpeg4`]: the standard's tables (FAPs, feature points, FAPU).
 //! - [`formats`]: readers and writers of the Xface file formats and of phoneme timings.
 //! - [`mesh`]: OBJ meshes, with vertices numbered in file order.
@@ -15,6 +16,7 @@
 //!   normals).
 //! - [`diag`]: located errors shared by every reader.
 
+pub mod builtin;
 pub mod config;
 pub mod diag;
 pub mod face;

@@ -190,9 +190,7 @@ fn basis_matrix(lattice: &Lattice, points: &[Vec3]) -> DMatrix<f64> {
 /// Precomputes the weights of a region: rows are vertices, columns influences.
 pub fn solve(region: &Region, params: &FfdParams) -> Result<SparseWeights, DeformerError> {
     let lattice = Lattice::around(region, params)?;
-    let active: Vec<u32> = (0..region.points.len() as u32)
-        .filter(|&p| region.influences.iter().any(|i| i.point == p))
-        .collect();
+    let active = region.solved_points();
     if active.is_empty() {
         return Ok(point_weights_to_influences(
             region,

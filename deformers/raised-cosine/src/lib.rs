@@ -7,6 +7,9 @@
 //! displacement is `2·w·FAP·FAPU·direction`, so the vertex moves by exactly what Xface computes
 //! (`DeformableGeometry.cpp`, xface-reference §3.1–3.3). Influences add up, each independently.
 //!
+//! A `Uniform` falloff (not in Xface) gives every zone vertex the weight 1, for parts that follow
+//! a feature point whole.
+//!
 //! Differences from Xface: no cap on influences per vertex unless
 //! `max_influences_per_vertex` is set (8 reproduces Xface's slots, which keep the first eight
 //! non-zero influences of a vertex in file order and drop the rest); a zone whose `d_max` is 0
@@ -14,8 +17,8 @@
 
 use serde::Deserialize;
 use xface_plugin_api::{
-    BoundDeformer, Deformer, DeformerError, LinearDeformer, ParamInfo, Region, SparseWeights,
-    parse_params,
+    BoundDeformer, Deformer, DeformerError, Falloff, LinearDeformer, ParamInfo, Region,
+    SparseWeights, parse_params,
 };
 
 /// The raised-cosine deformer.
@@ -88,7 +91,8 @@ pub fn weights(
         if point.zone.is_empty() {
             continue;
         }
-        if d_max == 0.0 {
+        let uniform = influence.falloff == Falloff::Uniform;
+        if d_max == 0.0 && !uniform {
             return Err(DeformerError::Region(format!(
                 "the zone of feature point {} (FAP {} influence, {:?} distance) has every vertex at distance 0 from the point, \
                  so the falloff is undefined; widen the zone or use another falloff",
@@ -96,7 +100,11 @@ pub fn weights(
             )));
         }
         for &v in &point.zone {
-            let weight = 0.5 * (1.0 + (std::f32::consts::PI * distance(v) / d_max).cos());
+            let weight = if uniform {
+                1.0
+            } else {
+                0.5 * (1.0 + (std::f32::consts::PI * distance(v) / d_max).cos())
+            };
             let row = &mut rows[v as usize];
             // Xface's slots: an influence with zero weight never takes one.
             let full = params
@@ -188,6 +196,15 @@ mod tests {
         assert_eq!(
             out.iter().map(|v| v[0]).collect::<Vec<_>>(),
             [1.0, 1.0, 1.0, 0.0, 0.0]
+        );
+    }
+
+    #[test]
+    fn a_uniform_falloff_moves_the_whole_zone() {
+        let out = apply(&region(Falloff::Uniform), None, &[[0.0, 2.0, 0.0]]);
+        assert_eq!(
+            out.iter().map(|v| v[1]).collect::<Vec<_>>(),
+            [2.0, 2.0, 2.0, 2.0, 0.0]
         );
     }
 

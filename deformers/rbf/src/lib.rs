@@ -130,9 +130,7 @@ pub fn solve(
     params: &RbfParams,
 ) -> Result<xface_plugin_api::SparseWeights, DeformerError> {
     let s = support(region, params)?;
-    let active: Vec<u32> = (0..region.points.len() as u32)
-        .filter(|&p| region.influences.iter().any(|i| i.point == p))
-        .collect();
+    let active = region.solved_points();
     let mut centres: Vec<Centre> = active
         .iter()
         .map(|&p| {

@@ -37,6 +37,9 @@ pub enum Falloff {
     AlongY,
     /// Distance along z only (`RaisedCosInfluenceWaveZ`).
     AlongZ,
+    /// No falloff: every vertex of the zone moves with the point, as a part that follows a
+    /// feature point whole (the lower teeth following the jaw). Not in Xface.
+    Uniform,
 }
 
 impl Falloff {
@@ -48,6 +51,7 @@ impl Falloff {
             Falloff::AlongX => d[0].abs(),
             Falloff::AlongY => d[1].abs(),
             Falloff::AlongZ => d[2].abs(),
+            Falloff::Uniform => 0.0,
         }
     }
 }
@@ -100,6 +104,20 @@ pub struct Region {
 }
 
 impl Region {
+    /// The feature points a solving deformer (one that fits every point at once) interpolates:
+    /// those with an influence that is not [`Falloff::Uniform`]. A Uniform influence makes its
+    /// zone follow the point whole, under any deformer ([`point_weights_to_influences`] adds
+    /// it), so a point with only such influences is nothing to fit.
+    pub fn solved_points(&self) -> Vec<u32> {
+        (0..self.points.len() as u32)
+            .filter(|&p| {
+                self.influences
+                    .iter()
+                    .any(|i| i.point == p && i.falloff != Falloff::Uniform)
+            })
+            .collect()
+    }
+
     /// Sums the control displacements of each feature point: where each point should move.
     pub fn point_targets(&self, influence_displacements: &[Vec3]) -> Vec<Vec3> {
         let mut targets = vec![[0.0; 3]; self.points.len()];
@@ -147,7 +165,9 @@ pub enum Anchors {
 
 impl Anchors {
     /// The anchored vertices as indices into [`Region::vertices`], minus those where a feature
-    /// point of the region sits (a point that moves cannot also stay still).
+    /// point of the region sits (a point that moves cannot also stay still), and keeping one of
+    /// vertices that share a position (the two lips of a closed mouth): they would hold the
+    /// same still target twice, which adds nothing and makes a solve singular.
     pub fn resolve(&self, region: &Region, param: &str) -> Result<Vec<u32>, DeformerError> {
         let mut anchors = match self {
             Anchors::Boundary => region.boundary.clone(),
@@ -172,7 +192,17 @@ impl Anchors {
         anchors.retain(|a| !region.points.iter().any(|p| p.vertex == Some(*a)));
         anchors.sort_unstable();
         anchors.dedup();
-        Ok(anchors)
+        let mut kept: Vec<u32> = Vec::with_capacity(anchors.len());
+        for a in anchors {
+            let position = region.vertices[a as usize];
+            if !kept
+                .iter()
+                .any(|&k| region.vertices[k as usize] == position)
+            {
+                kept.push(a);
+            }
+        }
+        Ok(kept)
     }
 }
 
@@ -404,19 +434,30 @@ impl BoundDeformer for LinearDeformer {
 }
 
 /// Expands per-point weights (a deformer that moves each vertex by a mix of the feature points'
-/// targets) to per-influence weights: every influence of a point shares the point's weight.
+/// targets) to per-influence weights: every influence of a point shares the point's weight,
+/// but for [`Falloff::Uniform`] influences, which move the point's whole zone by weight 1.
 pub fn point_weights_to_influences(
     region: &Region,
     rows: impl IntoIterator<Item = Vec<(u32, f32)>>,
 ) -> SparseWeights {
     let mut by_point: Vec<Vec<u32>> = vec![Vec::new(); region.points.len()];
+    let mut uniform: Vec<Vec<(u32, f32)>> = vec![Vec::new(); region.vertices.len()];
     for (i, influence) in region.influences.iter().enumerate() {
-        by_point[influence.point as usize].push(i as u32);
+        if influence.falloff == Falloff::Uniform {
+            for &v in &region.points[influence.point as usize].zone {
+                uniform[v as usize].push((i as u32, 1.0));
+            }
+        } else {
+            by_point[influence.point as usize].push(i as u32);
+        }
     }
-    let expanded = rows.into_iter().map(|row| {
-        row.into_iter()
-            .flat_map(|(point, w)| by_point[point as usize].iter().map(move |&i| (i, w)))
-            .collect::<Vec<_>>()
+    let expanded = rows.into_iter().enumerate().map(|(r, row)| {
+        let mut whole = uniform.get(r).cloned().unwrap_or_default();
+        whole.extend(
+            row.into_iter()
+                .flat_map(|(point, w)| by_point[point as usize].iter().map(move |&i| (i, w))),
+        );
+        whole
     });
     let mut weights = SparseWeights::from_rows(region.influences.len(), expanded);
     weights.cols = region.influences.len();
@@ -483,6 +524,41 @@ mod tests {
         assert_eq!(targets, [[1.0, 0.0, 0.0], [0.0, -1.0, 2.0]]);
         let w = point_weights_to_influences(&region, [vec![(1, 0.5)]]);
         assert_eq!(w.row(0).collect::<Vec<_>>(), [(0, 0.5), (1, 0.5)]);
+    }
+
+    #[test]
+    fn a_uniform_influence_moves_its_whole_zone_and_is_not_solved_for() {
+        let region = Region {
+            vertices: vec![[0.0; 3], [1.0, 0.0, 0.0], [2.0, 0.0, 0.0]],
+            points: vec![ControlPoint {
+                name: "2.1".into(),
+                position: [0.0; 3],
+                vertex: Some(0),
+                zone: vec![0, 2],
+            }],
+            influences: vec![
+                InfluenceSpec {
+                    point: 0,
+                    falloff: Falloff::Uniform,
+                    weight: 0.5,
+                    fap: 3,
+                },
+                InfluenceSpec {
+                    point: 0,
+                    falloff: Falloff::Spherical,
+                    weight: 0.5,
+                    fap: 14,
+                },
+            ],
+            ..Region::default()
+        };
+        assert_eq!(region.solved_points(), [0]);
+        // A solver's weights for the point reach influence 1 only; influence 0 moves vertices
+        // 0 and 2 (its zone) whole.
+        let w = point_weights_to_influences(&region, [vec![(0, 1.0)], vec![(0, 0.25)], vec![]]);
+        assert_eq!(w.row(0).collect::<Vec<_>>(), [(0, 1.0), (1, 1.0)]);
+        assert_eq!(w.row(1).collect::<Vec<_>>(), [(1, 0.25)]);
+        assert_eq!(w.row(2).collect::<Vec<_>>(), [(0, 1.0)]);
     }
 
     #[test]

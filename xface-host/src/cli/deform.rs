@@ -44,10 +44,11 @@ pub struct DeformArgs {
 pub fn run(args: DeformArgs, registry: &Registry) -> anyhow::Result<ExitCode> {
     let face = load(&args.face, registry, &args.deformer.options()?)?;
     let sequence = FapSequence::read_file(&args.fap)?;
-    let originals: Vec<String> = face
-        .mesh_files
-        .iter()
-        .map(|p| std::fs::read_to_string(p).with_context(|| format!("cannot read {}", p.display())))
+    let originals: Vec<String> = (0..face.meshes.len())
+        .map(|m| {
+            face.rest_obj(m)
+                .with_context(|| format!("cannot read mesh {m} of {}", args.face.display()))
+        })
         .collect::<Result<_, _>>()?;
     let mut pose = face.rest_pose();
     match (args.frame, &args.all_frames, &args.output) {
@@ -132,7 +133,8 @@ fn write_meshes(
             output.to_owned()
         } else {
             let mesh = face.mesh_files[m]
-                .file_stem()
+                .as_ref()
+                .and_then(|p| p.file_stem())
                 .map_or(format!("{m}"), |s| s.to_string_lossy().into_owned());
             output.with_extension(format!("{mesh}.obj"))
         };

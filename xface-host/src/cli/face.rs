@@ -111,6 +111,14 @@ fn summary(file: &ConfigFile, check: &FaceCheck, face: Option<&Face>) -> String 
                     obj.mesh.parts.len()
                 );
             }
+            MeshStatus::Generated { name, built } => {
+                let mesh = &built.mesh;
+                out += &format!(
+                    "  built-in `{name}`: {} vertices, {} parts\n",
+                    mesh.positions.len(),
+                    mesh.parts.len()
+                );
+            }
             MeshStatus::NotLoaded { file, reason, .. } => {
                 out += &format!("  {file}: not loaded ({reason})\n")
             }
@@ -153,6 +161,18 @@ fn summary(file: &ConfigFile, check: &FaceCheck, face: Option<&Face>) -> String 
         on_parts.len()
     );
     out += &format!("regions ({}):\n", config.regions.len());
+    let name_width = config
+        .regions
+        .iter()
+        .map(|r| r.name.len())
+        .max()
+        .unwrap_or(0);
+    let part_width = config
+        .regions
+        .iter()
+        .map(|r| r.part.len())
+        .max()
+        .unwrap_or(0);
     for (r, region) in config.regions.iter().enumerate() {
         let influences: usize = region.points.iter().map(|p| p.influences.len()).sum();
         // Once loaded: the deformer actually bound (an override may replace the config's) and
@@ -161,7 +181,7 @@ fn summary(file: &ConfigFile, check: &FaceCheck, face: Option<&Face>) -> String 
         let deformer = bound.map_or(region.deformer.as_str(), |b| b.deformer.as_str());
         let vertices = bound.map_or_else(|| "?".to_owned(), |b| b.vertices.len().to_string());
         out += &format!(
-            "    {:<14} on {:<14} deformer {:<14} {:>3} points {:>3} influences {:>6} vertices\n",
+            "    {:<name_width$} on {:<part_width$} deformer {:<14} {:>3} points {:>3} influences {:>6} vertices\n",
             region.name,
             region.part,
             deformer,

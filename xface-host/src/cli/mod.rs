@@ -4,6 +4,7 @@
 //! command failed.
 
 mod bench;
+mod builtin;
 mod deform;
 mod face;
 mod fap;
@@ -55,6 +56,9 @@ enum Command {
     Deform(deform::DeformArgs),
     /// Time the per-frame path of a face playing a FAP file.
     Bench(bench::BenchArgs),
+    /// The built-in meshes.
+    #[command(subcommand)]
+    Builtin(builtin::BuiltinCommand),
 }
 
 /// Runs a parsed command line.
@@ -67,6 +71,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Plugins(command) => plugins::run(command, &registry(&cli.plugins)?),
         Command::Deform(args) => deform::run(args, &registry(&cli.plugins)?),
         Command::Bench(args) => bench::run(args, &registry(&cli.plugins)?),
+        Command::Builtin(command) => builtin::run(command),
     }
 }
 
@@ -88,8 +93,11 @@ fn registry(plugins: &[PathBuf]) -> anyhow::Result<Registry> {
 #[derive(clap::Args, Debug, Clone)]
 struct DeformerOverride {
     /// Use this deformer for every region (e.g. raised-cosine, rbf, ffd, or a plugin's).
-    #[arg(long)]
+    #[arg(long, conflicts_with = "preset")]
     deformer: Option<String>,
+    /// Use the config's preset of this name for every region (e.g. rbf, ffd).
+    #[arg(long)]
+    preset: Option<String>,
     /// Params for --deformer, as RON, e.g. "(support: 40.0)".
     #[arg(long, requires = "deformer")]
     params: Option<String>,
@@ -108,7 +116,10 @@ impl DeformerOverride {
             .deformer
             .clone()
             .map(|name| DeformerChoice { name, params });
-        Ok(LoadOptions { deformer })
+        Ok(LoadOptions {
+            deformer,
+            preset: self.preset.clone(),
+        })
     }
 }
 

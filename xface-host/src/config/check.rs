@@ -39,6 +39,13 @@ pub enum MeshStatus {
         /// The mesh.
         obj: ObjFile,
     },
+    /// Generated: a built-in mesh.
+    Generated {
+        /// Its name, e.g. `head`.
+        name: String,
+        /// The mesh and the feature points its construction places.
+        built: crate::builtin::BuiltinMesh,
+    },
     /// Not loaded (missing, unsupported or broken; the reason is among the problems).
     NotLoaded {
         /// The path as the config writes it.
@@ -55,7 +62,16 @@ impl MeshStatus {
     pub fn mesh(&self) -> Option<&Mesh> {
         match self {
             MeshStatus::Loaded { obj, .. } => Some(&obj.mesh),
+            MeshStatus::Generated { built, .. } => Some(&built.mesh),
             MeshStatus::NotLoaded { .. } => None,
+        }
+    }
+
+    /// The mesh file, for a mesh read from one.
+    pub fn file_path(&self) -> Option<&std::path::Path> {
+        match self {
+            MeshStatus::Loaded { path, .. } => Some(path),
+            MeshStatus::Generated { .. } | MeshStatus::NotLoaded { .. } => None,
         }
     }
 }
@@ -169,9 +185,30 @@ impl Checker<'_> {
     fn meshes(&mut self) -> Vec<MeshStatus> {
         let mut statuses = Vec::new();
         for (i, mesh) in self.file.config.meshes.iter().enumerate() {
-            let MeshSource::File(name) = &mesh.source;
-            let path = self.file.resolve(name);
             let here = [Field("meshes"), Index(i), Field("source")];
+            let name = match &mesh.source {
+                MeshSource::File(name) => name,
+                MeshSource::Builtin(name) => {
+                    let shape = mesh.shape.unwrap_or_default();
+                    match crate::builtin::generate(name, &shape) {
+                        Ok(built) => statuses.push(MeshStatus::Generated {
+                            name: name.clone(),
+                            built,
+                        }),
+                        Err(e) => {
+                            self.report(&here, e.to_string());
+                            let reason = "not generated".to_owned();
+                            statuses.push(MeshStatus::NotLoaded {
+                                file: format!("built-in `{name}`"),
+                                path: PathBuf::new(),
+                                reason,
+                            });
+                        }
+                    }
+                    continue;
+                }
+            };
+            let path = self.file.resolve(name);
             let not_loaded = |reason: &str| MeshStatus::NotLoaded {
                 file: name.clone(),
                 path: path.clone(),
@@ -304,7 +341,7 @@ impl Checker<'_> {
         }
     }
 
-    fn feature_points(&mut self, _meshes: &[MeshStatus], parts: &[PartSummary]) -> Placed {
+    fn feature_points(&mut self, meshes: &[MeshStatus], parts: &[PartSummary]) -> Placed {
         let mut placed = Placed::new();
         for (i, fp) in self.file.config.feature_points.iter().enumerate() {
             let here = |field| [Field("feature_points"), Index(i), Field(field)];
@@ -326,7 +363,46 @@ impl Checker<'_> {
                 self.report(&here("point"), message);
             }
         }
+        self.builtin_placement(meshes, parts, &placed);
         placed
+    }
+
+    /// Warns where a feature point on a built-in mesh is not where the generator puts it (a
+    /// moved point, or a config written for another shape, whose vertices differ).
+    fn builtin_placement(&mut self, meshes: &[MeshStatus], parts: &[PartSummary], placed: &Placed) {
+        for (i, fp) in self.file.config.feature_points.iter().enumerate() {
+            let Some(part) = parts.iter().find(|p| p.name == fp.part) else {
+                continue;
+            };
+            let (Some(MeshStatus::Generated { name, built }), Ok(id)) =
+                (meshes.get(part.mesh), fp.point.parse::<FeaturePointId>())
+            else {
+                continue;
+            };
+            if placed.get(&(id, part.name.clone())) != Some(&fp.vertex) {
+                continue;
+            }
+            let generated = built
+                .feature_points
+                .iter()
+                .find(|g| g.point == id && g.part == part.name)
+                .map(|g| g.vertex);
+            if generated == Some(fp.vertex) {
+                continue;
+            }
+            let shape = self.file.config.meshes[part.mesh].shape.unwrap_or_default();
+            let instead = generated.map_or_else(
+                || "does not place it on this part".to_owned(),
+                |v| format!("places it on vertex {v}"),
+            );
+            let message = format!(
+                "feature point {id} is on vertex {} of `{}`, but the built-in `{name}` (width {}, seed {}) {instead}; \
+                 `xface builtin points {name} --width {} --seed {}` prints where it places every point",
+                fp.vertex, part.name, shape.width, shape.seed, shape.width, shape.seed
+            );
+            let at = [Field("feature_points"), Index(i), Field("vertex")];
+            self.warnings.push(self.file.problem(&at, message));
+        }
     }
 
     fn fapu(&mut self, meshes: &[MeshStatus], parts: &[PartSummary]) -> Option<Fapu> {

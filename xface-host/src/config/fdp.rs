@@ -82,6 +82,7 @@ pub fn import_fdp(
         .iter()
         .map(|m| MeshConfig {
             source: MeshSource::File(mesh_path(m)),
+            shape: None,
             parts: Vec::new(),
         })
         .collect();
@@ -166,6 +167,7 @@ pub fn import_fdp(
         // alice's weights were tuned with Xface's units and directions.
         fap_conventions: FapConventions::Xface,
         every_region: None,
+        presets: Default::default(),
         feature_points,
         regions,
         pivots,
@@ -398,9 +400,12 @@ pub fn export_fdp(file: &ConfigFile, paths: &PathRebase) -> Result<Exported, Con
         let meshes = config
             .meshes
             .iter()
-            .map(|m| {
-                let MeshSource::File(f) = &m.source;
-                export_mesh(&paths.rebase(f))
+            .filter_map(|m| match &m.source {
+                MeshSource::File(f) => Some(export_mesh(&paths.rebase(f))),
+                MeshSource::Builtin(name) => {
+                    warnings.push(format!("the built-in mesh `{name}` has no file an .fdp could name; export it with `xface builtin export {name}` and edit the .fdp's <mesh>"));
+                    None
+                }
             })
             .collect();
         entities.insert(
@@ -514,6 +519,16 @@ fn export_items(
                 }
                 rule => resolve_zone(check, &region.part, vertex, rule),
             };
+            if point
+                .influences
+                .iter()
+                .any(|i| i.falloff == Falloff::Uniform)
+            {
+                warnings.push(format!(
+                    "region `{}`, point {}: Xface has no uniform falloff; written as spherical",
+                    region.name, point.point
+                ));
+            }
             let influences = point
                 .influences
                 .iter()
@@ -521,7 +536,7 @@ fn export_items(
                     weight: i.weight,
                     fap_index: i.fap.saturating_sub(1),
                     kind: match i.falloff {
-                        Falloff::Spherical => InfluenceKind::Spherical,
+                        Falloff::Spherical | Falloff::Uniform => InfluenceKind::Spherical,
                         Falloff::AlongX => InfluenceKind::WaveX,
                         Falloff::AlongY => InfluenceKind::WaveY,
                         Falloff::AlongZ => InfluenceKind::WaveZ,

@@ -56,6 +56,10 @@ pub struct FaceConfig {
     /// comparison).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub every_region: Option<DeformerChoice>,
+    /// Named deformer choices for every region (`--preset rbf`), to compare deformers on the
+    /// same face without editing it.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub presets: BTreeMap<String, DeformerChoice>,
     /// Where each MPEG-4 feature point is on the mesh.
     #[serde(default)]
     pub feature_points: Vec<FeaturePointConfig>,
@@ -82,6 +86,9 @@ pub struct FaceConfig {
 pub struct MeshConfig {
     /// Where the geometry comes from.
     pub source: MeshSource,
+    /// Shape parameters of a built-in mesh (default shape when absent).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shape: Option<crate::builtin::HeadShape>,
     /// Roles of the file's parts (OBJ objects or groups), by name. Parts not listed are
     /// [`PartRole::Other`].
     #[serde(default)]
@@ -94,6 +101,8 @@ pub enum MeshSource {
     /// A mesh file, relative to the config's folder. OBJ is read; other formats (the `.wrl`
     /// files an `.fdp` names) are reported as unsupported.
     File(String),
+    /// A mesh the host generates: `Builtin("head")`, shaped by [`MeshConfig::shape`].
+    Builtin(String),
 }
 
 /// The role of one part of a mesh.

@@ -2,6 +2,7 @@
 //! linear ones.
 
 use std::collections::BTreeMap;
+use std::path::Path;
 
 use xface_plugin_api::{ControlPoint, DeformerError, FapId, InfluenceSpec, Region, Vec3};
 
@@ -23,6 +24,8 @@ use Step::{Field, Index};
 enum ChoiceSource {
     /// [`LoadOptions::deformer`] (the command line).
     Options,
+    /// One of the config's `presets`.
+    Preset,
     /// The config's `every_region`.
     EveryRegion,
     /// The region itself.
@@ -35,6 +38,9 @@ pub struct LoadOptions {
     /// Use this deformer for every region (e.g. `xface … --deformer rbf`), ahead of the
     /// config's `every_region` and each region's own.
     pub deformer: Option<DeformerChoice>,
+    /// Use the config's preset of this name for every region (`--preset rbf`), ahead of
+    /// `every_region` and each region's own.
+    pub preset: Option<String>,
 }
 
 /// Checks a config and, when it has no problems, loads the face. The check's problems then
@@ -46,6 +52,9 @@ pub fn load_face(
     options: &LoadOptions,
 ) -> (FaceCheck, Option<Face>) {
     let mut check = check_face(file);
+    if let Some(problem) = missing_preset(file, options) {
+        check.problems.push(problem);
+    }
     if !check.problems.is_empty() {
         return (check, None);
     }
@@ -67,6 +76,26 @@ pub fn load_face(
         None
     };
     (check, face)
+}
+
+/// `--preset NAME` when the config has no preset of that name.
+fn missing_preset(file: &ConfigFile, options: &LoadOptions) -> Option<Problem> {
+    let name = options.preset.as_ref()?;
+    let presets = &file.config.presets;
+    if presets.contains_key(name) {
+        return None;
+    }
+    let known = if presets.is_empty() {
+        "it defines none".to_owned()
+    } else {
+        let names: Vec<&str> = presets.keys().map(String::as_str).collect();
+        format!("its presets are: {}", names.join(", "))
+    };
+    Some(Problem {
+        location: None,
+        path: String::new(),
+        message: format!("--preset: the config has no preset `{name}`; {known}"),
+    })
 }
 
 struct Builder<'a> {
@@ -178,11 +207,7 @@ impl<'a> Builder<'a> {
                 .check
                 .meshes
                 .iter()
-                .map(|m| match m {
-                    MeshStatus::Loaded { path, .. } | MeshStatus::NotLoaded { path, .. } => {
-                        path.clone()
-                    }
-                })
+                .map(|m| m.file_path().map(Path::to_path_buf))
                 .collect(),
             regions,
             controls,
@@ -223,6 +248,10 @@ impl<'a> Builder<'a> {
         if let Some(choice) = &self.options.deformer {
             return (choice.clone(), ChoiceSource::Options);
         }
+        let preset = self.options.preset.as_ref();
+        if let Some(choice) = preset.and_then(|name| self.file.config.presets.get(name)) {
+            return (choice.clone(), ChoiceSource::Preset);
+        }
         if let Some(choice) = &self.file.config.every_region {
             return (choice.clone(), ChoiceSource::EveryRegion);
         }
@@ -261,6 +290,7 @@ impl<'a> Builder<'a> {
                 };
             }
             ChoiceSource::EveryRegion => vec![Field("every_region"), Field(field)],
+            ChoiceSource::Preset => vec![Field("presets")],
             ChoiceSource::Region if in_params.is_some() => {
                 vec![Field("regions"), Index(r), Field("params")]
             }

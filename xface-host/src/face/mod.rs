@@ -38,8 +38,8 @@ pub struct Face {
     pub name: String,
     /// The rest meshes, in config order.
     pub meshes: Vec<Mesh>,
-    /// Their files.
-    pub mesh_files: Vec<PathBuf>,
+    /// Their files (`None` for a built-in mesh).
+    pub mesh_files: Vec<Option<PathBuf>>,
     /// The regions, in config order.
     pub regions: Vec<BoundRegion>,
     controls: Vec<Control>,
@@ -167,6 +167,18 @@ impl Face {
     /// The face vertices of mesh `m`.
     pub fn mesh_range(&self, m: usize) -> Range<usize> {
         self.offsets[m]..self.offsets[m + 1]
+    }
+
+    /// Mesh `m` as OBJ text at rest: the file it was read from, or a built-in mesh written out.
+    pub fn rest_obj(&self, m: usize) -> std::io::Result<String> {
+        match &self.mesh_files[m] {
+            Some(path) => std::fs::read_to_string(path),
+            None => {
+                let mesh = &self.meshes[m];
+                let comment = format!("Xface-rs built-in mesh of face `{}`", self.name);
+                Ok(crate::mesh::to_obj(mesh, &mesh.positions, &comment))
+            }
+        }
     }
 
     /// Every triangle of every part, as face vertex indices.

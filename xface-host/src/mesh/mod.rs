@@ -11,7 +11,7 @@ use std::cmp::{Ordering, Reverse};
 use std::collections::{BTreeSet, BinaryHeap};
 use std::path::PathBuf;
 
-pub use obj::{MeshError, ObjFile, load_obj, parse_obj, with_positions};
+pub use obj::{MeshError, ObjFile, load_obj, parse_obj, to_obj, with_positions};
 
 /// A mesh file's geometry.
 #[derive(Clone, PartialEq, Debug, Default)]

@@ -115,6 +115,35 @@ pub fn parse_obj(text: &str, file: &str, folder: &Path) -> Result<ObjFile, MeshE
     })
 }
 
+/// A mesh as OBJ text at `positions` (one per mesh vertex): an `o` block per part, vertex
+/// colours when the mesh has them. Vertices are written in mesh order, so reading the text back
+/// gives the same numbering.
+pub fn to_obj(mesh: &Mesh, positions: &[Vec3], comment: &str) -> String {
+    let mut out = String::new();
+    for line in comment.lines() {
+        out.push_str(&format!("# {line}\n"));
+    }
+    let mut written = 0;
+    for part in &mesh.parts {
+        out.push_str(&format!("o {}\n", part.name));
+        let first = written;
+        for &v in part.vertices.iter().filter(|&&v| v as usize >= first) {
+            let p = positions[v as usize];
+            out.push_str(&format!("v {} {} {}", p[0], p[1], p[2]));
+            if let Some(c) = mesh.colors.as_ref().and_then(|c| c.get(v as usize)) {
+                out.push_str(&format!(" {} {} {}", c[0], c[1], c[2]));
+            }
+            out.push('\n');
+            written = written.max(v as usize + 1);
+        }
+        for t in &part.triangles {
+            let [a, b, c] = t.map(|l| part.vertices[l as usize] + 1);
+            out.push_str(&format!("f {a} {b} {c}\n"));
+        }
+    }
+    out
+}
+
 /// The OBJ text `original` with its `v` lines, in order, moved to `positions` (vertex colours
 /// kept); every other line is kept as it is, so the result diffs against the original. Vertex
 /// normals (`vn`) are left as they were.

@@ -80,6 +80,11 @@ impl Deformer for Gaussian {
                 .map(|&v| distance(v))
                 .fold(0.0f32, f32::max);
             if d_max == 0.0 {
+                // A zone at one distance from its point (a uniform falloff): it moves whole.
+                point
+                    .zone
+                    .iter()
+                    .for_each(|&v| rows[v as usize].push((i as u32, 1.0)));
                 continue;
             }
             let sigma = params.sigma * d_max;

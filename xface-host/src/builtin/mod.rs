@@ -1,0 +1,96 @@
+//! Faces the project generates, so that a newcomer needs no download: `Builtin("head")` in a
+//! face config.
+//!
+//! **Invariant:** generation is deterministic — the same name and shape give the same vertices,
+//! in the same order, every time and on every machine (no randomness but a seeded PRNG of our
+//! own), so feature points can be given as vertex indices.
+
+mod head;
+
+use serde::{Deserialize, Serialize};
+
+pub use head::head;
+
+use xface_plugin_api::Vec3;
+
+use crate::mesh::Mesh;
+use crate::mpeg4::FeaturePointId;
+
+/// The built-in meshes.
+pub const BUILTINS: [&str; 1] = ["head"];
+
+/// Shape parameters of the built-in head.
+#[derive(Clone, Copy, PartialEq, Debug, Serialize, Deserialize)]
+#[serde(rename = "HeadShape", default, deny_unknown_fields)]
+pub struct HeadShape {
+    /// Width of the head relative to the default (1.0), 0.8 to 1.2.
+    pub width: f32,
+    /// Varies the sizes of the features a little (0: the default head).
+    pub seed: u64,
+}
+
+impl Default for HeadShape {
+    fn default() -> Self {
+        HeadShape {
+            width: 1.0,
+            seed: 0,
+        }
+    }
+}
+
+/// A feature point placed by construction on a vertex of a part.
+#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+pub struct PlacedPoint {
+    /// The point.
+    pub point: FeaturePointId,
+    /// The part's name.
+    pub part: &'static str,
+    /// The vertex, counted within the part.
+    pub vertex: u32,
+}
+
+/// A generated mesh and the feature points its construction places.
+#[derive(Clone, Debug)]
+pub struct BuiltinMesh {
+    /// The mesh, parts in order, each part's vertices a block of the mesh's.
+    pub mesh: Mesh,
+    /// The feature points.
+    pub feature_points: Vec<PlacedPoint>,
+    /// Centres of the left and right eyeballs.
+    pub eye_centres: [Vec3; 2],
+    /// The eye slits' vertices in pairs (upper lid, lower lid): the same point of the lid's
+    /// edge before the eye was opened, so a closed lid brings the two together.
+    pub lid_pairs: Vec<(u32, u32)>,
+    /// The upper lids, left then right: the skin vertices opening the eye lifted and the
+    /// rolled-in strips behind their edges — the zones of feature points 3.1 and 3.2 (skin
+    /// vertices, counted as in the skin part).
+    pub upper_lids: [Vec<u32>; 2],
+    /// The mouth slit's vertices in pairs (upper lip, lower lip), together at rest.
+    pub lip_pairs: Vec<(u32, u32)>,
+    /// Centre of head rotation (feature point 7.1, the top of the spine, inside the head).
+    pub head_pivot: Vec3,
+}
+
+/// A name that is no built-in mesh.
+#[derive(Clone, PartialEq, Eq, Debug, thiserror::Error)]
+#[error("unknown built-in mesh `{name}`; the built-in meshes are: {known}", name = .0, known = BUILTINS.join(", "))]
+pub struct UnknownBuiltin(pub String);
+
+/// Why a built-in could not be generated.
+#[derive(Clone, PartialEq, Debug, thiserror::Error)]
+pub enum BuiltinError {
+    /// No such built-in.
+    #[error(transparent)]
+    Unknown(#[from] UnknownBuiltin),
+    /// The shape parameters are out of range.
+    #[error("head shape: {0}")]
+    Shape(String),
+}
+
+/// Generates a built-in mesh.
+pub fn generate(name: &str, shape: &HeadShape) -> Result<BuiltinMesh, BuiltinError> {
+    match name {
+        "head" => head(shape),
+        other => Err(UnknownBuiltin(other.to_owned()).into()),
+    }
+}

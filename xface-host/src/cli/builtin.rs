@@ -1,0 +1,94 @@
+//! `xface builtin …`
+
+use std::process::ExitCode;
+
+use clap::Subcommand;
+use xface_host::builtin::{HeadShape, generate};
+use xface_host::mesh::to_obj;
+
+use super::Output;
+
+#[derive(Subcommand, Debug)]
+pub enum BuiltinCommand {
+    /// Write a built-in mesh as OBJ (to look at it in Blender or MeshLab).
+    Export {
+        /// Which: `head`.
+        name: String,
+        #[command(flatten)]
+        output: Output,
+        /// Width relative to the default head, 0.8 to 1.2.
+        #[arg(long, default_value_t = 1.0)]
+        width: f32,
+        /// Varies the features a little; 0 is the default head.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+    },
+    /// Print the feature points a built-in mesh places by construction, as config entries.
+    Points {
+        /// Which: `head`.
+        name: String,
+        /// Width relative to the default head, 0.8 to 1.2.
+        #[arg(long, default_value_t = 1.0)]
+        width: f32,
+        /// Varies the features a little; 0 is the default head.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+    },
+}
+
+pub fn run(command: BuiltinCommand) -> anyhow::Result<ExitCode> {
+    let (name, output, width, seed) = match command {
+        BuiltinCommand::Export {
+            name,
+            output,
+            width,
+            seed,
+        } => (name, output, width, seed),
+        BuiltinCommand::Points { name, width, seed } => {
+            let built = generate(&name, &HeadShape { width, seed })?;
+            println!("    feature_points: [");
+            for p in &built.feature_points {
+                println!(
+                    "        FeaturePoint(point: \"{}\", part: \"{}\", vertex: {}),",
+                    p.point, p.part, p.vertex
+                );
+            }
+            println!("    ],");
+            for (point, lid) in ["3.1", "3.2"].iter().zip(&built.upper_lids) {
+                let list: Vec<String> = lid.iter().map(u32::to_string).collect();
+                println!("    // zone of {point}: Indices([{}])", list.join(", "));
+            }
+            let [left, right] = built.eye_centres;
+            println!(
+                "    pivots: Pivots(left_eye: Some({}), right_eye: Some({}), head: Some({})),",
+                ron_vec(left),
+                ron_vec(right),
+                ron_vec(built.head_pivot)
+            );
+            return Ok(ExitCode::SUCCESS);
+        }
+    };
+    let built = generate(&name, &HeadShape { width, seed })?;
+    let mesh = &built.mesh;
+    let comment = format!(
+        "Xface-rs built-in mesh `{name}` (width {width}, seed {seed}); millimetres, +y up, +z toward the viewer"
+    );
+    output.write(&to_obj(mesh, &mesh.positions, &comment))?;
+    let summary: Vec<String> = mesh
+        .parts
+        .iter()
+        .map(|p| format!("{} {} triangles", p.name, p.triangles.len()))
+        .collect();
+    println!(
+        "wrote {}: {} vertices; {}",
+        output.output.display(),
+        mesh.positions.len(),
+        summary.join(", ")
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+/// A point as a RON tuple, `(x, y, z)`.
+fn ron_vec(p: [f32; 3]) -> String {
+    format!("({}, {}, {})", p[0], p[1], p[2])
+}
