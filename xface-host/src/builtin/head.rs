@@ -48,13 +48,13 @@ const HEAD_PIVOT: Vec3 = [0.0, -40.0, -20.0];
 /// Rows: from each height to the next, in so many steps. Every height here is a row, the eye
 /// and mouth lines included.
 const ROW_SEGMENTS: [(f32, usize); 8] = [
-    (123.0, 10),
-    (62.0, 9),
+    (123.0, 8),
+    (62.0, 7),
     (26.0, 18),
-    (-10.0, 16),
+    (-10.0, 12),
     (-50.0, 20),
-    (-80.0, 20),
-    (-130.0, 6),
+    (-80.0, 16),
+    (-130.0, 4),
     (-175.0, 0),
 ];
 
@@ -630,7 +630,8 @@ impl Builder {
         }
     }
 
-    /// Where an eyeball sits: behind the middle of its opening, its front just behind the lids.
+    /// Where an eyeball sits: behind the middle of its opening, its front 1.5 mm behind the lids'
+    /// rest surface, so a closed lid covers it.
     fn eye_centre_for(&self, x: f32) -> Vec3 {
         let middle = (EYE_INNER_X + EYE_OUTER_X) / 2.0;
         let side = if x >= 0.0 { 0 } else { 1 };
@@ -640,7 +641,7 @@ impl Builder {
         let x = middle * if side == 0 { 1.0 } else { -1.0 };
         let lid = self.surface_z(x, EYE_Y);
         let front = (EYE_RADIUS * EYE_RADIUS - (EYE_CENTRE_Y - EYE_Y).powi(2)).sqrt();
-        [x, EYE_CENTRE_Y, lid - front - 0.5]
+        [x, EYE_CENTRE_Y, lid - front - 1.5]
     }
 
     /// The skin's depth at a point of the face (from the sculpt, before any slit is opened).

@@ -16,6 +16,12 @@ use xface_plugin_api::Vec3;
 use crate::mesh::Mesh;
 use crate::mpeg4::FeaturePointId;
 
+/// The config of the built-in head (`configs/builtin-head.face.ron`), built into the binary:
+/// the face every command uses when given none.
+pub const HEAD_CONFIG: &str = include_str!("../../../configs/builtin-head.face.ron");
+/// The name [`HEAD_CONFIG`] goes by in messages.
+pub const HEAD_CONFIG_NAME: &str = "configs/builtin-head.face.ron";
+
 /// The built-in meshes.
 pub const BUILTINS: [&str; 1] = ["head"];
 

@@ -12,9 +12,9 @@ use super::{DeformerOverride, load};
 
 #[derive(clap::Args, Debug)]
 pub struct BenchArgs {
-    /// The face config (.face.ron).
+    /// The face config (.face.ron); the built-in head when left out.
     #[arg(long)]
-    face: PathBuf,
+    face: Option<PathBuf>,
     /// The FAP file to play.
     #[arg(long)]
     fap: PathBuf,
@@ -26,7 +26,7 @@ pub struct BenchArgs {
 }
 
 pub fn run(args: BenchArgs, registry: &Registry) -> anyhow::Result<ExitCode> {
-    let face = load(&args.face, registry, &args.deformer.options()?)?;
+    let face = load(args.face.as_deref(), registry, &args.deformer.options()?)?;
     let sequence = FapSequence::read_file(&args.fap)?;
     if sequence.frames.is_empty() || args.passes == 0 {
         bail!(

@@ -5,28 +5,34 @@ use std::process::ExitCode;
 
 use anyhow::{Context, bail};
 use indicatif::{ProgressBar, ProgressStyle};
+use xface_host::config::{ConfigFile, MorphSource};
 use xface_host::face::{Face, Pose};
-use xface_host::formats::fap::FapSequence;
+use xface_host::formats::fap::{FapHeader, FapSequence};
 use xface_host::mesh::with_positions;
 use xface_host::plugins::Registry;
+use xface_plugin_api::{FapFrame, FapId};
 
-use super::{DeformerOverride, load, write_file};
+use super::{DeformerOverride, config_name, load_file, read_config, write_file};
 
 #[derive(clap::Args, Debug)]
 pub struct DeformArgs {
-    /// The face config (.face.ron).
+    /// The face config (.face.ron); the built-in head when left out.
     #[arg(long)]
-    face: PathBuf,
+    face: Option<PathBuf>,
     /// The FAP file to play.
-    #[arg(long)]
-    fap: PathBuf,
+    #[arg(long, required_unless_present = "target")]
+    fap: Option<PathBuf>,
     /// The frame to deform (from 0).
     #[arg(
         long,
-        required_unless_present = "all_frames",
+        required_unless_present_any = ["all_frames", "target"],
         conflicts_with = "all_frames"
     )]
     frame: Option<u32>,
+    /// Deform by one of the config's morph targets given as FAPs (a viseme, an expression,
+    /// `blink`, …) instead of a FAP file.
+    #[arg(long, conflicts_with_all = ["fap", "frame", "all_frames"])]
+    target: Option<String>,
     /// Write one OBJ per frame into this folder instead.
     #[arg(long, value_name = "DIR")]
     all_frames: Option<PathBuf>,
@@ -42,22 +48,43 @@ pub struct DeformArgs {
 }
 
 pub fn run(args: DeformArgs, registry: &Registry) -> anyhow::Result<ExitCode> {
-    let face = load(&args.face, registry, &args.deformer.options()?)?;
-    let sequence = FapSequence::read_file(&args.fap)?;
+    let file = read_config(args.face.as_deref())?;
+    let face = load_file(
+        &file,
+        args.face.as_deref(),
+        registry,
+        &args.deformer.options()?,
+    )?;
+    let (sequence, source) = match (&args.target, &args.fap) {
+        (Some(target), _) => (
+            target_frame(&file, target)?,
+            format!("morph target `{target}`"),
+        ),
+        (None, Some(fap)) => (FapSequence::read_file(fap)?, fap.display().to_string()),
+        (None, None) => bail!("give --fap FILE or --target NAME"),
+    };
+    let frame = if args.target.is_some() {
+        Some(0)
+    } else {
+        args.frame
+    };
     let originals: Vec<String> = (0..face.meshes.len())
         .map(|m| {
-            face.rest_obj(m)
-                .with_context(|| format!("cannot read mesh {m} of {}", args.face.display()))
+            face.rest_obj(m).with_context(|| {
+                format!(
+                    "cannot read mesh {m} of {}",
+                    config_name(args.face.as_deref())
+                )
+            })
         })
         .collect::<Result<_, _>>()?;
     let mut pose = face.rest_pose();
-    match (args.frame, &args.all_frames, &args.output) {
+    match (frame, &args.all_frames, &args.output) {
         (Some(frame), _, Some(output)) => {
             let count = sequence.frames.len();
             let Some(fap_frame) = sequence.frames.get(frame as usize) else {
                 bail!(
-                    "frame {frame} is not in {}: it has frames 0 to {}",
-                    args.fap.display(),
+                    "frame {frame} is not in {source}: it has frames 0 to {}",
                     count.saturating_sub(1)
                 );
             };
@@ -66,13 +93,12 @@ pub fn run(args: DeformArgs, registry: &Registry) -> anyhow::Result<ExitCode> {
             let written = write_meshes(&face, &pose, &originals, output, args.force)?;
             let (distance, vertex) = largest_displacement(&face, &pose);
             println!(
-                "wrote {}: frame {frame} of {}, largest displacement {distance:.4} at face vertex {vertex}",
+                "wrote {}: frame {frame} of {source}, largest displacement {distance:.4} at face vertex {vertex}",
                 written
                     .iter()
                     .map(|p| p.display().to_string())
                     .collect::<Vec<_>>()
                     .join(", "),
-                args.fap.display()
             );
         }
         (_, Some(folder), _) => {
@@ -80,7 +106,8 @@ pub fn run(args: DeformArgs, registry: &Registry) -> anyhow::Result<ExitCode> {
                 .with_context(|| format!("cannot create {}", folder.display()))?;
             let stem = args
                 .fap
-                .file_stem()
+                .as_deref()
+                .and_then(Path::file_stem)
                 .map_or("frame".into(), |s| s.to_string_lossy().into_owned());
             let progress = ProgressBar::new(sequence.frames.len() as u64).with_style(
                 ProgressStyle::with_template("{bar:40} {pos}/{len} frames {eta}")
@@ -100,15 +127,50 @@ pub fn run(args: DeformArgs, registry: &Registry) -> anyhow::Result<ExitCode> {
             }
             progress.finish_and_clear();
             println!(
-                "wrote {} frames of {} into {}",
+                "wrote {} frames of {source} into {}",
                 sequence.frames.len(),
-                args.fap.display(),
                 folder.display()
             );
         }
         _ => bail!("give --frame N with -o OUT.obj, or --all-frames DIR"),
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// A one-frame sequence of the config's morph target `name`, which must be given as FAPs.
+fn target_frame(file: &ConfigFile, name: &str) -> anyhow::Result<FapSequence> {
+    let targets = &file.config.morph_targets;
+    let Some(target) = targets.iter().find(|t| t.name == name) else {
+        let names: Vec<&str> = targets.iter().map(|t| t.name.as_str()).collect();
+        bail!(
+            "the config has no morph target `{name}`; its targets are: {}",
+            if names.is_empty() {
+                "none".to_owned()
+            } else {
+                names.join(", ")
+            }
+        );
+    };
+    let MorphSource::Faps(faps) = &target.source else {
+        bail!(
+            "morph target `{name}` is given as meshes, not FAPs: its meshes are its shape already"
+        );
+    };
+    let mut frame = FapFrame::new();
+    for (&fap, &value) in faps {
+        let id = FapId::new(fap)
+            .with_context(|| format!("morph target `{name}`: there is no FAP {fap}"))?;
+        frame.set(id, value);
+    }
+    Ok(FapSequence {
+        header: FapHeader {
+            version: "2.1".to_owned(),
+            name: name.to_owned(),
+            fps: 25.0,
+            frame_count: 1,
+        },
+        frames: vec![frame],
+    })
 }
 
 fn report_failures(pose: &Pose, frame: u32) -> anyhow::Result<()> {

@@ -12,15 +12,15 @@ use xface_host::face::{Face, load_face};
 use xface_host::placement::place_from_file;
 use xface_host::plugins::Registry;
 
-use super::DeformerOverride;
+use super::{DeformerOverride, config_name, read_config};
 
 #[derive(Subcommand, Debug)]
 pub enum FaceCommand {
     /// Check a face config: summarise it and report every problem. Exits 0 only when there
     /// are none.
     Check {
-        /// The face config (.face.ron).
-        config: PathBuf,
+        /// The face config (.face.ron); the built-in head when left out.
+        config: Option<PathBuf>,
         #[command(flatten)]
         deformer: DeformerOverride,
     },
@@ -37,10 +37,13 @@ pub fn run(command: FaceCommand, registry: &Registry) -> anyhow::Result<ExitCode
         FaceCommand::Check { config, deformer } => (config, deformer),
         FaceCommand::Place { rules } => return place(&rules),
     };
-    let file = match ConfigFile::read(&config) {
+    let file = match read_config(config.as_deref()) {
         Ok(file) => file,
         Err(ConfigError::Invalid(problems)) => {
-            println!("{}: not a valid face config", config.display());
+            println!(
+                "{}: not a valid face config",
+                config_name(config.as_deref())
+            );
             print_problems(&problems);
             return Ok(ExitCode::from(1));
         }

@@ -123,10 +123,43 @@ impl DeformerOverride {
     }
 }
 
-/// Loads a face, or fails with every problem found.
-fn load(config: &Path, registry: &Registry, options: &LoadOptions) -> anyhow::Result<Face> {
-    let file = ConfigFile::read(config)?;
-    let (check, face) = load_face(&file, registry, options);
+/// Reads a face config; with none given, the built-in head's, which the binary carries.
+fn read_config(config: Option<&Path>) -> Result<ConfigFile, xface_host::config::ConfigError> {
+    match config {
+        Some(path) => ConfigFile::read(path),
+        None => ConfigFile::parse(
+            xface_host::builtin::HEAD_CONFIG.to_owned(),
+            Path::new(xface_host::builtin::HEAD_CONFIG_NAME),
+        ),
+    }
+}
+
+/// How a face config is named in messages.
+fn config_name(config: Option<&Path>) -> String {
+    config.map_or_else(
+        || {
+            format!(
+                "the built-in head ({})",
+                xface_host::builtin::HEAD_CONFIG_NAME
+            )
+        },
+        |path| path.display().to_string(),
+    )
+}
+
+/// Loads a face (the built-in head when `config` is `None`), or fails with every problem found.
+fn load(config: Option<&Path>, registry: &Registry, options: &LoadOptions) -> anyhow::Result<Face> {
+    load_file(&read_config(config)?, config, registry, options)
+}
+
+/// Loads the face of a config read already (named `config` in messages).
+fn load_file(
+    file: &ConfigFile,
+    config: Option<&Path>,
+    registry: &Registry,
+    options: &LoadOptions,
+) -> anyhow::Result<Face> {
+    let (check, face) = load_face(file, registry, options);
     for warning in &check.warnings {
         eprintln!("warning: {warning}");
     }
@@ -136,7 +169,7 @@ fn load(config: &Path, registry: &Registry, options: &LoadOptions) -> anyhow::Re
             let problems: Vec<String> = check.problems.iter().map(|p| format!("  {p}")).collect();
             bail!(
                 "{} does not load ({} problems):\n{}",
-                config.display(),
+                config_name(config),
                 problems.len(),
                 problems.join("\n")
             )
