@@ -275,3 +275,76 @@ fn deform_writes_every_frame_in_file_order() {
         "existing frames are not replaced without --force"
     );
 }
+
+/// The `v` lines of an OBJ, as positions.
+fn obj_positions(text: &str) -> Vec<[f32; 3]> {
+    text.lines()
+        .filter(|l| l.starts_with("v "))
+        .map(|l| {
+            let mut coordinates = l.split_whitespace().skip(1).map(|c| c.parse().unwrap());
+            [(); 3].map(|_| coordinates.next().unwrap())
+        })
+        .collect()
+}
+
+#[test]
+fn the_readme_main_job_smiles_on_the_built_in_head() {
+    let dir = tempfile::tempdir().unwrap();
+    let (rest, smile) = (dir.path().join("rest.obj"), dir.path().join("smile.obj"));
+    let exported = xface(&["builtin", "export", "head", "-o", rest.to_str().unwrap()]);
+    assert!(exported.status.success(), "{}", stderr(&exported));
+    // No --face: the built-in head.
+    let output = xface(&[
+        "deform",
+        "--fap",
+        &example("hello.fap"),
+        "--frame",
+        "30",
+        "-o",
+        smile.to_str().unwrap(),
+    ]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    assert!(
+        stdout(&output).contains("frame 30 of"),
+        "{}",
+        stdout(&output)
+    );
+    let rest = obj_positions(&fs::read_to_string(rest).unwrap());
+    let smile = obj_positions(&fs::read_to_string(smile).unwrap());
+    assert_eq!(rest.len(), smile.len());
+    // The left mouth corner (2.4, skin vertex 3432 on the default head) moves out and up.
+    let corner = 3432;
+    let moved: Vec<f32> = (0..3).map(|k| smile[corner][k] - rest[corner][k]).collect();
+    assert!(
+        moved[0] > 1.0 && moved[1] > 1.0,
+        "the corner moved {moved:?}"
+    );
+}
+
+#[test]
+fn deform_by_a_morph_target_and_by_a_preset() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("blink.obj");
+    let output = xface(&["deform", "--target", "blink", "-o", out.to_str().unwrap()]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    assert!(stdout(&output).contains("morph target `blink`, largest displacement 11.0000"));
+    let unknown = xface(&["deform", "--target", "wink", "-o", out.to_str().unwrap()]);
+    assert!(!unknown.status.success());
+    assert!(
+        stderr(&unknown)
+            .contains("the config has no morph target `wink`; its targets are: Rest, p_b_m,"),
+        "{}",
+        stderr(&unknown)
+    );
+    let check = xface(&["face", "check", "--preset", "ffd"]);
+    assert!(check.status.success(), "{}", stdout(&check));
+    assert!(stdout(&check).contains("upper_lids           on skin        deformer ffd"));
+    let missing = xface(&["face", "check", "--preset", "spline"]);
+    assert!(!missing.status.success());
+    assert!(
+        stdout(&missing)
+            .contains("--preset: the config has no preset `spline`; its presets are: ffd, rbf"),
+        "{}",
+        stdout(&missing)
+    );
+}

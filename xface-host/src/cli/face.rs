@@ -208,5 +208,9 @@ fn summary(file: &ConfigFile, check: &FaceCheck, face: Option<&Face>) -> String 
         count(MorphCategory::Modifier)
     );
     out += &format!("phoneme maps: {}\n", config.phoneme_maps.len());
+    if !config.presets.is_empty() {
+        let names: Vec<&str> = config.presets.keys().map(String::as_str).collect();
+        out += &format!("presets (--preset): {}\n", names.join(", "));
+    }
     out
 }
