@@ -1,8 +1,9 @@
 //! Bind and per-frame cost of each deformer, on the faces at hand.
 //!
-//! `cargo bench -p xface-host --bench deform`. Faces: the example grid (always), the MakeHuman
-//! head (when ../shared is there). Frames: joy.fap when ../shared is there, else a frame with
-//! every FAP the face's regions use set.
+//! `cargo bench -p xface-host --bench deform`. Faces: the example grid and the built-in head
+//! (always), the MakeHuman head (when ../shared is there). Frames: joy.fap when ../shared is
+//! there, else one with every low-level FAP set; `deform-every-fap` always uses the latter, so
+//! every region is active.
 
 use std::hint::black_box;
 use std::path::{Path, PathBuf};
@@ -23,7 +24,10 @@ fn repository(relative: &str) -> PathBuf {
 }
 
 fn faces() -> Vec<(&'static str, PathBuf)> {
-    let mut faces = vec![("grid", repository("configs/examples/grid.face.ron"))];
+    let mut faces = vec![
+        ("grid", repository("configs/examples/grid.face.ron")),
+        ("builtin-head", repository("configs/builtin-head.face.ron")),
+    ];
     if repository("../shared/data/meshes/makehuman-head/anny_head_neutral.obj").exists() {
         faces.push((
             "makehuman",
@@ -46,17 +50,20 @@ fn load(config: &Path, deformer: &str) -> Face {
     face.unwrap_or_else(|| panic!("{:?}", check.problems))
 }
 
+/// A frame with every low-level FAP at 100 units.
+fn every_fap() -> FapFrame {
+    let mut frame = FapFrame::new();
+    FapId::all()
+        .filter(|f| !f.is_high_level())
+        .for_each(|f| frame.set(f, 100.0));
+    frame
+}
+
 fn frames() -> Vec<FapFrame> {
     let joy = repository("../shared/data/xface/faps/joy.fap");
     match FapSequence::read_file(&joy) {
         Ok(sequence) => sequence.frames,
-        Err(_) => {
-            let mut frame = FapFrame::new();
-            FapId::all()
-                .filter(|f| !f.is_high_level())
-                .for_each(|f| frame.set(f, 100.0));
-            vec![frame]
-        }
+        Err(_) => vec![every_fap()],
     }
 }
 
@@ -82,6 +89,10 @@ fn frame(c: &mut Criterion) {
             });
             c.bench_function(&format!("frame/{name}/{deformer}"), |b| {
                 b.iter(|| face.deform(black_box(next.next().expect("cycle")), &mut pose))
+            });
+            let all = every_fap();
+            c.bench_function(&format!("deform-every-fap/{name}/{deformer}"), |b| {
+                b.iter(|| face.deform_positions(black_box(&all), &mut pose))
             });
         }
     }
