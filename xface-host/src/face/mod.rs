@@ -19,7 +19,7 @@ mod build;
 pub mod controls;
 pub mod rigid;
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, HashMap};
 use std::ops::Range;
 use std::path::PathBuf;
 
@@ -70,31 +70,58 @@ pub struct BoundRegion {
     bound: Box<dyn BoundDeformer>,
 }
 
-/// All linear regions' weights in one matrix, stored by control (compressed columns): control
-/// `c` moves face vertex `rows[k]` by `weights[k]` times its displacement, for `k` in
-/// `starts[c]..starts[c + 1]`. By column, so a frame skips every control whose FAP is zero or
-/// absent — most of them, in most frames.
+/// All linear regions' weights in one matrix, stored by column (compressed columns), with
+/// identical columns stored once: the controls of group `g` (`members[g.members]`) add their
+/// displacements, and the sum moves face vertex `row` by `weight` times it for each
+/// `(row, weight)` in `entries[g.entries]`. By column, so a frame skips every group whose FAPs
+/// are zero or absent — most of them, in most frames; and the FAPs that move one feature point
+/// with one falloff (open_jaw, thrust_jaw and shift_jaw on the chin) share one pass.
 struct FusedWeights {
-    starts: Vec<u32>,
+    groups: Vec<ColumnGroup>,
+    members: Vec<u32>,
     entries: Vec<(u32, f32)>,
     /// The face vertices any column touches, ascending.
     rows: Vec<u32>,
 }
 
+/// Controls with the same weight column.
+struct ColumnGroup {
+    members: Range<usize>,
+    entries: Range<usize>,
+}
+
 impl FusedWeights {
     fn from_columns(controls: usize, columns: &BTreeMap<u32, Vec<(u32, f32)>>) -> FusedWeights {
-        let mut starts = Vec::with_capacity(controls + 1);
-        let mut entries = Vec::new();
+        // Group the non-empty columns by their exact contents, in control order.
+        let mut index: HashMap<Vec<(u32, u32)>, usize> = HashMap::new();
+        let mut grouped: Vec<(Vec<u32>, &[(u32, f32)])> = Vec::new();
         for c in 0..controls as u32 {
-            starts.push(entries.len() as u32);
-            entries.extend(columns.get(&c).into_iter().flatten().copied());
+            let Some(column) = columns.get(&c).filter(|column| !column.is_empty()) else {
+                continue;
+            };
+            let key = column.iter().map(|&(r, w)| (r, w.to_bits())).collect();
+            let g = *index.entry(key).or_insert_with(|| {
+                grouped.push((Vec::new(), column));
+                grouped.len() - 1
+            });
+            grouped[g].0.push(c);
         }
-        starts.push(entries.len() as u32);
+        let (mut groups, mut members, mut entries) = (Vec::new(), Vec::new(), Vec::new());
+        for (controls, column) in grouped {
+            let (m, e) = (members.len(), entries.len());
+            members.extend(controls);
+            entries.extend_from_slice(column);
+            groups.push(ColumnGroup {
+                members: m..members.len(),
+                entries: e..entries.len(),
+            });
+        }
         let mut rows: Vec<u32> = entries.iter().map(|&(r, _)| r).collect();
         rows.sort_unstable();
         rows.dedup();
         FusedWeights {
-            starts,
+            groups,
+            members,
             entries,
             rows,
         }
@@ -252,12 +279,16 @@ impl Face {
 
     fn add_fused(&self, pose: &mut Pose) {
         let w = &self.fused;
-        for (c, d) in pose.controls.iter().enumerate() {
-            if *d == [0.0; 3] {
+        for group in &w.groups {
+            let mut d = [0.0f32; 3];
+            for &c in &w.members[group.members.clone()] {
+                let x = pose.controls[c as usize];
+                (0..3).for_each(|k| d[k] += x[k]);
+            }
+            if d == [0.0; 3] {
                 continue;
             }
-            let (start, end) = (w.starts[c] as usize, w.starts[c + 1] as usize);
-            for &(row, weight) in &w.entries[start..end] {
+            for &(row, weight) in &w.entries[group.entries.clone()] {
                 let p = &mut pose.positions[row as usize];
                 p[0] += weight * d[0];
                 p[1] += weight * d[1];
