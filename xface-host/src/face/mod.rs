@@ -84,6 +84,9 @@ struct FusedWeights {
     rows: Vec<u32>,
 }
 
+/// A weight column: (face vertex, weight) pairs.
+type Column = [(u32, f32)];
+
 /// Controls with the same weight column.
 struct ColumnGroup {
     members: Range<usize>,
@@ -94,7 +97,7 @@ impl FusedWeights {
     fn from_columns(controls: usize, columns: &BTreeMap<u32, Vec<(u32, f32)>>) -> FusedWeights {
         // Group the non-empty columns by their exact contents, in control order.
         let mut index: HashMap<Vec<(u32, u32)>, usize> = HashMap::new();
-        let mut grouped: Vec<(Vec<u32>, &[(u32, f32)])> = Vec::new();
+        let mut grouped: Vec<(Vec<u32>, &Column)> = Vec::new();
         for c in 0..controls as u32 {
             let Some(column) = columns.get(&c).filter(|column| !column.is_empty()) else {
                 continue;
