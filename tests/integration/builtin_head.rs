@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 
 use xface_host::builtin::{HeadShape, generate};
-use xface_host::config::{ConfigFile, FapuConfig, MorphSource, check_face};
+use xface_host::config::{ConfigFile, FapuConfig, MorphSource, Zone, check_face};
 use xface_host::face::{Face, LoadOptions, load_face};
 use xface_host::formats::fap::FapSequence;
 use xface_host::plugins::Registry;
@@ -87,6 +87,21 @@ fn the_config_holds_what_the_generator_places() {
     assert_eq!(pivots.right_eye, Some(built.eye_centres[1]));
     assert_eq!(pivots.head, Some(built.head_pivot));
     assert_eq!(file.config.fapu, FapuConfig::Computed);
+    // The upper lids' zones are the vertices the generator lifted to open the eyes.
+    let upper_lids = file
+        .config
+        .regions
+        .iter()
+        .find(|r| r.name == "upper_lids")
+        .unwrap();
+    for (point, lid) in upper_lids.points.iter().zip(&built.upper_lids) {
+        assert_eq!(
+            point.zone,
+            Zone::Indices(lid.clone()),
+            "zone of {}",
+            point.point
+        );
+    }
 }
 
 #[test]
@@ -326,7 +341,7 @@ fn under_the_xface_fap_files_the_skin_stays_whole_and_the_lips_apart() {
 }
 
 #[test]
-fn every_morph_target_keeps_the_visible_skin_whole() {
+fn no_morph_target_turns_skin_over_outside_the_lids() {
     let file = ConfigFile::read(&config_path()).unwrap();
     let built = generate("head", &HeadShape::default()).unwrap();
     let in_lid = |t: &[u32; 3]| {

@@ -140,6 +140,21 @@ fn lid_lift(closed: Vec3, middle: Vec3) -> f32 {
     (low + high) / 2.0
 }
 
+/// Triangles joining a ring of vertices to the ring before it, or, for the first ring (no
+/// `previous`), to the pole it circles.
+fn join_rings(triangles: &mut Vec<[u32; 3]>, pole: u32, previous: &[u32], current: &[u32]) {
+    let n = current.len();
+    for s in 0..n {
+        let t = (s + 1) % n;
+        if previous.is_empty() {
+            triangles.push([pole, current[s], current[t]]);
+        } else {
+            triangles.push([previous[s], current[s], current[t]]);
+            triangles.push([previous[s], current[t], previous[t]]);
+        }
+    }
+}
+
 /// A tiny deterministic PRNG (SplitMix64) for the seeded variations.
 struct SplitMix(u64);
 
@@ -894,15 +909,7 @@ impl Builder {
                     )
                 })
                 .collect();
-            for s in 0..segments {
-                let t = (s + 1) % segments;
-                if ring == 1 {
-                    triangles.push([front, current[s], current[t]]);
-                } else {
-                    triangles.push([previous[s], current[s], current[t]]);
-                    triangles.push([previous[s], current[t], previous[t]]);
-                }
-            }
+            join_rings(&mut triangles, front, &previous, &current);
             previous = current;
         }
         let back = vertex(self, [0.0, 0.0, -1.0]);
@@ -1085,15 +1092,7 @@ impl Builder {
                     self.vertex([0, 1, 2].map(|k| centre[k] + radii[k] * d[k]), MOUTH)
                 })
                 .collect();
-            for s in 0..SEGMENTS {
-                let t = (s + 1) % SEGMENTS;
-                if ring == 1 {
-                    triangles.push([back, current[s], current[t]]);
-                } else {
-                    triangles.push([previous[s], current[s], current[t]]);
-                    triangles.push([previous[s], current[t], previous[t]]);
-                }
-            }
+            join_rings(&mut triangles, back, &previous, &current);
             previous = current;
         }
         self.part_triangles("mouth").extend(triangles);
