@@ -17,6 +17,8 @@
 //! - [`face`]: a loaded face and its per-frame pipeline (controls, deformers, rigid parts,
 //!   normals).
 //! - [`render`]: wgpu rendering, offscreen and windowed.
+//! - [`edit`]: editing a face config (`xface edit`, `xface fdp auto-zones|fapu|mirror`).
+//! - [`files`]: atomic writes that never replace a file unasked.
 //! - [`diag`]: located errors shared by every reader.
 
 pub mod animation;
@@ -24,7 +26,9 @@ pub mod builtin;
 pub mod compare;
 pub mod config;
 pub mod diag;
+pub mod edit;
 pub mod face;
+pub mod files;
 pub mod formats;
 pub mod mesh;
 pub mod mpeg4;

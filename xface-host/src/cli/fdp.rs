@@ -3,12 +3,14 @@
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-use anyhow::Context;
+use anyhow::{Context, bail};
 use clap::Subcommand;
 
 use xface_host::config::fdp::{export_fdp, import_fdp};
-use xface_host::config::{ConfigFile, PathRebase, to_ron};
+use xface_host::config::{ConfigFile, FapuConfig, PathRebase, Zone, to_ron};
+use xface_host::edit::{EditSession, ops};
 use xface_host::formats::fdp::{read_fdp_file, write_fdp};
+use xface_host::mpeg4::FeaturePointId;
 
 use super::Output;
 
@@ -26,6 +28,54 @@ pub enum FdpCommand {
     },
     /// Convert a face config back to an Xface .fdp.
     Export {
+        /// The face config.
+        config: PathBuf,
+        #[command(flatten)]
+        output: Output,
+    },
+    /// Give feature points zones of influence by distance (the editor's "zone by radius" and
+    /// "by geodesic" buttons): every placed point, or those of --point; a point no region has
+    /// gets a zone with the FAPs that move it (weight 0.5) in its area's region.
+    AutoZones {
+        /// The face config.
+        config: PathBuf,
+        /// Zones of every vertex within this straight-line distance (mesh units).
+        #[arg(
+            long,
+            conflicts_with = "geodesic",
+            required_unless_present = "geodesic"
+        )]
+        radius: Option<f32>,
+        /// Zones of every vertex within this distance along the mesh's edges (mesh units); a
+        /// lip's zone then stops at the mouth.
+        #[arg(long)]
+        geodesic: Option<f32>,
+        /// Only these feature points (repeatable), e.g. `--point 2.1`.
+        #[arg(long = "point", value_name = "POINT")]
+        points: Vec<FeaturePointId>,
+        /// Write each zone as the vertex list the rule selects, rather than the rule.
+        #[arg(long)]
+        resolve: bool,
+        #[command(flatten)]
+        output: Output,
+    },
+    /// Compute the FAPU from the feature points and print them; with -o, write them into the
+    /// config as explicit values. A distance whose points are not placed keeps the config's
+    /// explicit value, if it has one.
+    Fapu {
+        /// The face config.
+        config: PathBuf,
+        /// Where to write the config with the computed FAPU.
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+        /// Replace the output file if it exists.
+        #[arg(long)]
+        force: bool,
+    },
+    /// Complete a half-defined face from its other half: place each placed point's unplaced
+    /// left/right twin at the mirror image (across x = 0), and give each twin the mirrored
+    /// zone with the twin FAPs.
+    Mirror {
         /// The face config.
         config: PathBuf,
         #[command(flatten)]
@@ -75,7 +125,102 @@ pub fn run(command: FdpCommand) -> anyhow::Result<ExitCode> {
             );
             Ok(ExitCode::SUCCESS)
         }
+        FdpCommand::AutoZones {
+            config,
+            radius,
+            geodesic,
+            points,
+            resolve,
+            output,
+        } => {
+            let rule = match (radius, geodesic) {
+                (Some(r), _) => Zone::Radius(r),
+                (None, Some(g)) => Zone::Geodesic(g),
+                (None, None) => bail!("give --radius or --geodesic"),
+            };
+            let mut session = open_session(&config)?;
+            let report = session.apply("auto zones", |c, m| {
+                ops::auto_zones(c, m, &rule, &points, resolve)
+            })?;
+            save(&mut session, &output)?;
+            println!(
+                "wrote {}: {} zones set, {} added{}",
+                output.output.display(),
+                report.updated,
+                report.added,
+                if report.regions.is_empty() {
+                    String::new()
+                } else {
+                    format!(" (new regions: {})", report.regions.join(", "))
+                }
+            );
+            if !report.skipped.is_empty() {
+                let names: Vec<String> = report.skipped.iter().map(ToString::to_string).collect();
+                println!("no FAP translates {}: no zone given", names.join(", "));
+            }
+            Ok(ExitCode::SUCCESS)
+        }
+        FdpCommand::Fapu {
+            config,
+            output,
+            force,
+        } => {
+            let mut session = open_session(&config)?;
+            let estimate = ops::estimate_fapu(session.config(), session.meshes());
+            let given = match &session.config().fapu {
+                FapuConfig::Explicit(fapu) => Some(*fapu),
+                FapuConfig::Computed => None,
+            };
+            let fapu = session.apply("FAPU from feature points", |c, m| {
+                ops::set_fapu_from_points(c, m, given)
+            })?;
+            for ((name, value), (_, computed)) in fapu.named().into_iter().zip(estimate.named()) {
+                let from = if computed.is_some() {
+                    "from the feature points"
+                } else {
+                    "the config's own value (its points are not placed)"
+                };
+                println!("{name:<7} {value:<12} {from}");
+            }
+            if let Some(path) = output {
+                save(
+                    &mut session,
+                    &Output {
+                        output: path,
+                        force,
+                    },
+                )?;
+                println!("wrote {}", session.path().display());
+            }
+            Ok(ExitCode::SUCCESS)
+        }
+        FdpCommand::Mirror { config, output } => {
+            let mut session = open_session(&config)?;
+            let report = session.apply("mirror", ops::mirror_all)?;
+            save(&mut session, &output)?;
+            println!(
+                "wrote {}: {} feature points and {} zones mirrored",
+                output.output.display(),
+                report.points,
+                report.zones
+            );
+            Ok(ExitCode::SUCCESS)
+        }
     }
+}
+
+/// A config opened for editing, its meshes loaded; every problem reading it is an error.
+fn open_session(config: &Path) -> anyhow::Result<EditSession> {
+    let session = EditSession::open(config, None)?;
+    for field in session.unknown_fields() {
+        eprintln!("warning: {field} (it is not written to the output)");
+    }
+    Ok(session)
+}
+
+fn save(session: &mut EditSession, output: &Output) -> anyhow::Result<()> {
+    session.save_as(&output.output, output.force)?;
+    Ok(())
 }
 
 fn stem(path: &Path) -> String {

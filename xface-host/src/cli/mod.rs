@@ -19,11 +19,10 @@ mod plugins;
 mod render;
 mod serve;
 
-use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-use anyhow::{Context, bail};
+use anyhow::bail;
 use clap::{Parser, Subcommand};
 use xface_host::config::{ConfigFile, DeformerChoice};
 use xface_host::face::{Face, LoadOptions, load_face};
@@ -234,22 +233,9 @@ impl Output {
 /// temporary file in the same folder first, then renames it, so a failure leaves no
 /// half-written output and two writers never share a temporary file.
 pub fn write_file(path: &Path, contents: impl AsRef<[u8]>, force: bool) -> anyhow::Result<()> {
-    if path.exists() && !force {
-        bail!(
-            "{} already exists; pass --force to replace it",
-            path.display()
-        );
-    }
-    let folder = match path.parent() {
-        Some(dir) if !dir.as_os_str().is_empty() => dir,
-        _ => Path::new("."),
-    };
-    let mut file = tempfile::NamedTempFile::new_in(folder)
-        .with_context(|| format!("cannot write in {}", folder.display()))?;
-    file.write_all(contents.as_ref())
-        .and_then(|()| file.as_file().sync_all())
-        .with_context(|| format!("cannot write {}", path.display()))?;
-    file.persist(path)
-        .with_context(|| format!("cannot write {}", path.display()))?;
-    Ok(())
+    Ok(xface_host::files::write_atomic(
+        path,
+        contents.as_ref(),
+        force,
+    )?)
 }

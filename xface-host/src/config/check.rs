@@ -80,9 +80,7 @@ impl FaceCheck {
     /// The vertices (part indices, ascending) of a feature point's zone on a part whose mesh is
     /// loaded: the zone's indices, or those its rule selects around vertex `centre`.
     pub fn zone_vertices(&self, part_name: &str, centre: u32, zone: &Zone) -> Option<Vec<u32>> {
-        let summary = self.parts.iter().find(|p| p.name == part_name)?;
-        let mesh = self.meshes.get(summary.mesh)?.mesh()?;
-        let part = mesh.part(part_name)?;
+        let (mesh_index, mesh, part) = self.part_mesh(part_name)?;
         Some(match zone {
             Zone::Indices(indices) => {
                 let mut sorted = indices.clone();
@@ -93,10 +91,17 @@ impl FaceCheck {
             Zone::Radius(radius) => part.within_radius(mesh, centre, *radius),
             Zone::Geodesic(limit) => part.within_geodesic(mesh, centre, *limit),
             Zone::MovedBy(target, fraction) => {
-                let morph = self.morph_meshes.get(target)?.get(summary.mesh)?;
+                let morph = self.morph_meshes.get(target)?.get(mesh_index)?;
                 part.moved_by(mesh, morph, *fraction)
             }
         })
+    }
+
+    /// A loaded part by name, with its mesh and the mesh's index in the config.
+    pub fn part_mesh(&self, part_name: &str) -> Option<(usize, &Mesh, &crate::mesh::Part)> {
+        let summary = self.parts.iter().find(|p| p.name == part_name)?;
+        let mesh = self.meshes.get(summary.mesh)?.mesh()?;
+        Some((summary.mesh, mesh, mesh.part(part_name)?))
     }
 }
 

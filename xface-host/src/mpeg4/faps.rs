@@ -117,6 +117,18 @@ pub fn fap_info(fap: FapId) -> &'static FapInfo {
     &FAP_TABLE[fap.index()]
 }
 
+/// The FAP that does on the face's other side what `fap` does on its side (`raise_l_i_eyebrow`
+/// ↔ `raise_r_i_eyebrow`); a FAP of the midline (`open_jaw`) is its own twin.
+pub fn fap_twin(fap: FapId) -> FapId {
+    let name = fap_info(fap).name;
+    let swapped = if name.contains("_l_") {
+        name.replacen("_l_", "_r_", 1)
+    } else {
+        name.replacen("_r_", "_l_", 1)
+    };
+    fap_by_name(&swapped).map_or(fap, FapInfo::id)
+}
+
 /// The FAP with this standard name (case-insensitive), e.g. `"open_jaw"`.
 pub fn fap_by_name(name: &str) -> Option<&'static FapInfo> {
     FAP_TABLE

@@ -81,13 +81,50 @@ impl Fapu {
     }
 
     /// The FAPU of a face, from the rest positions of its feature points, by the definitions of
-    /// ISO/IEC 14496-2. Where the standard allows either eye (IRISD0) or names one pupil for a
-    /// height (ENS0), the mean of the eyes that are defined is used.
+    /// ISO/IEC 14496-2 ([`FapuEstimate::from_feature_points`]).
     pub fn from_feature_points(
         position: impl Fn(FeaturePointId) -> Option<[f32; 3]>,
     ) -> Result<Fapu, MissingFeaturePoints> {
+        FapuEstimate::from_feature_points(position).complete()
+    }
+
+    /// The five distances with their names, in the order ES0, IRISD0, ENS0, MNS0, MW0.
+    pub fn named(&self) -> [(&'static str, f32); 5] {
+        [
+            ("ES0", self.es0),
+            ("IRISD0", self.irisd0),
+            ("ENS0", self.ens0),
+            ("MNS0", self.mns0),
+            ("MW0", self.mw0),
+        ]
+    }
+}
+
+/// The FAPU as far as a face's feature points go: each distance whose points are placed (an
+/// editor shows these while the points are being placed).
+#[derive(Clone, PartialEq, Debug, Default)]
+pub struct FapuEstimate {
+    /// ES0, when both pupils are placed.
+    pub es0: Option<f32>,
+    /// IRISD0, when an eye's upper and lower lids are placed.
+    pub irisd0: Option<f32>,
+    /// ENS0, when a pupil and 9.15 are placed.
+    pub ens0: Option<f32>,
+    /// MNS0, when 9.15 and 2.2 are placed.
+    pub mns0: Option<f32>,
+    /// MW0, when both mouth corners are placed.
+    pub mw0: Option<f32>,
+    missing: Vec<FeaturePointId>,
+}
+
+impl FapuEstimate {
+    /// The distances by the definitions of ISO/IEC 14496-2 from the rest positions of the
+    /// feature points. Where the standard allows either eye (IRISD0) or names one pupil for a
+    /// height (ENS0), the mean of the eyes that are defined is used.
+    pub fn from_feature_points(
+        position: impl Fn(FeaturePointId) -> Option<[f32; 3]>,
+    ) -> FapuEstimate {
         let mut missing = Vec::new();
-        let mut units = Vec::new();
         let mut get = |name: &str| {
             let id: FeaturePointId = name
                 .parse()
@@ -115,19 +152,30 @@ impl Fapu {
         let ens0 = pupil_height.zip(nose).map(|(eye, nose)| eye - nose[1]);
         let mns0 = nose.zip(get("2.2")).map(|(nose, lip)| nose[1] - lip[1]);
         let mw0 = get("8.3").zip(get("8.4")).map(|(l, r)| l[0] - r[0]);
-
-        for (name, value) in [
-            ("ES0", es0),
-            ("IRISD0", irisd0),
-            ("ENS0", ens0),
-            ("MNS0", mns0),
-            ("MW0", mw0),
-        ] {
-            if value.is_none() {
-                units.push(name);
-            }
+        FapuEstimate {
+            es0,
+            irisd0,
+            ens0,
+            mns0,
+            mw0,
+            missing,
         }
-        match (es0, irisd0, ens0, mns0, mw0) {
+    }
+
+    /// The five distances with their names, in the order ES0, IRISD0, ENS0, MNS0, MW0.
+    pub fn named(&self) -> [(&'static str, Option<f32>); 5] {
+        [
+            ("ES0", self.es0),
+            ("IRISD0", self.irisd0),
+            ("ENS0", self.ens0),
+            ("MNS0", self.mns0),
+            ("MW0", self.mw0),
+        ]
+    }
+
+    /// All five distances, or which could not be computed and the points they need.
+    pub fn complete(&self) -> Result<Fapu, MissingFeaturePoints> {
+        match (self.es0, self.irisd0, self.ens0, self.mns0, self.mw0) {
             (Some(es0), Some(irisd0), Some(ens0), Some(mns0), Some(mw0)) => Ok(Fapu {
                 es0,
                 irisd0,
@@ -135,11 +183,36 @@ impl Fapu {
                 mns0,
                 mw0,
             }),
-            _ => {
-                // Only the points behind the units that failed are worth naming.
-                missing.retain(|id| needed_by(&units, *id));
-                Err(MissingFeaturePoints { units, missing })
-            }
+            _ => Err(self.missing()),
+        }
+    }
+
+    /// The distances that could not be computed and the points behind them.
+    pub fn missing(&self) -> MissingFeaturePoints {
+        let units: Vec<&'static str> = self
+            .named()
+            .iter()
+            .filter(|(_, value)| value.is_none())
+            .map(|(name, _)| *name)
+            .collect();
+        // Only the points behind the units that failed are worth naming.
+        let missing = self
+            .missing
+            .iter()
+            .copied()
+            .filter(|id| needed_by(&units, *id))
+            .collect();
+        MissingFeaturePoints { units, missing }
+    }
+
+    /// The computed distances, the others taken from `typed`.
+    pub fn or(&self, typed: Fapu) -> Fapu {
+        Fapu {
+            es0: self.es0.unwrap_or(typed.es0),
+            irisd0: self.irisd0.unwrap_or(typed.irisd0),
+            ens0: self.ens0.unwrap_or(typed.ens0),
+            mns0: self.mns0.unwrap_or(typed.mns0),
+            mw0: self.mw0.unwrap_or(typed.mw0),
         }
     }
 }

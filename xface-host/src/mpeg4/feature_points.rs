@@ -51,6 +51,21 @@ impl FeaturePointId {
             .map(|row| row.id())
     }
 
+    /// The point's mirror image across the face's symmetry plane (3.1 ↔ 3.2, 8.9 ↔ 8.10), or
+    /// `None` for a point on the midline (2.1, 9.3).
+    pub fn twin(self) -> Option<FeaturePointId> {
+        let name = (self.group, self.index);
+        TWINS.iter().find_map(|&(a, b)| {
+            if a == name {
+                Some(FeaturePointId::new_unchecked(b.0, b.1))
+            } else if b == name {
+                Some(FeaturePointId::new_unchecked(a.0, a.1))
+            } else {
+                None
+            }
+        })
+    }
+
     /// All 84 feature points, group by group.
     pub fn all() -> impl Iterator<Item = FeaturePointId> {
         FEATURE_POINTS.iter().map(|info| info.id)
@@ -108,6 +123,44 @@ const fn p(group: u8, index: u8, description: &'static str) -> FeaturePointInfo 
         description,
     }
 }
+
+/// Left/right pairs (the face's own left first where the standard numbers it first); every
+/// point not listed is on the midline. A test checks each pair's descriptions swap "left" and
+/// "right".
+const TWINS: [((u8, u8), (u8, u8)); 32] = [
+    ((2, 4), (2, 5)),
+    ((2, 6), (2, 7)),
+    ((2, 8), (2, 9)),
+    ((2, 11), (2, 12)),
+    ((2, 13), (2, 14)),
+    ((3, 1), (3, 2)),
+    ((3, 3), (3, 4)),
+    ((3, 5), (3, 6)),
+    ((3, 7), (3, 12)),
+    ((3, 9), (3, 10)),
+    ((3, 11), (3, 8)),
+    ((3, 13), (3, 14)),
+    ((4, 1), (4, 2)),
+    ((4, 3), (4, 4)),
+    ((4, 5), (4, 6)),
+    ((5, 1), (5, 2)),
+    ((5, 3), (5, 4)),
+    ((6, 3), (6, 4)),
+    ((8, 3), (8, 4)),
+    ((8, 5), (8, 6)),
+    ((8, 7), (8, 8)),
+    ((8, 10), (8, 9)),
+    ((9, 1), (9, 2)),
+    ((9, 5), (9, 4)),
+    ((9, 7), (9, 6)),
+    ((9, 13), (9, 14)),
+    ((10, 1), (10, 2)),
+    ((10, 3), (10, 4)),
+    ((10, 5), (10, 6)),
+    ((10, 7), (10, 8)),
+    ((10, 9), (10, 10)),
+    ((11, 3), (11, 2)),
+];
 
 /// Every feature point of groups 2 to 11, in order. "Left" and "right" are the face's own.
 pub static FEATURE_POINTS: [FeaturePointInfo; 84] = [
@@ -232,6 +285,44 @@ pub static FEATURE_POINTS: [FeaturePointInfo; 84] = [
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// "Left" and "right" swapped, and a point named in the description replaced by its twin.
+    fn mirrored(description: &str) -> String {
+        description
+            .split(' ')
+            .map(|word| match word {
+                "left" => "right".to_owned(),
+                "right" => "left".to_owned(),
+                "Left" => "Right".to_owned(),
+                "Right" => "Left".to_owned(),
+                _ => match word.parse::<FeaturePointId>() {
+                    Ok(id) => id.twin().unwrap_or(id).to_string(),
+                    Err(_) => word.to_owned(),
+                },
+            })
+            .collect::<Vec<_>>()
+            .join(" ")
+    }
+
+    #[test]
+    fn twins_are_the_mirrored_descriptions() {
+        let mut paired = 0;
+        for id in FeaturePointId::all() {
+            match id.twin() {
+                Some(twin) => {
+                    paired += 1;
+                    assert_eq!(twin.twin(), Some(id), "{id}");
+                    assert_eq!(
+                        mirrored(id.description()),
+                        twin.description(),
+                        "{id} ↔ {twin}"
+                    );
+                }
+                None => assert_eq!(mirrored(id.description()), id.description(), "{id}"),
+            }
+        }
+        assert_eq!(paired, 64);
+    }
 
     #[test]
     fn table_is_complete_and_ordered() {

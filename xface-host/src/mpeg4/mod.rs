@@ -9,9 +9,9 @@ mod feature_points;
 
 pub use faps::{
     Directionality, EXPRESSIONS, FAP_TABLE, FapInfo, FapMotion, PositiveMotion, VISEMES,
-    fap_by_name, fap_info,
+    fap_by_name, fap_info, fap_twin,
 };
-pub use fapu::{ANGLE_UNIT, FapUnit, Fapu, MissingFeaturePoints};
+pub use fapu::{ANGLE_UNIT, FapUnit, Fapu, FapuEstimate, MissingFeaturePoints};
 pub use feature_points::{
     FEATURE_POINTS, FeaturePointId, FeaturePointInfo, UnknownFeaturePoint, feature_point_info,
     group_size,
