@@ -6,6 +6,7 @@
 mod builtin_head;
 mod compare;
 mod deformers;
+mod editor;
 mod face_config;
 mod fap_files;
 mod fdp_import;

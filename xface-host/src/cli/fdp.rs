@@ -233,11 +233,11 @@ fn stem(path: &Path) -> String {
 
 /// Rewrites paths written relative to `input` so they stay right when written into `output`.
 fn rebase(input: &Path, output: &Path) -> anyhow::Result<PathRebase> {
-    let folder = |p: &Path| match p.parent() {
-        Some(dir) if !dir.as_os_str().is_empty() => dir.to_owned(),
-        _ => PathBuf::from("."),
-    };
-    let (from, to) = (folder(input), folder(output));
-    PathRebase::new(&from, &to)
-        .with_context(|| format!("cannot relate {} to {}", from.display(), to.display()))
+    PathRebase::between_files(input, output).with_context(|| {
+        format!(
+            "cannot relate the folders of {} and {}",
+            input.display(),
+            output.display()
+        )
+    })
 }

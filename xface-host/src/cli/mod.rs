@@ -10,6 +10,7 @@ mod client;
 mod compare;
 mod deform;
 mod demo;
+mod edit;
 mod face;
 mod fap;
 mod fdp;
@@ -79,6 +80,10 @@ enum Command {
     Serve(Box<serve::ServeArgs>),
     /// Drive a player over Xface's TCP/XML protocol: one task, interactive, or a pipeline.
     Client(client::ClientArgs),
+    /// The face editor: feature points, FAPU, zones, regions and deformers, morph targets,
+    /// with a live preview (a window; `xface fdp auto-zones|fapu|mirror` do its operations
+    /// without one).
+    Edit(edit::EditArgs),
     /// The built-in meshes.
     #[command(subcommand)]
     Builtin(builtin::BuiltinCommand),
@@ -105,6 +110,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Serve(args) => serve::run(*args, registry(&cli.plugins)?),
         Command::Client(args) => client::run(args),
         Command::Builtin(command) => builtin::run(command),
+        Command::Edit(args) => edit::run(args, registry(&cli.plugins)?),
     }
 }
 

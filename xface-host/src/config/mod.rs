@@ -219,6 +219,16 @@ impl PathRebase {
         })
     }
 
+    /// From paths written in the file `from` to paths written in the file `to` (their
+    /// folders; `to`'s folder must exist).
+    pub fn between_files(from: &Path, to: &Path) -> std::io::Result<PathRebase> {
+        let folder = |p: &Path| match p.parent() {
+            Some(dir) if !dir.as_os_str().is_empty() => dir.to_owned(),
+            _ => PathBuf::from("."),
+        };
+        PathRebase::new(&folder(from), &folder(to))
+    }
+
     /// The same file as `relative` (relative to the first folder), relative to the second,
     /// with `/` separators.
     pub fn rebase(&self, relative: &str) -> String {
@@ -267,6 +277,10 @@ fn path_text(path: &[Step]) -> String {
     text
 }
 
+/// The first line of every config [`to_ron`] writes.
+pub const CONFIG_HEADER: &str =
+    "// Xface-rs face config, schema v1. Paths are relative to this file.";
+
 /// A config as RON: struct names spelled out, one field per line, short lists on one line.
 pub fn to_ron(config: &FaceConfig) -> String {
     let pretty = ron::ser::PrettyConfig::new()
@@ -274,8 +288,7 @@ pub fn to_ron(config: &FaceConfig) -> String {
         .depth_limit(6)
         .indentor("    ".to_owned())
         .separate_tuple_members(false);
-    let mut text =
-        String::from("// Xface-rs face config, schema v1. Paths are relative to this file.\n");
+    let mut text = format!("{CONFIG_HEADER}\n");
     // Serializing plain data into a String cannot fail.
     text.push_str(&ron::ser::to_string_pretty(config, pretty).unwrap_or_default());
     text.push('\n');

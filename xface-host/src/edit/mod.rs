@@ -9,6 +9,7 @@
 
 pub mod ops;
 pub mod session;
+pub mod ui;
 
 pub use ops::EditError;
 pub use session::{EditSession, SessionError};

@@ -5,7 +5,7 @@ use std::collections::{BTreeMap, BTreeSet};
 
 use crate::config::{
     FaceCheck, FaceConfig, FapuConfig, FeaturePointConfig, InfluenceConfig, MorphCategory,
-    MorphSource, MorphTargetConfig, RegionConfig, Zone, ZonePoint,
+    MorphSource, MorphTargetConfig, PartRole, RegionConfig, Zone, ZonePoint,
 };
 use crate::mesh::{Mesh, Part, distance};
 use crate::mpeg4::{
@@ -167,19 +167,102 @@ pub fn unassign_point(config: &mut FaceConfig, point: FeaturePointId, part: &str
 /// `x = 0` (the MPEG-4 face frame: +x is the face's left); ties go to the lowest index.
 pub fn mirror_vertex(mesh: &Mesh, part: &Part, vertex: u32) -> Option<u32> {
     let p = part.position(mesh, vertex)?;
-    let image = [-p[0], p[1], p[2]];
-    let mut best: Option<(u32, f32)> = None;
-    for v in 0..part.vertices.len() as u32 {
-        let d = distance(part.position(mesh, v)?, image);
-        if best.is_none_or(|(_, b)| d < b) {
-            best = Some((v, d));
-        }
-    }
-    best.map(|(v, _)| v)
+    Some(vertex_nearest(mesh, part, [-p[0], p[1], p[2]]))
 }
 
-/// Places `point`'s left/right twin at the mirror image of each of `point`'s placements;
-/// returns the twin and how many placements it got.
+/// Where the mirror image of `vertex` of `part` is: the nearest vertex of the same part or of
+/// its twin part (the other eyeball), with the part's name.
+pub fn mirror_target(
+    config: &FaceConfig,
+    meshes: &FaceCheck,
+    part: &str,
+    vertex: u32,
+) -> Option<(String, u32)> {
+    let (mesh, found) = loaded_part(meshes, part).ok()?;
+    let p = found.position(mesh, vertex)?;
+    let image = [-p[0], p[1], p[2]];
+    let role = part_role(config, part);
+    let twin_role = match role {
+        PartRole::LeftEye => PartRole::RightEye,
+        PartRole::RightEye => PartRole::LeftEye,
+        other => other,
+    };
+    let mut candidates = vec![part.to_owned()];
+    if twin_role != role {
+        candidates.extend(
+            meshes
+                .parts
+                .iter()
+                .filter(|s| part_role(config, &s.name) == twin_role)
+                .map(|s| s.name.clone()),
+        );
+    }
+    let mut best: Option<(String, u32, f32)> = None;
+    for name in candidates {
+        let Ok((mesh, candidate)) = loaded_part(meshes, &name) else {
+            continue;
+        };
+        let v = vertex_nearest(mesh, candidate, image);
+        let d = distance(candidate.position(mesh, v)?, image);
+        if best.as_ref().is_none_or(|b| d < b.2) {
+            best = Some((name, v, d));
+        }
+    }
+    best.map(|(name, v, _)| (name, v))
+}
+
+/// The role the config gives a part (`Other` when it names none).
+pub fn part_role(config: &FaceConfig, part: &str) -> PartRole {
+    config
+        .meshes
+        .iter()
+        .flat_map(|m| &m.parts)
+        .find(|p| p.name == part)
+        .map_or(PartRole::Other, |p| p.role)
+}
+
+/// Gives a part of the loaded meshes a role (the skin, an eyeball, the lower teeth…).
+pub fn set_part_role(
+    config: &mut FaceConfig,
+    meshes: &FaceCheck,
+    part: &str,
+    role: PartRole,
+) -> Result<(), EditError> {
+    let summary = meshes
+        .parts
+        .iter()
+        .find(|p| p.name == part)
+        .ok_or_else(|| EditError::UnknownPart(part.to_owned()))?;
+    let mesh = config
+        .meshes
+        .get_mut(summary.mesh)
+        .ok_or_else(|| EditError::UnknownPart(part.to_owned()))?;
+    match mesh.parts.iter_mut().find(|p| p.name == part) {
+        Some(existing) => existing.role = role,
+        None => mesh.parts.push(crate::config::PartConfig {
+            name: part.to_owned(),
+            role,
+        }),
+    }
+    Ok(())
+}
+
+/// The vertex of `part` nearest `point` (ties to the lowest index).
+fn vertex_nearest(mesh: &Mesh, part: &Part, point: [f32; 3]) -> u32 {
+    let mut best = (0, f32::INFINITY);
+    for v in 0..part.vertices.len() as u32 {
+        if let Some(p) = part.position(mesh, v) {
+            let d = distance(p, point);
+            if d < best.1 {
+                best = (v, d);
+            }
+        }
+    }
+    best.0
+}
+
+/// Places `point`'s left/right twin at the mirror image of each of `point`'s placements
+/// ([`mirror_target`]); returns the twin and how many placements it got.
 pub fn mirror_point(
     config: &mut FaceConfig,
     meshes: &FaceCheck,
@@ -191,9 +274,9 @@ pub fn mirror_point(
         return Err(EditError::NotPlaced(point));
     }
     for p in &placed {
-        let (mesh, part) = loaded_part(meshes, &p.part)?;
-        let vertex = mirror_vertex(mesh, part, p.vertex).ok_or(EditError::NotPlaced(point))?;
-        assign_point(config, meshes, twin, &p.part, vertex)?;
+        let (part, vertex) =
+            mirror_target(config, meshes, &p.part, p.vertex).ok_or(EditError::NotPlaced(point))?;
+        assign_point(config, meshes, twin, &part, vertex)?;
     }
     Ok((twin, placed.len()))
 }
@@ -343,6 +426,25 @@ pub fn default_region_name(point: FeaturePointId) -> &'static str {
         10 => "ears",
         _ => "head",
     }
+}
+
+/// The region a point no region has goes into: its area's ([`default_region_name`]), or, when
+/// that region is on another part (the eyeballs beside the lids), `area (part)`.
+pub fn region_for(
+    config: &FaceConfig,
+    meshes: &FaceCheck,
+    point: FeaturePointId,
+) -> Result<String, EditError> {
+    let part = placements(config, meshes, point)
+        .first()
+        .ok_or(EditError::NotPlaced(point))?
+        .part
+        .clone();
+    let area = default_region_name(point);
+    Ok(match config.regions.iter().find(|r| r.name == area) {
+        Some(region) if region.part != part => format!("{area} ({part})"),
+        _ => area.to_owned(),
+    })
 }
 
 /// Where `point`'s zone is: the region's index and the point's index in it.
@@ -577,11 +679,11 @@ pub fn auto_zones(
                 report.skipped.push(point);
                 continue;
             }
-            let name = default_region_name(point);
+            let name = region_for(config, meshes, point)?;
             if !config.regions.iter().any(|r| r.name == name) {
-                report.regions.push(name.to_owned());
+                report.regions.push(name.clone());
             }
-            regions.push(name.to_owned());
+            regions.push(name);
         }
         for region in regions {
             if set_zone(config, meshes, &region, point, rule.clone())? {

@@ -4,8 +4,9 @@
 use std::path::{Path, PathBuf};
 
 use crate::config::{
-    ConfigError, ConfigFile, FaceCheck, FaceConfig, FapuConfig, MeshConfig, MeshSource,
-    MorphSource, PartConfig, PartRole, PathRebase, Problem, SCHEMA_VERSION, check_face, to_ron,
+    CONFIG_HEADER, ConfigError, ConfigFile, FaceCheck, FaceConfig, FapuConfig, MeshConfig,
+    MeshSource, MorphSource, PartConfig, PartRole, PathRebase, Problem, SCHEMA_VERSION, check_face,
+    to_ron,
 };
 use crate::files::{WriteError, write_atomic};
 use crate::mesh::{MeshError, load_obj};
@@ -225,13 +226,24 @@ impl EditSession {
         }
     }
 
-    /// Replaces the config by an edited copy as one undo step (for widgets that edit a field
-    /// in place); nothing is recorded when the copy is unchanged.
+    /// Replaces the config by an edited copy (for widgets that edit a field in place). A run
+    /// of replacements with the same label — a slider dragged, a number typed — is one undo
+    /// step; nothing is recorded when the copy is unchanged.
     pub fn replace(&mut self, label: &str, edited: FaceConfig) {
-        let _ = self.apply(label, |config, _| {
-            *config = edited;
-            Ok(())
-        });
+        if edited == self.file.config {
+            return;
+        }
+        let merges = self.redo.is_empty() && self.undo.last().is_some_and(|(l, _)| l == label);
+        if merges {
+            self.file.config = edited;
+        } else {
+            let before = std::mem::replace(&mut self.file.config, edited);
+            self.undo.push((label.to_owned(), before));
+            if self.undo.len() > UNDO_LIMIT {
+                self.undo.remove(0);
+            }
+            self.redo.clear();
+        }
     }
 
     /// Undoes the last edit; returns its label.
@@ -267,7 +279,7 @@ impl EditSession {
 
     /// Saves over the config's own file, atomically. Refused while the file has fields this
     /// build does not know, and — unless `drop_comments` — while it has comments that the
-    /// rewrite would lose.
+    /// rewrite would lose; a new config (never saved) never replaces a file that exists.
     pub fn save(&mut self, drop_comments: bool) -> Result<PathBuf, SessionError> {
         let path = self.file.path.clone();
         if !self.unknown_fields.is_empty() {
@@ -282,7 +294,9 @@ impl EditSession {
                 count: self.comment_lines,
             });
         }
-        write_atomic(&path, to_ron(&self.file.config).as_bytes(), true)?;
+        // A config that never came from its file (a new one) must not replace a file there.
+        let replace = self.saved.is_some();
+        write_atomic(&path, to_ron(&self.file.config).as_bytes(), replace)?;
         self.saved = Some(self.file.config.clone());
         self.comment_lines = 0;
         Ok(path)
@@ -346,9 +360,11 @@ fn rebase_paths(config: &mut FaceConfig, rebase: &PathRebase) {
     }
 }
 
-/// Lines of RON text that hold a comment (`//` or `/*` outside a string).
+/// Lines of RON text that hold a comment (`//` or `/*` outside a string), other than the
+/// header the writer puts on every config.
 pub fn comment_lines(text: &str) -> usize {
     text.lines()
+        .filter(|line| line.trim() != CONFIG_HEADER)
         .filter(|line| {
             let mut in_string = false;
             let mut escaped = false;

@@ -275,6 +275,17 @@ impl FaceRenderer {
         self.camera
     }
 
+    /// Looks through another camera from the next draw on (an editor's orbiting view).
+    pub fn set_camera(&mut self, camera: Camera) {
+        self.camera = camera;
+    }
+
+    /// The view-projection matrix the next draw uses, for an image of `aspect` = width /
+    /// height (to pick a vertex under the mouse, or mark one).
+    pub fn view_projection(&self, aspect: f32) -> Mat4 {
+        self.camera.view_projection(aspect, self.radius)
+    }
+
     /// Paints every face vertex in a linear colour (a heat map, say), or back to the face's own
     /// colours with `None`; untextured surfaces only show it fully.
     pub fn set_colors(&mut self, gpu: &Gpu, colors: Option<&[[f32; 3]]>) {
@@ -310,10 +321,7 @@ impl FaceRenderer {
             None => Mat4::IDENTITY,
         };
         let uniforms = FrameUniforms {
-            view_projection: self
-                .camera
-                .view_projection(aspect, self.radius)
-                .to_cols_array_2d(),
+            view_projection: self.view_projection(aspect).to_cols_array_2d(),
             model: model.to_cols_array_2d(),
             eye: self.camera.eye.extend(1.0).to_array(),
             key_direction: [-0.45, 0.55, 0.75, 0.0],
@@ -634,6 +642,17 @@ impl Offscreen {
     /// The camera in use.
     pub fn camera(&self) -> Camera {
         self.renderer.camera()
+    }
+
+    /// Looks through another camera from the next frame on.
+    pub fn set_camera(&mut self, camera: Camera) {
+        self.renderer.set_camera(camera);
+    }
+
+    /// The view-projection matrix of the next frame.
+    pub fn view_projection(&self) -> Mat4 {
+        self.renderer
+            .view_projection(self.width as f32 / self.height as f32)
     }
 
     /// Paints the face in per-vertex linear colours until called with `None`
