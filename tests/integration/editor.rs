@@ -807,4 +807,145 @@ mod ui {
         assert!(!harness.state().preview_loaded());
         assert_eq!(harness.state().status(), "undid: typed FAPU");
     }
+
+    /// The vertices `tests/data/makehuman-head.placement.ron` chose for these points (the
+    /// clicks aim at them).
+    const ANNY_CHIN: u32 = 1825;
+    const ANNY_BROWS: [(&str, u32); 3] = [("4.1", 2479), ("4.3", 2492), ("4.5", 2475)];
+
+    fn set_spin(harness: &mut Harness<'static, EditorApp>, label: &str, value: f64) {
+        harness
+            .get_by_role_and_label(eframe::egui::Role::SpinButton, label)
+            .set_value_accesskit(value);
+        harness.run();
+    }
+
+    /// The "done when", driven through the widgets: from the bare MakeHuman mesh,
+    /// place the chin and the brows by clicking (the right brow mirrored), give them zones along
+    /// the skin, type the FAPU, see the jaw open and the brows raise on the sliders, save, and
+    /// play a shared FAP file (fear.fap: open_jaw up to 713, brows up to 100) with the saved
+    /// config through `xface render`.
+    #[test]
+    fn from_the_bare_makehuman_mesh_to_a_face_that_plays() {
+        let (Some(obj), Some(fear)) = (
+            xface_tests::shared_file("data/meshes/makehuman-head/anny_head_neutral.obj"),
+            xface_tests::shared_file("data/xface/faps/fear.fap"),
+        ) else {
+            eprintln!("SKIPPED: ../shared (MakeHuman head, fear.fap) is absent");
+            return;
+        };
+        if !has_adapter() {
+            return;
+        }
+        let dir = tempfile::tempdir().unwrap();
+        let config = dir.path().join("anny.face.ron");
+        let session = EditSession::open(&obj, Some(&config)).unwrap();
+        let app = EditorApp::new(session, Registry::with_builtins()).unwrap();
+        let mut harness = harness(app);
+        harness.run();
+
+        harness.get_by_label("[ ] 2.1").click();
+        harness.run();
+        let at = harness
+            .state()
+            .vertex_on_screen("default", ANNY_CHIN)
+            .unwrap();
+        click(&mut harness, at);
+        set_spin(&mut harness, "Distance", 0.45);
+        harness.get_by_label("Zone by geodesic").click();
+        harness.run();
+
+        harness.get_by_label_contains("4 brows").click();
+        harness.run();
+        set_spin(&mut harness, "Distance", 0.25);
+        for (point, vertex) in ANNY_BROWS {
+            harness.get_by_label(&format!("[ ] {point}")).click();
+            harness.run();
+            let at = harness.state().vertex_on_screen("default", vertex).unwrap();
+            click(&mut harness, at);
+            harness.get_by_label("Zone by geodesic").click();
+            harness.run();
+            let twin = fp(point).twin().unwrap();
+            harness.get_by_label(&format!("[x] {twin}")).click();
+            harness.run();
+            harness.get_by_label("Zone by geodesic").click();
+            harness.run();
+        }
+        let placed = ops::placed_points(harness.state().session().config());
+        assert_eq!(placed.len(), 7, "{placed:?}: 2.1 and the six brow points");
+
+        harness.get_by_label("FAPU").click();
+        harness.run();
+        // Measured on the mesh (decimetres): the pupils are not on it, so ES0 and ENS0 are typed.
+        for (unit, value) in [
+            ("ES0", 0.698),
+            ("IRISD0", 0.104),
+            ("ENS0", 0.523),
+            ("MNS0", 0.163),
+            ("MW0", 0.666),
+        ] {
+            set_spin(&mut harness, unit, value);
+        }
+        harness.get_by_label("Use typed").click();
+        harness.run();
+        assert!(
+            harness.state().preview_loaded(),
+            "{:?}",
+            harness.state().preview_problems()
+        );
+
+        harness.get_by_label("Preview").click();
+        harness.run();
+        let rest = harness.state().pose().positions.clone();
+        harness
+            .get_by_role_and_label(eframe::egui::Role::Slider, "3 open_jaw")
+            .set_value_accesskit(700.0);
+        harness.get_by_label_contains("FAP group 4").click();
+        harness.run();
+        harness
+            .get_by_role_and_label(eframe::egui::Role::Slider, "33 raise_l_m_eyebrow")
+            .set_value_accesskit(100.0);
+        harness.run();
+        let moved = |v: u32| {
+            let (a, b) = (
+                harness.state().pose().positions[v as usize],
+                rest[v as usize],
+            );
+            [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+        };
+        // A feature point moves by exactly the FAP: 700 · MNS0/1024 down, 100 · ENS0/1024 up.
+        let chin = moved(ANNY_CHIN);
+        assert!((chin[1] + 700.0 * 0.163 / 1024.0).abs() < 2e-3, "{chin:?}");
+        let brow = moved(ANNY_BROWS[1].1);
+        assert!((brow[1] - 100.0 * 0.523 / 1024.0).abs() < 2e-3, "{brow:?}");
+
+        harness.get_by_label("Save •").click();
+        harness.run();
+        assert_eq!(
+            harness.state().status(),
+            format!("saved {}", config.display())
+        );
+        assert!(ConfigFile::read(&config).unwrap().problems.is_empty());
+
+        let (ok, out, err) = xface(
+            &[
+                "render",
+                "--face",
+                "anny.face.ron",
+                "--fap",
+                &fear.display().to_string(),
+                "--size",
+                "96x96",
+                "-o",
+                "frames",
+            ],
+            dir.path(),
+        );
+        assert!(ok, "{out}{err}");
+        let frames = std::fs::read_dir(dir.path().join("frames"))
+            .unwrap()
+            .count();
+        let sequence = xface_host::formats::fap::FapSequence::read_file(&fear).unwrap();
+        assert_eq!(frames, sequence.frames.len(), "every frame of fear.fap");
+    }
 }

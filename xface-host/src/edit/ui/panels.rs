@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use eframe::egui;
 
 use crate::config::{
-    ConfigFile, FapuConfig, InfluenceConfig, MorphCategory, MorphSource, PathRebase, Zone,
+    ConfigFile, FapuConfig, InfluenceConfig, MorphCategory, MorphSource, PartRole, PathRebase, Zone,
 };
 use crate::mpeg4::{FAP_TABLE, FEATURE_POINTS, FapMotion, FeaturePointId, fap_info};
 use crate::plugin_api::{Falloff, FapId};
@@ -92,6 +92,7 @@ impl EditorApp {
                 .response
                 .labelled_by(label.id);
         });
+        self.part_roles(ui);
         let placed = ops::placed_points(self.session.config());
         ui.label(format!(
             "{} of 84 feature points placed ([x] placed, [ ] not)",
@@ -129,6 +130,35 @@ impl EditorApp {
                         }
                     }
                 });
+            }
+        });
+    }
+
+    /// What each part of the mesh is (the skin, an eyeball, teeth…): a bare OBJ says it only
+    /// by name.
+    fn part_roles(&mut self, ui: &mut egui::Ui) {
+        let parts: Vec<String> = self.display.parts.iter().map(|p| p.name.clone()).collect();
+        egui::CollapsingHeader::new("Part roles").show(ui, |ui| {
+            for part in parts {
+                let current = ops::part_role(self.session.config(), &part);
+                let mut role = current;
+                ui.horizontal(|ui| {
+                    let label = ui.label(&part);
+                    egui::ComboBox::from_id_salt(("role", &part))
+                        .selected_text(role.name())
+                        .show_ui(ui, |ui| {
+                            for choice in PartRole::ALL {
+                                ui.selectable_value(&mut role, choice, choice.name());
+                            }
+                        })
+                        .response
+                        .labelled_by(label.id);
+                });
+                if role != current {
+                    self.edit(&format!("{part} is {}", role.name()), |config, meshes| {
+                        ops::set_part_role(config, meshes, &part, role)
+                    });
+                }
             }
         });
     }
