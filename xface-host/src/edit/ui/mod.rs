@@ -244,7 +244,8 @@ impl EditorApp {
             .default_size(230.0)
             .show(ui, |ui| self.point_list(ui));
         egui::Panel::right("tools")
-            .default_size(360.0)
+            .default_size(380.0)
+            .size_range(300.0..=480.0)
             .show(ui, |ui| self.side_panel(ui));
         egui::CentralPanel::default().show(ui, |ui| self.view(ui));
         self.confirm_dialog(ui.ctx());
