@@ -948,4 +948,142 @@ mod ui {
         let sequence = xface_host::formats::fap::FapSequence::read_file(&fear).unwrap();
         assert_eq!(frames, sequence.frames.len(), "every frame of fear.fap");
     }
+
+    /// The built-in head's own config in the editor (every region defined), saved once so
+    /// that it is clean.
+    fn builtin_config_app(dir: &Path) -> EditorApp {
+        let path = dir.join("builtin.face.ron");
+        let text = xface_host::builtin::HEAD_CONFIG.to_owned();
+        let file = ConfigFile::parse(text, &path).unwrap();
+        let mut session = EditSession::from_config(file);
+        session.save(true).unwrap();
+        EditorApp::new(session, Registry::with_builtins()).unwrap()
+    }
+
+    #[test]
+    fn switching_a_region_s_deformer_changes_the_preview_at_once() {
+        if !has_adapter() {
+            return;
+        }
+        let dir = tempfile::tempdir().unwrap();
+        let mut harness = harness(builtin_config_app(dir.path()));
+        harness.run();
+        assert!(
+            harness.state().preview_loaded(),
+            "{:?}",
+            harness.state().preview_problems()
+        );
+        harness.get_by_label("Preview").click();
+        harness.run();
+        harness
+            .get_by_role_and_label(eframe::egui::Role::Slider, "3 open_jaw")
+            .set_value_accesskit(400.0);
+        harness.run();
+        let raised_cosine = harness.state().pose().positions.clone();
+
+        harness.get_by_label("Regions").click();
+        harness.run();
+        // The jaw's region is open: it holds the selected point, 2.1.
+        harness.get_all_by_label("Deformer").next().unwrap().click();
+        harness.run();
+        harness.get_by_label("rbf").click();
+        harness.run();
+        let jaw = harness
+            .state()
+            .session()
+            .config()
+            .regions
+            .iter()
+            .find(|r| r.name == "jaw")
+            .unwrap();
+        assert_eq!(jaw.deformer, "rbf");
+        assert_eq!(
+            harness.state().session().undo_label(),
+            Some("deformer of jaw: rbf ")
+        );
+        let rbf = harness.state().pose().positions.clone();
+        let differ = raised_cosine
+            .iter()
+            .zip(&rbf)
+            .filter(|(a, b)| distance(**a, **b) > 1e-3)
+            .count();
+        assert!(
+            differ > 100,
+            "{differ} vertices moved differently under rbf"
+        );
+    }
+
+    #[test]
+    fn quitting_with_unsaved_changes_asks_first() {
+        if !has_adapter() {
+            return;
+        }
+        use eframe::egui::{ViewportCommand, ViewportEvent, ViewportId};
+        let dir = tempfile::tempdir().unwrap();
+        let mut harness = harness(builtin_config_app(dir.path()));
+        harness.run();
+        let close = |harness: &mut Harness<'static, EditorApp>| {
+            harness
+                .input_mut()
+                .viewports
+                .entry(ViewportId::ROOT)
+                .or_default()
+                .events
+                .push(ViewportEvent::Close);
+            harness.step();
+            let commands = &harness.output().viewport_output[&ViewportId::ROOT].commands;
+            commands.contains(&ViewportCommand::CancelClose)
+        };
+        assert!(!close(&mut harness), "a clean config closes");
+        harness.get_by_label("Point").click();
+        harness.run();
+        harness.get_all_by_label("Unassign").next().unwrap().click();
+        harness.run();
+        assert!(harness.state().session().is_dirty());
+        assert!(close(&mut harness), "the close is held back");
+        harness.run();
+        assert!(harness.query_by_label("Quit without saving").is_some());
+        harness.get_by_label("Cancel").click();
+        harness.run();
+        assert!(harness.query_by_label("Quit without saving").is_none());
+        assert!(harness.state().session().is_dirty(), "nothing was lost");
+    }
+
+    #[test]
+    fn capturing_the_slider_pose_makes_a_fap_target() {
+        if !has_adapter() {
+            return;
+        }
+        let dir = tempfile::tempdir().unwrap();
+        let mut harness = harness(builtin_config_app(dir.path()));
+        harness.run();
+        harness.get_by_label("Preview").click();
+        harness.run();
+        harness
+            .get_by_role_and_label(eframe::egui::Role::Slider, "3 open_jaw")
+            .set_value_accesskit(250.0);
+        harness.run();
+        harness.get_by_label("Morph targets").click();
+        harness.run();
+        harness.get_by_label("Name").focus();
+        harness.run();
+        harness.get_by_label("Name").type_text("jaw_half");
+        harness.run();
+        harness.get_by_label("Capture the slider pose").click();
+        harness.run();
+        let target = harness
+            .state()
+            .session()
+            .config()
+            .morph_targets
+            .iter()
+            .find(|t| t.name == "jaw_half")
+            .cloned()
+            .unwrap();
+        assert_eq!(target.category, MorphCategory::Viseme);
+        assert_eq!(
+            target.source,
+            MorphSource::Faps(BTreeMap::from([(3, 250.0)]))
+        );
+    }
 }
