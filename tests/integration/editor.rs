@@ -647,6 +647,53 @@ fn fdp_commands_run_the_editor_operations_headless() {
     assert!(ok, "{out}{err}");
 }
 
+#[test]
+fn an_obj_morph_target_is_attached_only_with_the_face_s_vertices() {
+    let dir = tempfile::tempdir().unwrap();
+    let (mut session, _) = bare_session(dir.path());
+    let built = generate("head", &HeadShape::default()).unwrap();
+    let mut moved = built.mesh.positions.clone();
+    moved[0][1] += 5.0;
+    std::fs::create_dir(dir.path().join("targets")).unwrap();
+    let target = dir.path().join("targets/raised.obj");
+    std::fs::write(&target, to_obj(&built.mesh, &moved, "target")).unwrap();
+    let loaded = xface_host::mesh::load_obj(&target).unwrap().mesh;
+    let files = ["targets/raised.obj".to_owned()];
+    session
+        .apply("attach", |c, m| {
+            ops::attach_target(
+                c,
+                m,
+                "raised",
+                MorphCategory::Modifier,
+                &files,
+                &[loaded.clone()],
+            )
+        })
+        .unwrap();
+    let added = &session.config().morph_targets[0];
+    assert_eq!(added.source, MorphSource::Meshes(files.to_vec()));
+    assert_eq!(added.category, MorphCategory::Modifier);
+
+    let mut short = loaded.clone();
+    short.positions.pop();
+    let count = loaded.positions.len();
+    let err = session
+        .apply("attach", |c, m| {
+            ops::attach_target(c, m, "short", MorphCategory::Modifier, &files, &[short])
+        })
+        .unwrap_err();
+    assert_eq!(
+        err.to_string(),
+        format!(
+            "targets/raised.obj: {} vertices, the face's mesh has {count}: a morph target must \
+             have the same vertices in the same order",
+            count - 1
+        )
+    );
+    assert_eq!(session.config().morph_targets.len(), 1);
+}
+
 mod ui {
     //! The editor's widgets driven headlessly: egui_kittest presses its buttons, clicks in its
     //! 3D view and moves its sliders; the snapshot is drawn by egui's wgpu renderer (lavapipe
@@ -1011,6 +1058,82 @@ mod ui {
             differ > 100,
             "{differ} vertices moved differently under rbf"
         );
+
+        // The params get a field per parameter the deformer describes.
+        harness
+            .get_by_role_and_label(eframe::egui::Role::TextInput, "support")
+            .focus();
+        harness.run();
+        harness
+            .get_by_role_and_label(eframe::egui::Role::TextInput, "support")
+            .type_text("30.0");
+        harness.run();
+        harness
+            .get_all_by_label("Apply params")
+            .next()
+            .unwrap()
+            .click();
+        harness.run();
+        let jaw = &harness.state().session().config().regions[0];
+        assert_eq!(jaw.name, "jaw");
+        assert_eq!(
+            jaw.params.as_ref().map(|p| p.get_ron()),
+            Some("(support: 30.0)")
+        );
+        assert!(
+            harness.state().preview_loaded(),
+            "{:?}",
+            harness.state().preview_problems()
+        );
+    }
+
+    #[test]
+    fn a_fap_file_plays_through_the_preview() {
+        if !has_adapter() {
+            return;
+        }
+        let dir = tempfile::tempdir().unwrap();
+        let mut harness = harness(builtin_config_app(dir.path()));
+        harness.run();
+        harness.get_by_label("Preview").click();
+        harness.run();
+        let rest = harness.state().pose().positions.clone();
+        // A minute of the jaw held open (FAP 3 at 300), so whenever the frame is drawn on a
+        // busy machine, it shows the file playing.
+        let hello = dir.path().join("jaw.fap");
+        let mut mask = vec!["0"; 68];
+        mask[2] = "1";
+        let mut text = String::from("2.1 jaw 25 1500\n");
+        for frame in 0..1500 {
+            text.push_str(&format!("{}\n{frame} 300\n", mask.join(" ")));
+        }
+        std::fs::write(&hello, text).unwrap();
+        harness
+            .get_by_role_and_label(eframe::egui::Role::TextInput, "Play")
+            .focus();
+        harness.run();
+        harness
+            .get_by_role_and_label(eframe::egui::Role::TextInput, "Play")
+            .type_text(&hello.display().to_string());
+        harness.run();
+        harness
+            .get_by_role_and_label(eframe::egui::Role::Button, "Play")
+            .click();
+        harness.run_steps(1);
+        assert_eq!(
+            harness.state().status(),
+            format!("playing {}", hello.display())
+        );
+        std::thread::sleep(std::time::Duration::from_millis(200));
+        harness.run_steps(2);
+        let (_, motion) = largest_motion(harness.state(), &rest);
+        assert!(
+            motion > 1.0,
+            "the face moved {motion} mm; {}",
+            harness.state().status()
+        );
+        harness.get_by_label("Stop").click();
+        harness.run();
     }
 
     #[test]

@@ -700,6 +700,37 @@ pub fn auto_zones(
     Ok(report)
 }
 
+/// The fields of a deformer's params (RON, `(support: 40.0, anchors: Boundary)`), each as
+/// RON text, by name: what the editor's per-parameter fields start from. Params that are not
+/// a struct of fields give nothing.
+pub fn param_fields(params: &str) -> BTreeMap<String, String> {
+    use crate::config::located_ron::{NodeKind, parse};
+    // The source text of each field, as written: a value round-tripped through a generic RON
+    // value would lose its enum variant names.
+    match parse(params).map(|node| node.kind) {
+        Ok(NodeKind::Struct(_, fields)) => fields
+            .into_iter()
+            .filter_map(|f| Some((f.name, params.get(f.value.span)?.to_owned())))
+            .collect(),
+        _ => BTreeMap::new(),
+    }
+}
+
+/// Params RON from per-parameter texts (empty ones left out, so they take their defaults),
+/// in the order given; empty when every one is.
+pub fn params_from_fields<'a>(fields: impl IntoIterator<Item = (&'a str, &'a str)>) -> String {
+    let set: Vec<String> = fields
+        .into_iter()
+        .filter(|(_, value)| !value.trim().is_empty())
+        .map(|(name, value)| format!("{name}: {}", value.trim()))
+        .collect();
+    if set.is_empty() {
+        String::new()
+    } else {
+        format!("({})", set.join(", "))
+    }
+}
+
 /// Sets a region's deformer and params (RON text; empty for the deformer's defaults).
 pub fn set_deformer(
     config: &mut FaceConfig,
@@ -791,5 +822,24 @@ fn upsert_target(
     match config.morph_targets.iter_mut().find(|t| t.name == name) {
         Some(existing) => *existing = target,
         None => config.morph_targets.push(target),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn params_split_into_fields_and_back() {
+        let fields = param_fields("(support: 40.0, anchors: Vertices([1, 2]))");
+        assert_eq!(fields["support"], "40.0");
+        assert_eq!(fields["anchors"], "Vertices([1, 2])");
+        assert!(param_fields("").is_empty());
+        assert!(param_fields("Boundary").is_empty());
+        assert_eq!(
+            params_from_fields([("support", "40.0"), ("anchors", " ")]),
+            "(support: 40.0)"
+        );
+        assert_eq!(params_from_fields([("support", "")]), "");
     }
 }

@@ -118,7 +118,8 @@ pub struct EditorApp {
     morph_name: String,
     morph_category: crate::config::MorphCategory,
     morph_file: String,
-    params_text: BTreeMap<String, String>,
+    /// Texts of the deformer-parameter fields, by (region, deformer, parameter).
+    params_text: BTreeMap<(String, String, String), String>,
     playback: Option<Playback>,
     confirm: Option<Confirm>,
     status: String,

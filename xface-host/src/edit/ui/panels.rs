@@ -401,28 +401,52 @@ impl EditorApp {
                     }
                 });
                 if let Some((_, params)) = deformers.iter().find(|(n, _)| *n == region.deformer) {
-                    let key = region.name.clone();
-                    let current = region.params.as_ref().map(|p| p.get_ron().to_owned());
-                    let text = self
-                        .params_text
-                        .entry(key.clone())
-                        .or_insert_with(|| current.clone().unwrap_or_default());
+                    let current = region
+                        .params
+                        .as_ref()
+                        .map(|p| ops::param_fields(p.get_ron()))
+                        .unwrap_or_default();
+                    // One field per parameter the deformer describes; empty is its default.
                     for info in params {
-                        ui.label(format!("{} = {} (default)", info.name, info.default))
-                            .on_hover_text(&info.description);
+                        let key = (
+                            region.name.clone(),
+                            region.deformer.clone(),
+                            info.name.clone(),
+                        );
+                        let text = self.params_text.entry(key).or_insert_with(|| {
+                            current.get(&info.name).cloned().unwrap_or_default()
+                        });
+                        ui.horizontal(|ui| {
+                            let label = ui.label(&info.name).on_hover_text(&info.description);
+                            ui.add(
+                                egui::TextEdit::singleline(text)
+                                    .hint_text(format!("{} (default)", info.default))
+                                    .desired_width(160.0),
+                            )
+                            .on_hover_text(&info.description)
+                            .labelled_by(label.id);
+                        });
                     }
-                    ui.horizontal(|ui| {
-                        let label = ui.label("Params");
-                        ui.add(
-                            egui::TextEdit::singleline(text)
-                                .hint_text(params_hint(params))
-                                .desired_width(200.0),
-                        )
-                        .labelled_by(label.id);
-                        if ui.button("Apply").clicked() {
-                            apply_params = Some((key, region.deformer.clone(), text.clone()));
-                        }
-                    });
+                    if ui.button("Apply params").clicked() {
+                        let texts: Vec<(String, String)> = params
+                            .iter()
+                            .map(|info| {
+                                let key = (
+                                    region.name.clone(),
+                                    region.deformer.clone(),
+                                    info.name.clone(),
+                                );
+                                (
+                                    info.name.clone(),
+                                    self.params_text.get(&key).cloned().unwrap_or_default(),
+                                )
+                            })
+                            .collect();
+                        let ron = ops::params_from_fields(
+                            texts.iter().map(|(n, v)| (n.as_str(), v.as_str())),
+                        );
+                        apply_params = Some((region.name.clone(), region.deformer.clone(), ron));
+                    }
                 }
                 let mut remove_point = None;
                 for (p, zone_point) in region.points.iter_mut().enumerate() {
@@ -862,14 +886,6 @@ fn relative_to(path: &Path, folder: &Path) -> String {
     let relative =
         pathdiff::diff_paths(absolute(path), absolute(folder)).unwrap_or_else(|| path.to_owned());
     relative.to_string_lossy().replace('\\', "/")
-}
-
-fn params_hint(params: &[crate::plugin_api::ParamInfo]) -> String {
-    let fields: Vec<String> = params
-        .iter()
-        .map(|p| format!("{}: {}", p.name, p.default))
-        .collect();
-    format!("({})", fields.join(", "))
 }
 
 fn zone_text(zone: &Zone) -> String {
