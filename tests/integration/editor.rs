@@ -667,7 +667,7 @@ fn an_obj_morph_target_is_attached_only_with_the_face_s_vertices() {
                 "raised",
                 MorphCategory::Modifier,
                 &files,
-                &[loaded.clone()],
+                std::slice::from_ref(&loaded),
             )
         })
         .unwrap();
