@@ -719,6 +719,20 @@ mod ui {
             .build_ui_state(|ui, app: &mut EditorApp| app.show(ui), app)
     }
 
+    /// Clicks the widget labelled `label` and lets the editor answer.
+    fn press(harness: &mut Harness<'static, EditorApp>, label: &str) {
+        harness.get_by_label(label).click();
+        harness.run();
+    }
+
+    /// Sets the slider labelled `label` and lets the editor answer.
+    fn slide(harness: &mut Harness<'static, EditorApp>, label: &str, value: f64) {
+        harness
+            .get_by_role_and_label(eframe::egui::Role::Slider, label)
+            .set_value_accesskit(value);
+        harness.run();
+    }
+
     /// A press and release of the primary button at `at`.
     fn click(harness: &mut Harness<'static, EditorApp>, at: eframe::egui::Pos2) {
         use eframe::egui::{Event, Modifiers, PointerButton};
@@ -761,8 +775,7 @@ mod ui {
         assert!(!harness.state().preview_loaded(), "no FAPU yet");
 
         // Choose 2.1 in the list (it is marked as not placed) and click its vertex in the view.
-        harness.get_by_label("[ ] 2.1").click();
-        harness.run();
+        press(&mut harness, "[ ] 2.1");
         let (part, chin) = points["2.1"].clone();
         let at = harness.state().vertex_on_screen(&part, chin).unwrap();
         click(&mut harness, at);
@@ -784,8 +797,7 @@ mod ui {
         );
 
         // Its zone along the skin, then FAPU typed, and the preview loads.
-        harness.get_by_label("Zone by geodesic").click();
-        harness.run();
+        press(&mut harness, "Zone by geodesic");
         let zone = ops::zone_vertices(
             harness.state().session().config(),
             harness.state().session().meshes(),
@@ -794,10 +806,8 @@ mod ui {
         )
         .unwrap();
         assert!(zone.len() > 100, "{}", zone.len());
-        harness.get_by_label("FAPU").click();
-        harness.run();
-        harness.get_by_label("Use typed").click();
-        harness.run();
+        press(&mut harness, "FAPU");
+        press(&mut harness, "Use typed");
         assert!(
             harness.state().preview_loaded(),
             "{:?}",
@@ -805,14 +815,10 @@ mod ui {
         );
 
         // open_jaw moves the chin down, and only the zone.
-        harness.get_by_label("Preview").click();
-        harness.run();
+        press(&mut harness, "Preview");
         let rest = harness.state().pose().positions.clone();
         let before = harness.state().picture().to_vec();
-        harness
-            .get_by_role_and_label(eframe::egui::Role::Slider, "3 open_jaw")
-            .set_value_accesskit(1000.0);
-        harness.run();
+        slide(&mut harness, "3 open_jaw", 1000.0);
         let (moved_most, motion) = largest_motion(harness.state(), &rest);
         // 2 · 0.5 · 1000 · MNS0/1024 with the typed MNS0 of 1 mm.
         assert!((motion - 1000.0 / 1024.0).abs() < 0.05, "{motion}");
@@ -849,8 +855,7 @@ mod ui {
         );
 
         // Undo from the bar takes back the FAPU, then the zone.
-        harness.get_by_label("Undo").click();
-        harness.run();
+        press(&mut harness, "Undo");
         assert!(!harness.state().preview_loaded());
         assert_eq!(harness.state().status(), "undid: typed FAPU");
     }
@@ -891,38 +896,31 @@ mod ui {
         let mut harness = harness(app);
         harness.run();
 
-        harness.get_by_label("[ ] 2.1").click();
-        harness.run();
+        press(&mut harness, "[ ] 2.1");
         let at = harness
             .state()
             .vertex_on_screen("default", ANNY_CHIN)
             .unwrap();
         click(&mut harness, at);
         set_spin(&mut harness, "Distance", 0.45);
-        harness.get_by_label("Zone by geodesic").click();
-        harness.run();
+        press(&mut harness, "Zone by geodesic");
 
         harness.get_by_label_contains("4 brows").click();
         harness.run();
         set_spin(&mut harness, "Distance", 0.25);
         for (point, vertex) in ANNY_BROWS {
-            harness.get_by_label(&format!("[ ] {point}")).click();
-            harness.run();
+            press(&mut harness, &format!("[ ] {point}"));
             let at = harness.state().vertex_on_screen("default", vertex).unwrap();
             click(&mut harness, at);
-            harness.get_by_label("Zone by geodesic").click();
-            harness.run();
+            press(&mut harness, "Zone by geodesic");
             let twin = fp(point).twin().unwrap();
-            harness.get_by_label(&format!("[x] {twin}")).click();
-            harness.run();
-            harness.get_by_label("Zone by geodesic").click();
-            harness.run();
+            press(&mut harness, &format!("[x] {twin}"));
+            press(&mut harness, "Zone by geodesic");
         }
         let placed = ops::placed_points(harness.state().session().config());
         assert_eq!(placed.len(), 7, "{placed:?}: 2.1 and the six brow points");
 
-        harness.get_by_label("FAPU").click();
-        harness.run();
+        press(&mut harness, "FAPU");
         // Measured on the mesh (decimetres): the pupils are not on it, so ES0 and ENS0 are typed.
         for (unit, value) in [
             ("ES0", 0.698),
@@ -933,26 +931,21 @@ mod ui {
         ] {
             set_spin(&mut harness, unit, value);
         }
-        harness.get_by_label("Use typed").click();
-        harness.run();
+        press(&mut harness, "Use typed");
         assert!(
             harness.state().preview_loaded(),
             "{:?}",
             harness.state().preview_problems()
         );
 
-        harness.get_by_label("Preview").click();
-        harness.run();
+        press(&mut harness, "Preview");
         let rest = harness.state().pose().positions.clone();
         harness
             .get_by_role_and_label(eframe::egui::Role::Slider, "3 open_jaw")
             .set_value_accesskit(700.0);
         harness.get_by_label_contains("FAP group 4").click();
         harness.run();
-        harness
-            .get_by_role_and_label(eframe::egui::Role::Slider, "33 raise_l_m_eyebrow")
-            .set_value_accesskit(100.0);
-        harness.run();
+        slide(&mut harness, "33 raise_l_m_eyebrow", 100.0);
         let moved = |v: u32| {
             let (a, b) = (
                 harness.state().pose().positions[v as usize],
@@ -966,8 +959,7 @@ mod ui {
         let brow = moved(ANNY_BROWS[1].1);
         assert!((brow[1] - 100.0 * 0.523 / 1024.0).abs() < 2e-3, "{brow:?}");
 
-        harness.get_by_label("Save •").click();
-        harness.run();
+        press(&mut harness, "Save •");
         assert_eq!(
             harness.state().status(),
             format!("saved {}", config.display())
@@ -1020,21 +1012,15 @@ mod ui {
             "{:?}",
             harness.state().preview_problems()
         );
-        harness.get_by_label("Preview").click();
-        harness.run();
-        harness
-            .get_by_role_and_label(eframe::egui::Role::Slider, "3 open_jaw")
-            .set_value_accesskit(400.0);
-        harness.run();
+        press(&mut harness, "Preview");
+        slide(&mut harness, "3 open_jaw", 400.0);
         let raised_cosine = harness.state().pose().positions.clone();
 
-        harness.get_by_label("Regions").click();
-        harness.run();
+        press(&mut harness, "Regions");
         // The jaw's region is open: it holds the selected point, 2.1.
         harness.get_all_by_label("Deformer").next().unwrap().click();
         harness.run();
-        harness.get_by_label("rbf").click();
-        harness.run();
+        press(&mut harness, "rbf");
         let jaw = harness
             .state()
             .session()
@@ -1095,8 +1081,7 @@ mod ui {
         let dir = tempfile::tempdir().unwrap();
         let mut harness = harness(builtin_config_app(dir.path()));
         harness.run();
-        harness.get_by_label("Preview").click();
-        harness.run();
+        press(&mut harness, "Preview");
         let rest = harness.state().pose().positions.clone();
         // A minute of the jaw held open (FAP 3 at 300), so whenever the frame is drawn on a
         // busy machine, it shows the file playing.
@@ -1132,8 +1117,7 @@ mod ui {
             "the face moved {motion} mm; {}",
             harness.state().status()
         );
-        harness.get_by_label("Stop").click();
-        harness.run();
+        press(&mut harness, "Stop");
     }
 
     #[test]
@@ -1158,16 +1142,14 @@ mod ui {
             commands.contains(&ViewportCommand::CancelClose)
         };
         assert!(!close(&mut harness), "a clean config closes");
-        harness.get_by_label("Point").click();
-        harness.run();
+        press(&mut harness, "Point");
         harness.get_all_by_label("Unassign").next().unwrap().click();
         harness.run();
         assert!(harness.state().session().is_dirty());
         assert!(close(&mut harness), "the close is held back");
         harness.run();
         assert!(harness.query_by_label("Quit without saving").is_some());
-        harness.get_by_label("Cancel").click();
-        harness.run();
+        press(&mut harness, "Cancel");
         assert!(harness.query_by_label("Quit without saving").is_none());
         assert!(harness.state().session().is_dirty(), "nothing was lost");
     }
@@ -1180,20 +1162,14 @@ mod ui {
         let dir = tempfile::tempdir().unwrap();
         let mut harness = harness(builtin_config_app(dir.path()));
         harness.run();
-        harness.get_by_label("Preview").click();
-        harness.run();
-        harness
-            .get_by_role_and_label(eframe::egui::Role::Slider, "3 open_jaw")
-            .set_value_accesskit(250.0);
-        harness.run();
-        harness.get_by_label("Morph targets").click();
-        harness.run();
+        press(&mut harness, "Preview");
+        slide(&mut harness, "3 open_jaw", 250.0);
+        press(&mut harness, "Morph targets");
         harness.get_by_label("Name").focus();
         harness.run();
         harness.get_by_label("Name").type_text("jaw_half");
         harness.run();
-        harness.get_by_label("Capture the slider pose").click();
-        harness.run();
+        press(&mut harness, "Capture the slider pose");
         let target = harness
             .state()
             .session()

@@ -53,6 +53,9 @@ pub enum SessionError {
         /// Lines with comments.
         count: usize,
     },
+    /// The config's meshes do not load, so there is nothing to edit on.
+    #[error("the meshes do not load: {0}")]
+    MeshesDoNotLoad(String),
     /// A path with no folder that exists.
     #[error("cannot relate the config's paths to {}: {source}", .path.display())]
     Rebase {

@@ -801,15 +801,8 @@ fn display_face(file: &ConfigFile, registry: &Registry) -> Result<Face, SessionE
     let bare_file = ConfigFile::from_config(bare, &file.path);
     let (check, face) = load_face(&bare_file, registry, &LoadOptions::default());
     face.ok_or_else(|| {
-        SessionError::Edit(ops::EditError::MorphTarget(format!(
-            "the meshes do not load: {}",
-            check
-                .problems
-                .iter()
-                .map(ToString::to_string)
-                .collect::<Vec<_>>()
-                .join("; ")
-        )))
+        let problems: Vec<String> = check.problems.iter().map(ToString::to_string).collect();
+        SessionError::MeshesDoNotLoad(problems.join("; "))
     })
 }
 

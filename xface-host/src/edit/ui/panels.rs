@@ -34,24 +34,10 @@ impl EditorApp {
             {
                 self.save(false);
             }
-            let undo = ui.add_enabled(
-                self.session.undo_label().is_some(),
-                egui::Button::new("Undo"),
-            );
-            if undo
-                .on_hover_text(self.session.undo_label().unwrap_or("nothing to undo"))
-                .clicked()
-            {
+            if history_button(ui, "Undo", self.session.undo_label()) {
                 self.undo();
             }
-            let redo = ui.add_enabled(
-                self.session.redo_label().is_some(),
-                egui::Button::new("Redo"),
-            );
-            if redo
-                .on_hover_text(self.session.redo_label().unwrap_or("nothing to redo"))
-                .clicked()
-            {
+            if history_button(ui, "Redo", self.session.redo_label()) {
                 self.redo();
             }
             ui.separator();
@@ -824,6 +810,18 @@ impl EditorApp {
             Err(e) => self.status = format!("cannot import {}: {e}", path.display()),
         }
     }
+}
+
+/// The Undo or Redo button, enabled when there is a step, naming it on hover; true when
+/// clicked.
+fn history_button(ui: &mut egui::Ui, name: &str, step: Option<&str>) -> bool {
+    let hint = step.map_or_else(
+        || format!("nothing to {}", name.to_lowercase()),
+        str::to_owned,
+    );
+    ui.add_enabled(step.is_some(), egui::Button::new(name))
+        .on_hover_text(hint)
+        .clicked()
 }
 
 /// One influence's widgets: FAP number and name, weight, falloff. True when changed.
