@@ -11,7 +11,7 @@ use xface_host::compare::{Contender, Result, compare, load_contenders};
 use xface_host::config::{ConfigFile, DeformerChoice};
 use xface_host::plugins::{Origin, Registry};
 use xface_plugin_api::{
-    BoundDeformer, Deformer, DeformerError, FaceState, FapId, ParamInfo, Region, Vec3,
+    BoundDeformer, Deformer, DeformerError, FaceState, FapId, PluginInfo, Region, Vec3,
 };
 
 use super::builtin_head::config_path;
@@ -155,17 +155,12 @@ struct Folder;
 struct Folded(Vec<Vec3>, f32);
 
 impl Deformer for Folder {
-    fn name(&self) -> &str {
-        "folder"
-    }
-    fn version(&self) -> &str {
-        "0.0.1"
-    }
-    fn description(&self) -> &str {
-        "folds its region (a test of the inversion metric)"
-    }
-    fn params(&self) -> Vec<ParamInfo> {
-        Vec::new()
+    fn info(&self) -> PluginInfo {
+        PluginInfo::new(
+            "folder",
+            "0.0.1",
+            "folds its region (a test of the inversion metric)",
+        )
     }
     fn bind(
         &self,
@@ -196,7 +191,7 @@ fn a_folding_deformer_is_caught_by_the_inversion_metric() {
     let file = ConfigFile::read(&config_path()).unwrap();
     let mut registry = Registry::with_builtins();
     registry
-        .register(Arc::new(Folder), Origin::BuiltIn)
+        .register_deformer(Arc::new(Folder), Origin::BuiltIn)
         .unwrap();
     let results = run(
         &file,

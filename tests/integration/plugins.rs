@@ -110,9 +110,9 @@ fn dynamic_registry() -> Registry {
 fn several_plugins_load_side_by_side() {
     let registry = dynamic_registry();
     let loaded: Vec<(&str, Origin)> = registry
-        .entries()
+        .deformers()
         .iter()
-        .map(|e| (e.deformer.name(), e.origin.clone()))
+        .map(|e| (e.info.name.as_str(), e.origin.clone()))
         .collect();
     let expected: Vec<(&str, Origin)> = [
         ("raised-cosine", "xface_raised_cosine"),
@@ -211,6 +211,32 @@ fn a_plugin_of_another_abi_version_is_refused() {
             path.display()
         )
     );
+}
+
+#[test]
+fn a_plugin_of_another_layout_is_refused() {
+    // `xface_layout_probe` adds a field to the region the host hands a deformer: the plugin's
+    // types no longer have the host's layout. A separate target folder, as above.
+    let target = workspace().join("target/layout-mismatch");
+    let built = cargo_build(
+        &[
+            "-p",
+            "xface-example-gaussian",
+            "--target-dir",
+            target.to_str().unwrap(),
+        ],
+        &[("RUSTFLAGS", "--cfg xface_layout_probe")],
+    );
+    let path = &built["xface_example_gaussian"];
+    let err = Registry::with_builtins().load_library(path).unwrap_err();
+    assert!(matches!(err, PluginError::WrongLayout { .. }), "{err:?}");
+    let message = err.to_string();
+    let expected = format!(
+        "plugin {}: its plugin interface does not match this host's (built against a different xface-plugin-api or abi_stable): ",
+        path.display()
+    );
+    assert!(message.starts_with(&expected), "{message}");
+    assert!(message.contains("FfiRegion"), "names the type: {message}");
 }
 
 #[test]

@@ -11,10 +11,12 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use abi_stable::library::{LibraryError, lib_header_from_path};
+use abi_stable::std_types::RVec;
 use xface_plugin_api::ffi::{
-    DynamicDeformer, DynamicSourceFactory, PLUGIN_ABI_VERSION, PluginLibraryRef,
+    DynamicDeformer, DynamicSourceFactory, FfiDeformerBox, FfiSourceFactoryBox, PLUGIN_ABI_VERSION,
+    PluginLibraryRef,
 };
-use xface_plugin_api::{Deformer, SourceFactory};
+use xface_plugin_api::{Deformer, PluginInfo, SourceFactory};
 
 use crate::config::located_ron::nearest;
 
@@ -36,20 +38,24 @@ impl fmt::Display for Origin {
     }
 }
 
-/// A deformer and where it came from.
+/// A deformer, what it says of itself, and where it came from.
 #[derive(Clone)]
-pub struct Entry {
+pub struct DeformerEntry {
     /// The deformer.
     pub deformer: Arc<dyn Deformer>,
+    /// Its name, version, description and params, asked once when it was registered.
+    pub info: PluginInfo,
     /// Its origin.
     pub origin: Origin,
 }
 
-/// An animation source factory and where it came from.
+/// An animation source factory, what it says of itself, and where it came from.
 #[derive(Clone)]
 pub struct SourceEntry {
     /// The factory.
     pub factory: Arc<dyn SourceFactory>,
+    /// Its name, version, description and params, asked once when it was registered.
+    pub info: PluginInfo,
     /// Its origin.
     pub origin: Origin,
 }
@@ -109,6 +115,14 @@ pub enum PluginError {
         /// Where the first one came from.
         existing: Origin,
     },
+    /// A deformer or source of the library could not say what it is (its `info` panicked).
+    #[error("plugin {path}: {reason}")]
+    Broken {
+        /// The library.
+        path: PathBuf,
+        /// What failed.
+        reason: String,
+    },
     /// Another failure of the loader.
     #[error("plugin {path}: {reason}")]
     Other {
@@ -134,9 +148,12 @@ pub struct UnknownName {
 }
 
 /// The deformers and animation sources a host can use, by name.
+///
+/// Deformers and sources are kept alike: `deformers()`/`sources()` list them,
+/// `deformer(name)`/`source(name)` find one, `register_deformer`/`register_source` add one.
 #[derive(Clone, Default)]
 pub struct Registry {
-    entries: Vec<Entry>,
+    deformers: Vec<DeformerEntry>,
     sources: Vec<SourceEntry>,
 }
 
@@ -144,7 +161,7 @@ pub struct Registry {
 pub const PLUGIN_PATH_VARIABLE: &str = "XFACE_PLUGIN_PATH";
 
 impl Registry {
-    /// No deformers.
+    /// No deformers and no sources.
     pub fn empty() -> Registry {
         Registry::default()
     }
@@ -152,27 +169,75 @@ impl Registry {
     /// The built-in deformers (`raised-cosine`, `rbf`, `ffd`) and sources
     /// ([`crate::animation::builtin_sources`]).
     pub fn with_builtins() -> Registry {
-        let builtins: [Arc<dyn Deformer>; 3] = [
+        let deformers: [Arc<dyn Deformer>; 3] = [
             Arc::new(xface_raised_cosine::RaisedCosine),
             Arc::new(xface_rbf::Rbf),
             Arc::new(xface_ffd::Ffd),
         ];
-        Registry {
-            entries: builtins
-                .into_iter()
-                .map(|deformer| Entry {
-                    deformer,
-                    origin: Origin::BuiltIn,
-                })
-                .collect(),
-            sources: crate::animation::builtin_sources()
-                .into_iter()
-                .map(|factory| SourceEntry {
-                    factory,
-                    origin: Origin::BuiltIn,
-                })
-                .collect(),
+        let mut registry = Registry::empty();
+        for deformer in deformers {
+            registry.deformers.push(DeformerEntry {
+                info: deformer.info(),
+                deformer,
+                origin: Origin::BuiltIn,
+            });
         }
+        for factory in crate::animation::builtin_sources() {
+            registry.sources.push(SourceEntry {
+                info: factory.info(),
+                factory,
+                origin: Origin::BuiltIn,
+            });
+        }
+        registry
+    }
+
+    /// The built-ins, then the libraries in `XFACE_PLUGIN_PATH`, then `libraries`: what the
+    /// `xface` command uses. A library in `libraries` must load; the failures of those found
+    /// on the path are returned, and those libraries skipped.
+    pub fn with_plugins(
+        libraries: &[PathBuf],
+    ) -> Result<(Registry, Vec<PluginError>), PluginError> {
+        let mut registry = Registry::with_builtins();
+        let skipped = registry.load_plugin_path();
+        for path in libraries {
+            registry.load_library(path)?;
+        }
+        Ok((registry, skipped))
+    }
+
+    /// Every deformer, in registration order.
+    pub fn deformers(&self) -> &[DeformerEntry] {
+        &self.deformers
+    }
+
+    /// The deformer with this name.
+    pub fn deformer(&self, name: &str) -> Result<&DeformerEntry, UnknownName> {
+        let names: Vec<&str> = self
+            .deformers
+            .iter()
+            .map(|e| e.info.name.as_str())
+            .collect();
+        let index = names.iter().position(|n| *n == name);
+        index
+            .map(|i| &self.deformers[i])
+            .ok_or_else(|| unknown("deformer", name, &names))
+    }
+
+    /// Adds a deformer (e.g. a static plugin of one's own). Fails if the name is taken.
+    pub fn register_deformer(
+        &mut self,
+        deformer: Arc<dyn Deformer>,
+        origin: Origin,
+    ) -> Result<(), PluginError> {
+        let entry = DeformerEntry {
+            info: deformer.info(),
+            deformer,
+            origin,
+        };
+        self.check_deformer(&entry.info.name, &entry.origin, &[])?;
+        self.deformers.push(entry);
+        Ok(())
     }
 
     /// Every animation source, in registration order.
@@ -182,7 +247,7 @@ impl Registry {
 
     /// The animation source with this name.
     pub fn source(&self, name: &str) -> Result<&SourceEntry, UnknownName> {
-        let names: Vec<&str> = self.sources.iter().map(|e| e.factory.name()).collect();
+        let names: Vec<&str> = self.sources.iter().map(|e| e.info.name.as_str()).collect();
         let index = names.iter().position(|n| *n == name);
         index
             .map(|i| &self.sources[i])
@@ -196,59 +261,53 @@ impl Registry {
         factory: Arc<dyn SourceFactory>,
         origin: Origin,
     ) -> Result<(), PluginError> {
-        if let Some(existing) = self
-            .sources
-            .iter()
-            .find(|e| e.factory.name() == factory.name())
-        {
-            return Err(PluginError::Duplicate {
-                kind: "source",
-                path: origin.path(),
-                name: factory.name().to_owned(),
-                existing: existing.origin.clone(),
-            });
-        }
-        self.sources.push(SourceEntry { factory, origin });
+        let entry = SourceEntry {
+            info: factory.info(),
+            factory,
+            origin,
+        };
+        self.check_source(&entry.info.name, &entry.origin, &[])?;
+        self.sources.push(entry);
         Ok(())
     }
 
-    /// Every deformer, in registration order.
-    pub fn entries(&self) -> &[Entry] {
-        &self.entries
-    }
-
-    /// The deformer with this name.
-    pub fn get(&self, name: &str) -> Result<&Entry, UnknownName> {
-        let names: Vec<&str> = self.entries.iter().map(|e| e.deformer.name()).collect();
-        let index = names.iter().position(|n| *n == name);
-        index
-            .map(|i| &self.entries[i])
-            .ok_or_else(|| unknown("deformer", name, &names))
-    }
-
-    /// Adds a deformer (e.g. a static plugin of one's own). Fails if the name is taken.
-    pub fn register(
-        &mut self,
-        deformer: Arc<dyn Deformer>,
-        origin: Origin,
+    /// Fails when a deformer of this name is registered, or among `pending`.
+    fn check_deformer(
+        &self,
+        name: &str,
+        origin: &Origin,
+        pending: &[DeformerEntry],
     ) -> Result<(), PluginError> {
-        if let Some(existing) = self
-            .entries
-            .iter()
-            .find(|e| e.deformer.name() == deformer.name())
+        let existing = self.deformers.iter().chain(pending);
+        match existing
+            .map(|e| (&e.info.name, &e.origin))
+            .find(|(n, _)| *n == name)
         {
-            return Err(PluginError::Duplicate {
-                kind: "deformer",
-                path: origin.path(),
-                name: deformer.name().to_owned(),
-                existing: existing.origin.clone(),
-            });
+            Some((_, first)) => Err(duplicate("deformer", name, origin, first)),
+            None => Ok(()),
         }
-        self.entries.push(Entry { deformer, origin });
-        Ok(())
+    }
+
+    /// Fails when a source of this name is registered, or among `pending`.
+    fn check_source(
+        &self,
+        name: &str,
+        origin: &Origin,
+        pending: &[SourceEntry],
+    ) -> Result<(), PluginError> {
+        let existing = self.sources.iter().chain(pending);
+        match existing
+            .map(|e| (&e.info.name, &e.origin))
+            .find(|(n, _)| *n == name)
+        {
+            Some((_, first)) => Err(duplicate("source", name, origin, first)),
+            None => Ok(()),
+        }
     }
 
     /// Loads a plugin library and registers its deformers and sources; returns their names.
+    /// All or nothing: when one of them cannot be registered (its name is taken, it cannot say
+    /// what it is), none is.
     pub fn load_library(&mut self, path: &Path) -> Result<Vec<String>, PluginError> {
         if !path.exists() {
             return Err(PluginError::Missing(path.to_owned()));
@@ -256,17 +315,51 @@ impl Registry {
         let library = lib_header_from_path(path)
             .and_then(|header| header.init_root_module::<PluginLibraryRef>())
             .map_err(|e| library_error(path, e))?;
-        let mut names = Vec::new();
-        for exported in (library.deformers())() {
-            let deformer = DynamicDeformer::new(exported);
-            names.push(deformer.name().to_owned());
-            self.register(Arc::new(deformer), Origin::Library(path.to_owned()))?;
+        let sources = library.sources().map(|f| f()).unwrap_or_default();
+        self.register_exported(path, (library.deformers())(), sources)
+    }
+
+    /// Registers what a library exported, all or nothing.
+    fn register_exported(
+        &mut self,
+        path: &Path,
+        exported_deformers: RVec<FfiDeformerBox>,
+        exported_sources: RVec<FfiSourceFactoryBox>,
+    ) -> Result<Vec<String>, PluginError> {
+        let origin = Origin::Library(path.to_owned());
+        let broken = |reason: String| PluginError::Broken {
+            path: path.to_owned(),
+            reason,
+        };
+        let mut deformers = Vec::new();
+        for exported in exported_deformers {
+            let deformer = DynamicDeformer::new(exported).map_err(|e| broken(e.to_string()))?;
+            let entry = DeformerEntry {
+                info: deformer.info(),
+                deformer: Arc::new(deformer),
+                origin: origin.clone(),
+            };
+            self.check_deformer(&entry.info.name, &origin, &deformers)?;
+            deformers.push(entry);
         }
-        for exported in library.sources().map(|f| f()).unwrap_or_default() {
-            let factory = DynamicSourceFactory::new(exported);
-            names.push(factory.name().to_owned());
-            self.register_source(Arc::new(factory), Origin::Library(path.to_owned()))?;
+        let mut sources = Vec::new();
+        for exported in exported_sources {
+            let factory = DynamicSourceFactory::new(exported).map_err(|e| broken(e.to_string()))?;
+            let entry = SourceEntry {
+                info: factory.info(),
+                factory: Arc::new(factory),
+                origin: origin.clone(),
+            };
+            self.check_source(&entry.info.name, &origin, &sources)?;
+            sources.push(entry);
         }
+        let names = deformers
+            .iter()
+            .map(|e| e.info.name.clone())
+            .chain(sources.iter().map(|e| e.info.name.clone()))
+            .collect();
+        self.deformers.extend(deformers);
+        self.sources.extend(sources);
         Ok(names)
     }
 
@@ -299,6 +392,16 @@ impl Registry {
             );
         }
         errors
+    }
+}
+
+/// The error for a second registration of `name`.
+fn duplicate(kind: &'static str, name: &str, origin: &Origin, first: &Origin) -> PluginError {
+    PluginError::Duplicate {
+        kind,
+        path: origin.path(),
+        name: name.to_owned(),
+        existing: first.clone(),
     }
 }
 
@@ -356,13 +459,13 @@ mod tests {
     fn builtins_are_registered_once() {
         let mut registry = Registry::with_builtins();
         let names: Vec<&str> = registry
-            .entries()
+            .deformers()
             .iter()
-            .map(|e| e.deformer.name())
+            .map(|e| e.info.name.as_str())
             .collect();
         assert_eq!(names, ["raised-cosine", "rbf", "ffd"]);
         let err = registry
-            .register(
+            .register_deformer(
                 Arc::new(xface_rbf::Rbf),
                 Origin::Library("librbf.so".into()),
             )
@@ -373,9 +476,86 @@ mod tests {
         );
     }
 
+    /// A deformer that does nothing, of any name; `info` panics for the name `broken`.
+    struct Named(&'static str);
+
+    impl Deformer for Named {
+        fn info(&self) -> PluginInfo {
+            assert_ne!(self.0, "broken", "cannot say");
+            PluginInfo::new(self.0, "1.0.0", "nothing")
+        }
+
+        fn bind(
+            &self,
+            region: &xface_plugin_api::Region,
+            _: Option<&str>,
+        ) -> Result<Box<dyn xface_plugin_api::BoundDeformer>, xface_plugin_api::DeformerError>
+        {
+            let weights = xface_plugin_api::SparseWeights::from_rows(
+                region.influences.len(),
+                region.vertices.iter().map(|_| Vec::new()),
+            );
+            Ok(Box::new(xface_plugin_api::LinearDeformer(weights)))
+        }
+    }
+
+    fn exported(names: &[&'static str]) -> RVec<FfiDeformerBox> {
+        names
+            .iter()
+            .map(|n| xface_plugin_api::ffi::to_ffi(Named(n)))
+            .collect()
+    }
+
+    #[test]
+    fn a_library_registers_all_its_plugins_or_none() {
+        let mut registry = Registry::with_builtins();
+        let path = Path::new("libboth.so");
+        let err = registry
+            .register_exported(path, exported(&["smooth", "rbf"]), RVec::new())
+            .unwrap_err();
+        assert_eq!(
+            err.to_string(),
+            "plugin libboth.so: deformer `rbf` is already provided by built-in; a name can be registered once"
+        );
+        assert!(
+            registry.deformer("smooth").is_err(),
+            "the library's first deformer is not left registered"
+        );
+        let err = registry
+            .register_exported(path, exported(&["twice", "twice"]), RVec::new())
+            .unwrap_err();
+        assert!(matches!(err, PluginError::Duplicate { .. }), "{err}");
+        assert!(registry.deformer("twice").is_err());
+        let names = registry
+            .register_exported(path, exported(&["smooth", "sharp"]), RVec::new())
+            .unwrap();
+        assert_eq!(names, ["smooth", "sharp"]);
+        assert_eq!(registry.deformers().len(), 5);
+    }
+
+    #[test]
+    fn a_plugin_that_panics_saying_what_it_is_is_refused() {
+        let mut registry = Registry::empty();
+        let err = registry
+            .register_exported(
+                Path::new("libbroken.so"),
+                exported(&["fine", "broken"]),
+                RVec::new(),
+            )
+            .unwrap_err();
+        assert_eq!(
+            err.to_string(),
+            "plugin libbroken.so: deformer failed: info panicked: assertion `left != right` failed: cannot say\n  left: \"broken\"\n right: \"broken\""
+        );
+        assert!(registry.deformers().is_empty());
+    }
+
     #[test]
     fn unknown_names_list_the_known_ones() {
-        let err = Registry::with_builtins().get("raised-cosin").err().unwrap();
+        let err = Registry::with_builtins()
+            .deformer("raised-cosin")
+            .err()
+            .unwrap();
         assert_eq!(
             err.to_string(),
             "unknown deformer `raised-cosin` (did you mean `raised-cosine`?); known deformers: raised-cosine, rbf, ffd"

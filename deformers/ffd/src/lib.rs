@@ -12,7 +12,7 @@
 use nalgebra::DMatrix;
 use serde::Deserialize;
 use xface_plugin_api::{
-    Anchors, BoundDeformer, Deformer, DeformerError, LinearDeformer, ParamInfo, Region,
+    Anchors, BoundDeformer, Deformer, DeformerError, LinearDeformer, PluginInfo, Region,
     SparseWeights, Vec3, parse_params, point_weights_to_influences,
 };
 
@@ -51,36 +51,15 @@ const RANK_TOLERANCE: f64 = 1e-9;
 const DAMPING: f64 = 1e-3;
 
 impl Deformer for Ffd {
-    fn name(&self) -> &str {
-        "ffd"
-    }
-
-    fn version(&self) -> &str {
-        env!("CARGO_PKG_VERSION")
-    }
-
-    fn description(&self) -> &str {
-        "Sederberg-Parry free-form deformation; the lattice is solved so every feature point reaches its target, outer layer fixed"
-    }
-
-    fn params(&self) -> Vec<ParamInfo> {
-        vec![
-            ParamInfo::new(
-                "lattice",
-                "(8, 8, 4)",
-                "lattice cells along x, y, z (Bernstein degrees); more cells, more local",
-            ),
-            ParamInfo::new(
-                "padding",
-                "0.1",
-                "space around the region's bounding box, as a fraction of its largest side",
-            ),
-            ParamInfo::new(
-                "anchors",
-                "Boundary",
-                "vertices moved as little as possible: Boundary, None, or Vertices([part indices])",
-            ),
-        ]
+    fn info(&self) -> PluginInfo {
+        PluginInfo::new(
+            "ffd",
+            env!("CARGO_PKG_VERSION"),
+            "Sederberg-Parry free-form deformation; the lattice is solved so every feature point reaches its target, outer layer fixed",
+        )
+        .param("lattice", "(8, 8, 4)", "lattice cells along x, y, z (Bernstein degrees); more cells, more local")
+        .param("padding", "0.1", "space around the region's bounding box, as a fraction of its largest side")
+        .param("anchors", "Boundary", "vertices moved as little as possible: Boundary, None, or Vertices([part indices])")
     }
 
     fn bind(
@@ -295,6 +274,15 @@ mod tests {
     use xface_plugin_api::{ControlPoint, Falloff, InfluenceSpec};
 
     use super::*;
+
+    #[test]
+    fn the_listed_param_defaults_are_the_defaults() {
+        let info = Ffd.info();
+        assert_eq!(
+            xface_plugin_api::testing::check_param_defaults::<FfdParams>(&info),
+            Ok(())
+        );
+    }
 
     /// A bumpy 9 x 9 grid; points at (4, 4) and (6, 5); the outer ring is the boundary.
     fn region() -> Region {

@@ -17,7 +17,7 @@
 
 use serde::Deserialize;
 use xface_plugin_api::{
-    BoundDeformer, Deformer, DeformerError, Falloff, LinearDeformer, ParamInfo, Region,
+    BoundDeformer, Deformer, DeformerError, Falloff, LinearDeformer, PluginInfo, Region,
     SparseWeights, parse_params,
 };
 
@@ -34,24 +34,13 @@ pub struct RaisedCosineParams {
 }
 
 impl Deformer for RaisedCosine {
-    fn name(&self) -> &str {
-        "raised-cosine"
-    }
-
-    fn version(&self) -> &str {
-        env!("CARGO_PKG_VERSION")
-    }
-
-    fn description(&self) -> &str {
-        "Xface's raised-cosine falloff (1 + cos(pi d / d_max)) / 2 over each feature point's zone, influences added independently"
-    }
-
-    fn params(&self) -> Vec<ParamInfo> {
-        vec![ParamInfo::new(
-            "max_influences_per_vertex",
-            "None",
-            "keep at most this many non-zero influences per vertex, in config order; 8 reproduces Xface's slots",
-        )]
+    fn info(&self) -> PluginInfo {
+        PluginInfo::new(
+            "raised-cosine",
+            env!("CARGO_PKG_VERSION"),
+            "Xface's raised-cosine falloff (1 + cos(pi d / d_max)) / 2 over each feature point's zone, influences added independently",
+        )
+        .param("max_influences_per_vertex", "None", "keep at most this many non-zero influences per vertex, in config order; 8 reproduces Xface's slots")
     }
 
     fn bind(
@@ -126,6 +115,15 @@ mod tests {
     use xface_plugin_api::{ControlPoint, Falloff, InfluenceSpec};
 
     use super::*;
+
+    #[test]
+    fn the_listed_param_defaults_are_the_defaults() {
+        let info = RaisedCosine.info();
+        assert_eq!(
+            xface_plugin_api::testing::check_param_defaults::<RaisedCosineParams>(&info),
+            Ok(())
+        );
+    }
 
     /// A feature point at the origin with zone vertices along x at 0, 1, 2 and 1.5 up in y.
     fn region(falloff: Falloff) -> Region {
@@ -274,13 +272,7 @@ mod tests {
             .err()
             .unwrap();
         assert!(
-            matches!(
-                err,
-                DeformerError::Params {
-                    position: Some((1, 2)),
-                    ..
-                }
-            ),
+            matches!(&err, DeformerError::Params(e) if e.position == Some((1, 2))),
             "{err:?}"
         );
     }

@@ -15,7 +15,7 @@
 use nalgebra::{DMatrix, DVector};
 use serde::Deserialize;
 use xface_plugin_api::{
-    Anchors, BoundDeformer, Deformer, DeformerError, LinearDeformer, ParamInfo, Region, Vec3,
+    Anchors, BoundDeformer, Deformer, DeformerError, LinearDeformer, PluginInfo, Region, Vec3,
     parse_params, point_weights_to_influences,
 };
 
@@ -53,31 +53,14 @@ fn distance(a: Vec3, b: Vec3) -> f64 {
 }
 
 impl Deformer for Rbf {
-    fn name(&self) -> &str {
-        "rbf"
-    }
-
-    fn version(&self) -> &str {
-        env!("CARGO_PKG_VERSION")
-    }
-
-    fn description(&self) -> &str {
-        "compactly supported RBF (Wendland C2) interpolating every feature point's target, anchored at the region's boundary"
-    }
-
-    fn params(&self) -> Vec<ParamInfo> {
-        vec![
-            ParamInfo::new(
-                "support",
-                "None",
-                "support radius in mesh units; None: the largest feature-point-to-zone-vertex distance",
-            ),
-            ParamInfo::new(
-                "anchors",
-                "Boundary",
-                "vertices held still: Boundary (the region's edge), None, or Vertices([part indices])",
-            ),
-        ]
+    fn info(&self) -> PluginInfo {
+        PluginInfo::new(
+            "rbf",
+            env!("CARGO_PKG_VERSION"),
+            "compactly supported RBF (Wendland C2) interpolating every feature point's target, anchored at the region's boundary",
+        )
+        .param("support", "None", "support radius in mesh units; None: the largest feature-point-to-zone-vertex distance")
+        .param("anchors", "Boundary", "vertices held still: Boundary (the region's edge), None, or Vertices([part indices])")
     }
 
     fn bind(
@@ -243,6 +226,15 @@ mod tests {
     use xface_plugin_api::{ControlPoint, Falloff, InfluenceSpec};
 
     use super::*;
+
+    #[test]
+    fn the_listed_param_defaults_are_the_defaults() {
+        let info = Rbf.info();
+        assert_eq!(
+            xface_plugin_api::testing::check_param_defaults::<RbfParams>(&info),
+            Ok(())
+        );
+    }
 
     /// A 9 x 9 grid of unit spacing; points at (4, 4) and (6, 4) with 3-unit zones; the region
     /// is the grid except its outer ring, which stays outside.

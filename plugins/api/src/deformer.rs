@@ -206,7 +206,7 @@ impl Anchors {
     }
 }
 
-/// A deformer parameter, for `xface plugins list` and editors.
+/// A parameter of a deformer or source, for `xface plugins list` and editors.
 #[derive(Clone, PartialEq, Eq, Debug)]
 pub struct ParamInfo {
     /// Field name in the params RON.
@@ -228,19 +228,78 @@ impl ParamInfo {
     }
 }
 
+/// What a deformer or an animation source says about itself: the registry lists it, editors
+/// show it, reports record it.
+#[derive(Clone, PartialEq, Eq, Debug, Default)]
+pub struct PluginInfo {
+    /// Registry name, e.g. `raised-cosine`: lowercase, words joined by `-`.
+    pub name: String,
+    /// Version of the implementation.
+    pub version: String,
+    /// One line on what it does.
+    pub description: String,
+    /// Its parameters with their defaults.
+    pub params: Vec<ParamInfo>,
+}
+
+impl PluginInfo {
+    /// A plugin without parameters; add them with [`PluginInfo::param`].
+    pub fn new(name: &str, version: &str, description: &str) -> PluginInfo {
+        PluginInfo {
+            name: name.to_owned(),
+            version: version.to_owned(),
+            description: description.to_owned(),
+            params: Vec::new(),
+        }
+    }
+
+    /// Adds a parameter: its field name, default (as RON) and what it does.
+    pub fn param(mut self, name: &str, default: &str, description: &str) -> PluginInfo {
+        self.params.push(ParamInfo::new(name, default, description));
+        self
+    }
+}
+
+/// Params text that does not parse or holds a bad value: the one params error of deformers and
+/// sources alike.
+#[derive(Clone, PartialEq, Eq, Debug)]
+pub struct ParamsError {
+    /// The parameter at fault, when one is.
+    pub param: Option<String>,
+    /// What is wrong.
+    pub message: String,
+    /// Line and column within the params text, when known (from 1).
+    pub position: Option<(u32, u32)>,
+}
+
+impl ParamsError {
+    /// An invalid value for `param`.
+    pub fn param(param: &str, message: impl Into<String>) -> ParamsError {
+        ParamsError {
+            param: Some(param.to_owned()),
+            message: message.into(),
+            position: None,
+        }
+    }
+}
+
+impl fmt::Display for ParamsError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match &self.param {
+            Some(param) => write!(f, "param `{param}`: {}", self.message),
+            None => write!(f, "params: {}", self.message),
+        }
+    }
+}
+
+impl std::error::Error for ParamsError {}
+
 /// Why a deformer cannot bind to a region.
 #[derive(Clone, PartialEq, Eq, Debug)]
 #[non_exhaustive]
 pub enum DeformerError {
     /// The params are not valid for this deformer.
-    Params {
-        /// The parameter at fault, when one is.
-        param: Option<String>,
-        /// What is wrong.
-        message: String,
-        /// Line and column within the params text, when known (from 1).
-        position: Option<(u32, u32)>,
-    },
+    Params(ParamsError),
     /// The region cannot be deformed this way (a degenerate zone, a singular system); the
     /// message names the feature points involved.
     Region(String),
@@ -251,27 +310,20 @@ pub enum DeformerError {
 impl DeformerError {
     /// An invalid value for `param`.
     pub fn param(param: &str, message: impl Into<String>) -> DeformerError {
-        DeformerError::Params {
-            param: Some(param.to_owned()),
-            message: message.into(),
-            position: None,
-        }
+        DeformerError::Params(ParamsError::param(param, message))
+    }
+}
+
+impl From<ParamsError> for DeformerError {
+    fn from(e: ParamsError) -> DeformerError {
+        DeformerError::Params(e)
     }
 }
 
 impl fmt::Display for DeformerError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            DeformerError::Params {
-                param: Some(param),
-                message,
-                ..
-            } => write!(f, "param `{param}`: {message}"),
-            DeformerError::Params {
-                param: None,
-                message,
-                ..
-            } => write!(f, "params: {message}"),
+            DeformerError::Params(e) => e.fmt(f),
             DeformerError::Region(message) => f.write_str(message),
             DeformerError::Failed(message) => write!(f, "deformer failed: {message}"),
         }
@@ -280,34 +332,26 @@ impl fmt::Display for DeformerError {
 
 impl std::error::Error for DeformerError {}
 
-/// Parses a deformer's params from RON, or gives the defaults when there are none. Unknown
-/// fields are errors (put `#[serde(deny_unknown_fields, default)]` on the params struct), and
-/// optional values may be written without `Some(…)`.
-pub fn parse_params<T: DeserializeOwned + Default>(
-    params: Option<&str>,
-) -> Result<T, DeformerError> {
+/// Parses a deformer's or a source's params from RON, or gives the defaults when there are
+/// none. Unknown fields are errors (put `#[serde(deny_unknown_fields, default)]` on the params
+/// struct), and optional values may be written without `Some(…)`.
+pub fn parse_params<T: DeserializeOwned + Default>(params: Option<&str>) -> Result<T, ParamsError> {
     let Some(text) = params else {
         return Ok(T::default());
     };
     let options =
         ron::Options::default().with_default_extension(ron::extensions::Extensions::IMPLICIT_SOME);
-    options.from_str(text).map_err(|e| DeformerError::Params {
+    options.from_str(text).map_err(|e| ParamsError {
         param: None,
         message: e.code.to_string(),
         position: Some((e.span.start.line as u32, e.span.start.col as u32)),
     })
 }
 
-/// A deformation method: names itself, describes its parameters, binds to regions.
+/// A deformation method: says what it is, binds to regions.
 pub trait Deformer: Send + Sync {
-    /// Registry name, e.g. `raised-cosine`: lowercase, words joined by `-`.
-    fn name(&self) -> &str;
-    /// Version of the implementation.
-    fn version(&self) -> &str;
-    /// One line on what it does.
-    fn description(&self) -> &str;
-    /// Its parameters with defaults.
-    fn params(&self) -> Vec<ParamInfo>;
+    /// Its name, version, description and parameters (asked once, when registered).
+    fn info(&self) -> PluginInfo;
     /// Precomputes everything that depends on the rest geometry and the params.
     fn bind(
         &self,
@@ -587,13 +631,7 @@ mod tests {
             Ok(P { support: Some(2.0) })
         );
         let err = parse_params::<P>(Some("(suport: 2.0)")).unwrap_err();
-        let DeformerError::Params {
-            position, message, ..
-        } = &err
-        else {
-            panic!("{err:?}")
-        };
-        assert_eq!(*position, Some((1, 2)));
-        assert!(message.contains("suport"), "{message}");
+        assert_eq!(err.position, Some((1, 2)));
+        assert!(err.message.contains("suport"), "{}", err.message);
     }
 }

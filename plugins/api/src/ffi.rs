@@ -25,8 +25,8 @@ use abi_stable::{StableAbi, declare_root_module_statics, sabi_trait};
 use abi_stable::std_types::Tuple2;
 
 use crate::deformer::{
-    BoundDeformer, ControlPoint, Deformer, DeformerError, InfluenceSpec, ParamInfo, Region,
-    SparseWeights, Vec3,
+    BoundDeformer, ControlPoint, Deformer, DeformerError, InfluenceSpec, ParamInfo, ParamsError,
+    PluginInfo, Region, SparseWeights, Vec3,
 };
 use crate::fap::{Expression, FapId, Viseme};
 use crate::source::{
@@ -84,6 +84,10 @@ pub struct FfiRegion {
     influences: RVec<InfluenceSpec>,
     boundary: RVec<u32>,
     part_vertices: RVec<u32>,
+    /// Only in a build made to test the host's layout check (`--cfg xface_layout_probe`):
+    /// such a plugin's layout differs from the host's, which must refuse it.
+    #[cfg(xface_layout_probe)]
+    layout_probe: u8,
 }
 
 impl From<&Region> for FfiRegion {
@@ -104,6 +108,8 @@ impl From<&Region> for FfiRegion {
             influences: r.influences.iter().copied().collect(),
             boundary: r.boundary.iter().copied().collect(),
             part_vertices: r.part_vertices.iter().copied().collect(),
+            #[cfg(xface_layout_probe)]
+            layout_probe: 0,
         }
     }
 }
@@ -137,6 +143,48 @@ pub struct FfiParamInfo {
     name: RString,
     default: RString,
     description: RString,
+}
+
+/// [`PluginInfo`] across the boundary.
+#[repr(C)]
+#[derive(StableAbi, Clone)]
+pub struct FfiPluginInfo {
+    name: RString,
+    version: RString,
+    description: RString,
+    params: RVec<FfiParamInfo>,
+}
+
+impl From<PluginInfo> for FfiPluginInfo {
+    fn from(info: PluginInfo) -> FfiPluginInfo {
+        let param = |p: ParamInfo| FfiParamInfo {
+            name: p.name.into(),
+            default: p.default.into(),
+            description: p.description.into(),
+        };
+        FfiPluginInfo {
+            name: info.name.into(),
+            version: info.version.into(),
+            description: info.description.into(),
+            params: info.params.into_iter().map(param).collect(),
+        }
+    }
+}
+
+impl From<FfiPluginInfo> for PluginInfo {
+    fn from(info: FfiPluginInfo) -> PluginInfo {
+        let param = |p: FfiParamInfo| ParamInfo {
+            name: p.name.into_string(),
+            default: p.default.into_string(),
+            description: p.description.into_string(),
+        };
+        PluginInfo {
+            name: info.name.into_string(),
+            version: info.version.into_string(),
+            description: info.description.into_string(),
+            params: info.params.into_iter().map(param).collect(),
+        }
+    }
 }
 
 /// [`SparseWeights`] across the boundary.
@@ -176,46 +224,53 @@ pub struct FfiError {
     position: [u32; 2],
 }
 
-impl From<DeformerError> for FfiError {
-    fn from(e: DeformerError) -> FfiError {
-        let failed = |message: String| FfiError {
-            kind: FfiErrorKind::Failed,
+impl FfiError {
+    fn plain(kind: FfiErrorKind, message: String) -> FfiError {
+        FfiError {
+            kind,
             param: ROption::RNone,
             message: message.into(),
             position: [0, 0],
-        };
+        }
+    }
+
+    fn params_error(&self) -> ParamsError {
+        ParamsError {
+            param: self.param.clone().into_option().map(RString::into_string),
+            message: self.message.to_string(),
+            position: (self.position != [0, 0]).then_some((self.position[0], self.position[1])),
+        }
+    }
+}
+
+impl From<ParamsError> for FfiError {
+    fn from(e: ParamsError) -> FfiError {
+        FfiError {
+            kind: FfiErrorKind::Params,
+            param: e.param.map(RString::from).into(),
+            message: e.message.into(),
+            position: e.position.map_or([0, 0], |(l, c)| [l, c]),
+        }
+    }
+}
+
+impl From<DeformerError> for FfiError {
+    fn from(e: DeformerError) -> FfiError {
         match e {
-            DeformerError::Params {
-                param,
-                message,
-                position,
-            } => FfiError {
-                kind: FfiErrorKind::Params,
-                param: param.map(RString::from).into(),
-                message: message.into(),
-                position: position.map_or([0, 0], |(l, c)| [l, c]),
-            },
-            DeformerError::Region(message) => FfiError {
-                kind: FfiErrorKind::Region,
-                ..failed(message)
-            },
-            DeformerError::Failed(message) => failed(message),
+            DeformerError::Params(e) => e.into(),
+            DeformerError::Region(message) => FfiError::plain(FfiErrorKind::Region, message),
+            DeformerError::Failed(message) => FfiError::plain(FfiErrorKind::Failed, message),
         }
     }
 }
 
 impl From<FfiError> for DeformerError {
     fn from(e: FfiError) -> DeformerError {
-        let message = e.message.into_string();
         match e.kind {
-            FfiErrorKind::Params => DeformerError::Params {
-                param: e.param.into_option().map(RString::into_string),
-                message,
-                position: (e.position != [0, 0]).then_some((e.position[0], e.position[1])),
-            },
-            FfiErrorKind::Region => DeformerError::Region(message),
+            FfiErrorKind::Params => DeformerError::Params(e.params_error()),
+            FfiErrorKind::Region => DeformerError::Region(e.message.into_string()),
             FfiErrorKind::Failed | FfiErrorKind::Input | FfiErrorKind::Unsupported => {
-                DeformerError::Failed(message)
+                DeformerError::Failed(e.message.into_string())
             }
         }
     }
@@ -223,26 +278,13 @@ impl From<FfiError> for DeformerError {
 
 impl From<SourceError> for FfiError {
     fn from(e: SourceError) -> FfiError {
-        let with = |kind, message: String| FfiError {
-            kind,
-            param: ROption::RNone,
-            message: message.into(),
-            position: [0, 0],
-        };
         match e {
-            SourceError::Params {
-                param,
-                message,
-                position,
-            } => DeformerError::Params {
-                param,
-                message,
-                position,
+            SourceError::Params(e) => e.into(),
+            SourceError::Input(message) => FfiError::plain(FfiErrorKind::Input, message),
+            SourceError::Unsupported(message) => {
+                FfiError::plain(FfiErrorKind::Unsupported, message)
             }
-            .into(),
-            SourceError::Input(message) => with(FfiErrorKind::Input, message),
-            SourceError::Unsupported(message) => with(FfiErrorKind::Unsupported, message),
-            SourceError::Failed(message) => with(FfiErrorKind::Failed, message),
+            SourceError::Failed(message) => FfiError::plain(FfiErrorKind::Failed, message),
         }
     }
 }
@@ -250,12 +292,12 @@ impl From<SourceError> for FfiError {
 impl From<FfiError> for SourceError {
     fn from(e: FfiError) -> SourceError {
         match e.kind {
+            FfiErrorKind::Params => SourceError::Params(e.params_error()),
             FfiErrorKind::Input => SourceError::Input(e.message.into_string()),
             FfiErrorKind::Unsupported => SourceError::Unsupported(e.message.into_string()),
             FfiErrorKind::Failed | FfiErrorKind::Region => {
                 SourceError::Failed(e.message.into_string())
             }
-            FfiErrorKind::Params => DeformerError::from(e).into(),
         }
     }
 }
@@ -263,14 +305,8 @@ impl From<FfiError> for SourceError {
 /// The deformer factory across the boundary.
 #[sabi_trait]
 pub trait FfiDeformer: Send + Sync {
-    /// [`Deformer::name`].
-    fn name(&self) -> RString;
-    /// [`Deformer::version`].
-    fn version(&self) -> RString;
-    /// [`Deformer::description`].
-    fn description(&self) -> RString;
-    /// [`Deformer::params`].
-    fn params(&self) -> RVec<FfiParamInfo>;
+    /// [`Deformer::info`].
+    fn info(&self) -> RResult<FfiPluginInfo, FfiError>;
     /// [`Deformer::bind`].
     fn bind(&self, region: &FfiRegion, params: ROption<RStr<'_>>)
     -> RResult<FfiBoundBox, FfiError>;
@@ -286,7 +322,7 @@ pub trait FfiBound: Send + Sync {
         out: RSliceMut<'_, Vec3>,
     ) -> RResult<(), FfiError>;
     /// [`BoundDeformer::linear_weights`].
-    fn linear_weights(&self) -> ROption<FfiSparseWeights>;
+    fn linear_weights(&self) -> RResult<ROption<FfiSparseWeights>, FfiError>;
 }
 
 /// An owned FFI deformer.
@@ -308,31 +344,17 @@ fn guarded<T, E: Into<FfiError>>(
                 .map(|s| s.to_string())
                 .or_else(|| panic.downcast_ref::<String>().cloned())
                 .unwrap_or_else(|| "unknown cause".to_owned());
-            RErr(DeformerError::Failed(format!("{what} panicked: {reason}")).into())
+            RErr(FfiError::plain(
+                FfiErrorKind::Failed,
+                format!("{what} panicked: {reason}"),
+            ))
         }
     }
 }
 
-/// Converts a list of parameter descriptions for the boundary.
-fn ffi_params(params: Vec<ParamInfo>) -> RVec<FfiParamInfo> {
-    let info = |p: ParamInfo| FfiParamInfo {
-        name: p.name.into(),
-        default: p.default.into(),
-        description: p.description.into(),
-    };
-    params.into_iter().map(info).collect()
-}
-
-/// Converts parameter descriptions back from the boundary.
-fn native_params(params: RVec<FfiParamInfo>) -> Vec<ParamInfo> {
-    params
-        .into_iter()
-        .map(|p| ParamInfo {
-            name: p.name.into_string(),
-            default: p.default.into_string(),
-            description: p.description.into_string(),
-        })
-        .collect()
+/// Runs plugin code that cannot fail but may panic.
+fn guarded_value<T>(what: &str, f: impl FnOnce() -> T) -> RResult<T, FfiError> {
+    guarded(what, || Ok::<T, ParamsError>(f()))
 }
 
 /// A native deformer seen through the FFI (the plugin side of the adapter).
@@ -341,20 +363,8 @@ struct NativeDeformer<D>(D);
 struct NativeBound(Box<dyn BoundDeformer>);
 
 impl<D: Deformer> FfiDeformer for NativeDeformer<D> {
-    fn name(&self) -> RString {
-        self.0.name().into()
-    }
-
-    fn version(&self) -> RString {
-        self.0.version().into()
-    }
-
-    fn description(&self) -> RString {
-        self.0.description().into()
-    }
-
-    fn params(&self) -> RVec<FfiParamInfo> {
-        ffi_params(self.0.params())
+    fn info(&self) -> RResult<FfiPluginInfo, FfiError> {
+        guarded_value("info", || self.0.info().into())
     }
 
     fn bind(
@@ -384,16 +394,18 @@ impl FfiBound for NativeBound {
         })
     }
 
-    fn linear_weights(&self) -> ROption<FfiSparseWeights> {
-        self.0
-            .linear_weights()
-            .map(|w| FfiSparseWeights {
-                cols: w.cols as u64,
-                row_starts: w.row_starts.into(),
-                columns: w.columns.into(),
-                values: w.values.into(),
-            })
-            .into()
+    fn linear_weights(&self) -> RResult<ROption<FfiSparseWeights>, FfiError> {
+        guarded_value("linear_weights", || {
+            self.0
+                .linear_weights()
+                .map(|w| FfiSparseWeights {
+                    cols: w.cols as u64,
+                    row_starts: w.row_starts.into(),
+                    columns: w.columns.into(),
+                    values: w.values.into(),
+                })
+                .into()
+        })
     }
 }
 
@@ -405,41 +417,20 @@ pub fn to_ffi<D: Deformer + 'static>(deformer: D) -> FfiDeformerBox {
 /// A deformer from a dynamic library, as a [`Deformer`] (the host side of the adapter).
 pub struct DynamicDeformer {
     inner: FfiDeformerBox,
-    name: String,
-    version: String,
-    description: String,
-    params: Vec<ParamInfo>,
+    info: PluginInfo,
 }
 
 impl DynamicDeformer {
-    /// Wraps a deformer a library exported.
-    pub fn new(inner: FfiDeformerBox) -> DynamicDeformer {
-        let params = native_params(inner.params());
-        DynamicDeformer {
-            name: inner.name().into_string(),
-            version: inner.version().into_string(),
-            description: inner.description().into_string(),
-            params,
-            inner,
-        }
+    /// Wraps a deformer a library exported; fails when it cannot say what it is.
+    pub fn new(inner: FfiDeformerBox) -> Result<DynamicDeformer, DeformerError> {
+        let info = inner.info().into_result()?.into();
+        Ok(DynamicDeformer { inner, info })
     }
 }
 
 impl Deformer for DynamicDeformer {
-    fn name(&self) -> &str {
-        &self.name
-    }
-
-    fn version(&self) -> &str {
-        &self.version
-    }
-
-    fn description(&self) -> &str {
-        &self.description
-    }
-
-    fn params(&self) -> Vec<ParamInfo> {
-        self.params.clone()
+    fn info(&self) -> PluginInfo {
+        self.info.clone()
     }
 
     fn bind(
@@ -469,9 +460,12 @@ impl BoundDeformer for DynamicBound {
             .map_err(DeformerError::from)
     }
 
+    /// A plugin that panics here is treated as nonlinear (its `apply` still runs, guarded).
     fn linear_weights(&self) -> Option<SparseWeights> {
         self.0
             .linear_weights()
+            .into_result()
+            .ok()?
             .into_option()
             .map(|w| SparseWeights {
                 cols: w.cols as usize,
@@ -626,14 +620,8 @@ impl From<&FfiSourceContext> for SourceContext {
 /// The source factory across the boundary.
 #[sabi_trait]
 pub trait FfiSourceFactory: Send + Sync {
-    /// [`SourceFactory::name`].
-    fn name(&self) -> RString;
-    /// [`SourceFactory::version`].
-    fn version(&self) -> RString;
-    /// [`SourceFactory::description`].
-    fn description(&self) -> RString;
-    /// [`SourceFactory::params`].
-    fn params(&self) -> RVec<FfiParamInfo>;
+    /// [`SourceFactory::info`].
+    fn info(&self) -> RResult<FfiPluginInfo, FfiError>;
     /// [`SourceFactory::create`].
     fn create(
         &self,
@@ -646,7 +634,7 @@ pub trait FfiSourceFactory: Send + Sync {
 #[sabi_trait]
 pub trait FfiSource: Send {
     /// [`AnimationSource::timing`].
-    fn timing(&self) -> FfiTiming;
+    fn timing(&self) -> RResult<FfiTiming, FfiError>;
     /// [`AnimationSource::sample`]: overwrites `out`.
     fn sample(&mut self, time: f64, out: &mut FfiFaceState) -> RResult<(), FfiError>;
     /// [`AnimationSource::seek`].
@@ -672,20 +660,8 @@ struct NativeSource {
 }
 
 impl<F: SourceFactory> FfiSourceFactory for NativeSourceFactory<F> {
-    fn name(&self) -> RString {
-        self.0.name().into()
-    }
-
-    fn version(&self) -> RString {
-        self.0.version().into()
-    }
-
-    fn description(&self) -> RString {
-        self.0.description().into()
-    }
-
-    fn params(&self) -> RVec<FfiParamInfo> {
-        ffi_params(self.0.params())
+    fn info(&self) -> RResult<FfiPluginInfo, FfiError> {
+        guarded_value("info", || self.0.info().into())
     }
 
     fn create(
@@ -710,12 +686,14 @@ impl<F: SourceFactory> FfiSourceFactory for NativeSourceFactory<F> {
 }
 
 impl FfiSource for NativeSource {
-    fn timing(&self) -> FfiTiming {
-        let timing = self.source.timing();
-        FfiTiming {
-            duration: timing.duration.into(),
-            frame_rate: timing.frame_rate.into(),
-        }
+    fn timing(&self) -> RResult<FfiTiming, FfiError> {
+        guarded_value("timing", || {
+            let timing = self.source.timing();
+            FfiTiming {
+                duration: timing.duration.into(),
+                frame_rate: timing.frame_rate.into(),
+            }
+        })
     }
 
     fn sample(&mut self, time: f64, out: &mut FfiFaceState) -> RResult<(), FfiError> {
@@ -751,40 +729,20 @@ pub fn source_to_ffi<F: SourceFactory + 'static>(factory: F) -> FfiSourceFactory
 /// A source factory from a dynamic library, as a [`SourceFactory`] (the host side).
 pub struct DynamicSourceFactory {
     inner: FfiSourceFactoryBox,
-    name: String,
-    version: String,
-    description: String,
-    params: Vec<ParamInfo>,
+    info: PluginInfo,
 }
 
 impl DynamicSourceFactory {
-    /// Wraps a source factory a library exported.
-    pub fn new(inner: FfiSourceFactoryBox) -> DynamicSourceFactory {
-        DynamicSourceFactory {
-            name: inner.name().into_string(),
-            version: inner.version().into_string(),
-            description: inner.description().into_string(),
-            params: native_params(inner.params()),
-            inner,
-        }
+    /// Wraps a source factory a library exported; fails when it cannot say what it is.
+    pub fn new(inner: FfiSourceFactoryBox) -> Result<DynamicSourceFactory, SourceError> {
+        let info = inner.info().into_result()?.into();
+        Ok(DynamicSourceFactory { inner, info })
     }
 }
 
 impl SourceFactory for DynamicSourceFactory {
-    fn name(&self) -> &str {
-        &self.name
-    }
-
-    fn version(&self) -> &str {
-        &self.version
-    }
-
-    fn description(&self) -> &str {
-        &self.description
-    }
-
-    fn params(&self) -> Vec<ParamInfo> {
-        self.params.clone()
+    fn info(&self) -> PluginInfo {
+        self.info.clone()
     }
 
     fn create(
@@ -812,11 +770,14 @@ struct DynamicSource {
 }
 
 impl AnimationSource for DynamicSource {
+    /// A plugin that panics here says nothing of its timing (the host then asks the user).
     fn timing(&self) -> SourceTiming {
-        let timing = self.inner.timing();
-        SourceTiming {
-            duration: timing.duration.into_option(),
-            frame_rate: timing.frame_rate.into_option(),
+        match self.inner.timing().into_result() {
+            Ok(timing) => SourceTiming {
+                duration: timing.duration.into_option(),
+                frame_rate: timing.frame_rate.into_option(),
+            },
+            Err(_) => SourceTiming::default(),
         }
     }
 
@@ -909,17 +870,8 @@ mod tests {
     struct Everything;
 
     impl Deformer for Everything {
-        fn name(&self) -> &str {
-            "everything"
-        }
-        fn version(&self) -> &str {
-            "1.2.3"
-        }
-        fn description(&self) -> &str {
-            "moves everything"
-        }
-        fn params(&self) -> Vec<ParamInfo> {
-            vec![ParamInfo::new("gain", "1.0", "scale")]
+        fn info(&self) -> PluginInfo {
+            PluginInfo::new("everything", "1.2.3", "moves everything").param("gain", "1.0", "scale")
         }
         fn bind(
             &self,
@@ -967,12 +919,8 @@ mod tests {
 
     #[test]
     fn a_deformer_round_trips_through_the_ffi() {
-        let dynamic = DynamicDeformer::new(to_ffi(Everything));
-        assert_eq!(
-            (dynamic.name(), dynamic.version(), dynamic.description()),
-            ("everything", "1.2.3", "moves everything")
-        );
-        assert_eq!(dynamic.params(), Everything.params());
+        let dynamic = DynamicDeformer::new(to_ffi(Everything)).unwrap();
+        assert_eq!(dynamic.info(), Everything.info());
         let bound = dynamic.bind(&region(), None).unwrap();
         let mut out = [[0.0; 3]; 2];
         bound.apply(&[[0.0, -2.0, 0.0]], &mut out).unwrap();
@@ -1008,17 +956,8 @@ mod tests {
     struct EchoFactory;
 
     impl SourceFactory for EchoFactory {
-        fn name(&self) -> &str {
-            "echo"
-        }
-        fn version(&self) -> &str {
-            "0.0.1"
-        }
-        fn description(&self) -> &str {
-            "echoes time"
-        }
-        fn params(&self) -> Vec<ParamInfo> {
-            Vec::new()
+        fn info(&self) -> PluginInfo {
+            PluginInfo::new("echo", "0.0.1", "echoes time")
         }
         fn create(
             &self,
@@ -1035,8 +974,8 @@ mod tests {
 
     #[test]
     fn a_source_round_trips_through_the_ffi() {
-        let factory = DynamicSourceFactory::new(source_to_ffi(EchoFactory));
-        assert_eq!((factory.name(), factory.version()), ("echo", "0.0.1"));
+        let factory = DynamicSourceFactory::new(source_to_ffi(EchoFactory)).unwrap();
+        assert_eq!(factory.info(), EchoFactory.info());
         let context = SourceContext {
             morph_targets: vec!["joy".into()],
             phoneme_maps: vec![PhonemeMap {
@@ -1063,7 +1002,7 @@ mod tests {
 
     #[test]
     fn errors_and_panics_cross_as_errors() {
-        let dynamic = DynamicDeformer::new(to_ffi(Everything));
+        let dynamic = DynamicDeformer::new(to_ffi(Everything)).unwrap();
         let err = dynamic.bind(&region(), Some("(gain: 2)")).err().unwrap();
         assert_eq!(err, DeformerError::param("gain", "must be 1"));
         let err = dynamic

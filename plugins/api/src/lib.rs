@@ -10,6 +10,7 @@
 //! - [`Deformer`], [`BoundDeformer`], [`Region`], [`SparseWeights`]: the deformer interface.
 //! - [`AnimationSource`], [`SourceFactory`], [`FaceState`]: the animation source interface.
 //! - [`ffi`]: their `abi_stable` mirror, the root module of a plugin library, and the adapters.
+//! - [`testing`]: checks for a plugin's own tests.
 
 mod deformer;
 mod fap;
@@ -18,10 +19,11 @@ mod source;
 // and `#[sabi_trait]` places impls in a generated module, which `non_local_definitions` flags.
 #[allow(unsafe_code, non_local_definitions)]
 pub mod ffi;
+pub mod testing;
 
 pub use deformer::{
     Anchors, BoundDeformer, ControlPoint, Deformer, DeformerError, Falloff, InfluenceSpec,
-    LinearDeformer, ParamInfo, Region, SparseWeights, Vec3, parse_params,
+    LinearDeformer, ParamInfo, ParamsError, PluginInfo, Region, SparseWeights, Vec3, parse_params,
     point_weights_to_influences,
 };
 pub use fap::{Expression, FAP_COUNT, FapFrame, FapId, Viseme};

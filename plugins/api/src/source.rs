@@ -7,7 +7,7 @@
 
 use std::fmt;
 
-use crate::deformer::{DeformerError, ParamInfo};
+use crate::deformer::{ParamsError, PluginInfo};
 use crate::fap::FapFrame;
 
 /// What a source says about a face at one instant: FAP values with their presence mask, and
@@ -107,14 +107,7 @@ pub struct PhonemeMap {
 #[non_exhaustive]
 pub enum SourceError {
     /// The params are not valid for this source.
-    Params {
-        /// The parameter at fault, when one is.
-        param: Option<String>,
-        /// What is wrong.
-        message: String,
-        /// Line and column within the params text, when known (from 1).
-        position: Option<(u32, u32)>,
-    },
+    Params(ParamsError),
     /// The source's input is malformed or could not be read; the message says where.
     Input(String),
     /// The source cannot do this (e.g. seek back in a stream it has already consumed).
@@ -126,45 +119,20 @@ pub enum SourceError {
 impl SourceError {
     /// An invalid value for `param`.
     pub fn param(param: &str, message: impl Into<String>) -> SourceError {
-        SourceError::Params {
-            param: Some(param.to_owned()),
-            message: message.into(),
-            position: None,
-        }
+        SourceError::Params(ParamsError::param(param, message))
     }
 }
 
-impl From<DeformerError> for SourceError {
-    /// Params errors from [`crate::parse_params`] keep their parameter and position.
-    fn from(e: DeformerError) -> SourceError {
-        match e {
-            DeformerError::Params {
-                param,
-                message,
-                position,
-            } => SourceError::Params {
-                param,
-                message,
-                position,
-            },
-            other => SourceError::Failed(other.to_string()),
-        }
+impl From<ParamsError> for SourceError {
+    fn from(e: ParamsError) -> SourceError {
+        SourceError::Params(e)
     }
 }
 
 impl fmt::Display for SourceError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            SourceError::Params {
-                param: Some(param),
-                message,
-                ..
-            } => write!(f, "param `{param}`: {message}"),
-            SourceError::Params {
-                param: None,
-                message,
-                ..
-            } => write!(f, "params: {message}"),
+            SourceError::Params(e) => e.fmt(f),
             SourceError::Input(message) | SourceError::Unsupported(message) => f.write_str(message),
             SourceError::Failed(message) => write!(f, "source failed: {message}"),
         }
@@ -175,14 +143,8 @@ impl std::error::Error for SourceError {}
 
 /// Makes sources of one kind from their params: what the registry lists by name.
 pub trait SourceFactory: Send + Sync {
-    /// Registry name, e.g. `idle`: lowercase, words joined by `-`.
-    fn name(&self) -> &str;
-    /// Version of the implementation.
-    fn version(&self) -> &str;
-    /// One line on what it does.
-    fn description(&self) -> &str;
-    /// Its parameters with defaults.
-    fn params(&self) -> Vec<ParamInfo>;
+    /// Its name, version, description and parameters (asked once, when registered).
+    fn info(&self) -> PluginInfo;
     /// A new source, at time 0.
     fn create(
         &self,

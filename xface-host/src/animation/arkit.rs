@@ -9,7 +9,7 @@ use std::path::Path;
 
 use serde::Deserialize;
 use xface_plugin_api::{
-    AnimationSource, FaceState, FapId, ParamInfo, SourceContext, SourceError, SourceFactory,
+    AnimationSource, FaceState, FapId, PluginInfo, SourceContext, SourceError, SourceFactory,
     SourceTiming, parse_params,
 };
 
@@ -178,7 +178,7 @@ impl AnimationSource for ArkitSource {
 }
 
 /// Params of the `arkit` source.
-#[derive(Deserialize)]
+#[derive(Deserialize, Debug, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 struct ArkitParams {
     file: String,
@@ -198,27 +198,14 @@ impl Default for ArkitParams {
 pub struct ArkitSourceFactory;
 
 impl SourceFactory for ArkitSourceFactory {
-    fn name(&self) -> &str {
-        "arkit"
-    }
-
-    fn version(&self) -> &str {
-        env!("CARGO_PKG_VERSION")
-    }
-
-    fn description(&self) -> &str {
-        "ARKit blendshape weights per frame from a face-capture CSV, onto morph targets of the same names"
-    }
-
-    fn params(&self) -> Vec<ParamInfo> {
-        vec![
-            ParamInfo::new("file", "\"\"", "the CSV take"),
-            ParamInfo::new(
-                "frame_rate",
-                "60.0",
-                "frames per second of its HH:MM:SS:FF timecodes",
-            ),
-        ]
+    fn info(&self) -> PluginInfo {
+        PluginInfo::new(
+            "arkit",
+            env!("CARGO_PKG_VERSION"),
+            "ARKit blendshape weights per frame from a face-capture CSV, onto morph targets of the same names",
+        )
+        .param("file", "\"\"", "the CSV take")
+        .param("frame_rate", "60.0", "frames per second of its HH:MM:SS:FF timecodes")
     }
 
     fn create(
@@ -244,6 +231,15 @@ impl SourceFactory for ArkitSourceFactory {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_listed_param_defaults_are_the_defaults_arkitparams() {
+        let info = ArkitSourceFactory.info();
+        assert_eq!(
+            xface_plugin_api::testing::check_param_defaults::<ArkitParams>(&info),
+            Ok(())
+        );
+    }
 
     #[test]
     fn timecodes_read_at_the_frame_rate() {

@@ -12,7 +12,7 @@ use std::path::Path;
 
 use serde::Deserialize;
 use xface_plugin_api::{
-    AnimationSource, FaceState, FapFrame, ParamInfo, SourceContext, SourceError, SourceFactory,
+    AnimationSource, FaceState, FapFrame, PluginInfo, SourceContext, SourceError, SourceFactory,
     SourceTiming, parse_params,
 };
 
@@ -216,7 +216,7 @@ fn input_error(e: FapError) -> SourceError {
 }
 
 /// Params of the `fap` source.
-#[derive(Deserialize, Default)]
+#[derive(Deserialize, Default, Debug, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 struct FapParams {
     file: String,
@@ -227,27 +227,18 @@ struct FapParams {
 pub struct FapSourceFactory;
 
 impl SourceFactory for FapSourceFactory {
-    fn name(&self) -> &str {
-        "fap"
-    }
-
-    fn version(&self) -> &str {
-        env!("CARGO_PKG_VERSION")
-    }
-
-    fn description(&self) -> &str {
-        "an MPEG-4 FAP file or stream (`-` is standard input), FAP 1 and FAP 2 included"
-    }
-
-    fn params(&self) -> Vec<ParamInfo> {
-        vec![
-            ParamInfo::new(
-                "file",
-                "\"\"",
-                "the .fap file; `-` reads standard input as a stream",
-            ),
-            ParamInfo::new("sampling", "Hold", "between frames: Hold or Linear"),
-        ]
+    fn info(&self) -> PluginInfo {
+        PluginInfo::new(
+            "fap",
+            env!("CARGO_PKG_VERSION"),
+            "an MPEG-4 FAP file or stream (`-` is standard input), FAP 1 and FAP 2 included",
+        )
+        .param(
+            "file",
+            "\"\"",
+            "the .fap file; `-` reads standard input as a stream",
+        )
+        .param("sampling", "Hold", "between frames: Hold or Linear")
     }
 
     fn create(
@@ -282,6 +273,15 @@ pub fn open_fap(file: &str, sampling: Sampling) -> Result<Box<dyn AnimationSourc
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_listed_param_defaults_are_the_defaults_fapparams() {
+        let info = FapSourceFactory.info();
+        assert_eq!(
+            xface_plugin_api::testing::check_param_defaults::<FapParams>(&info),
+            Ok(())
+        );
+    }
     use xface_plugin_api::FapId;
 
     const FILE: &str = "2.1 test 10 4\n0 0 1 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0\n0 100\n0 0 1 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0\n1 200\n0 0 1 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0\n3 400\n";

@@ -6,7 +6,7 @@ use std::path::Path;
 
 use serde::Deserialize;
 use xface_plugin_api::{
-    AnimationSource, FapId, ParamInfo, PhonemeMap, SourceContext, SourceError, SourceFactory,
+    AnimationSource, FapId, PhonemeMap, PluginInfo, SourceContext, SourceError, SourceFactory,
     parse_params,
 };
 
@@ -115,7 +115,7 @@ pub fn read_phoneme_file(path: &Path) -> Result<(PhonemeTimeline, PhonemeFormat)
 }
 
 /// Params of the `phonemes` source.
-#[derive(Deserialize)]
+#[derive(Deserialize, Debug, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 struct PhonemeParams {
     file: String,
@@ -142,43 +142,18 @@ impl Default for PhonemeParams {
 pub struct PhonemeSourceFactory;
 
 impl SourceFactory for PhonemeSourceFactory {
-    fn name(&self) -> &str {
-        "phonemes"
-    }
-
-    fn version(&self) -> &str {
-        env!("CARGO_PKG_VERSION")
-    }
-
-    fn description(&self) -> &str {
-        "lip sync from phoneme timings (Xface/MBROLA .pho, Festival segments) through the face's phoneme maps"
-    }
-
-    fn params(&self) -> Vec<ParamInfo> {
+    fn info(&self) -> PluginInfo {
         let d = PhonemeParams::default();
-        vec![
-            ParamInfo::new("file", "\"\"", "the phoneme file"),
-            ParamInfo::new(
-                "language",
-                "\"english\"",
-                "which of the face's phoneme maps",
-            ),
-            ParamInfo::new(
-                "min_hold",
-                &d.min_hold.to_string(),
-                "shortest viseme span (s)",
-            ),
-            ParamInfo::new(
-                "coarticulation",
-                &d.coarticulation.to_string(),
-                "how far a viseme reaches into its neighbours (s)",
-            ),
-            ParamInfo::new(
-                "intensity",
-                &d.intensity.to_string(),
-                "weight of a full viseme",
-            ),
-        ]
+        PluginInfo::new(
+            "phonemes",
+            env!("CARGO_PKG_VERSION"),
+            "lip sync from phoneme timings (Xface/MBROLA .pho, Festival segments) through the face's phoneme maps",
+        )
+        .param("file", "\"\"", "the phoneme file")
+        .param("language", "\"english\"", "which of the face's phoneme maps")
+        .param("min_hold", &d.min_hold.to_string(), "shortest viseme span (s)")
+        .param("coarticulation", &d.coarticulation.to_string(), "how far a viseme reaches into its neighbours (s)")
+        .param("intensity", &d.intensity.to_string(), "weight of a full viseme")
     }
 
     fn create(
@@ -364,7 +339,7 @@ impl<'a> TargetNames<'a> {
 }
 
 /// Params of the `anim` source.
-#[derive(Deserialize, Default)]
+#[derive(Deserialize, Default, Debug, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 struct AnimParams {
     file: String,
@@ -374,20 +349,13 @@ struct AnimParams {
 pub struct AnimSourceFactory;
 
 impl SourceFactory for AnimSourceFactory {
-    fn name(&self) -> &str {
-        "anim"
-    }
-
-    fn version(&self) -> &str {
-        env!("CARGO_PKG_VERSION")
-    }
-
-    fn description(&self) -> &str {
-        "an Xface .anim script (expressions, eyes, visemes from .pho, head pointing, blinks) in the keyframe blender"
-    }
-
-    fn params(&self) -> Vec<ParamInfo> {
-        vec![ParamInfo::new("file", "\"\"", "the .anim script")]
+    fn info(&self) -> PluginInfo {
+        PluginInfo::new(
+            "anim",
+            env!("CARGO_PKG_VERSION"),
+            "an Xface .anim script (expressions, eyes, visemes from .pho, head pointing, blinks) in the keyframe blender",
+        )
+        .param("file", "\"\"", "the .anim script")
     }
 
     fn create(
@@ -401,5 +369,28 @@ impl SourceFactory for AnimSourceFactory {
         }
         let timeline = anim_timeline(Path::new(&p.file), context, LipSyncOptions::default())?;
         Ok(Box::new(timeline))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_listed_param_defaults_are_the_defaults_animparams() {
+        let info = AnimSourceFactory.info();
+        assert_eq!(
+            xface_plugin_api::testing::check_param_defaults::<AnimParams>(&info),
+            Ok(())
+        );
+    }
+
+    #[test]
+    fn the_listed_param_defaults_are_the_defaults_phonemeparams() {
+        let info = PhonemeSourceFactory.info();
+        assert_eq!(
+            xface_plugin_api::testing::check_param_defaults::<PhonemeParams>(&info),
+            Ok(())
+        );
     }
 }

@@ -254,7 +254,7 @@ fn inputs(
         inputs.push(InputFile::of_bytes("say", text, text.as_bytes()));
     }
     for contender in contenders {
-        if let Ok(entry) = registry.get(&contender.choice.name)
+        if let Ok(entry) = registry.deformer(&contender.choice.name)
             && let Origin::Library(path) = &entry.origin
         {
             inputs.push(InputFile::of("plugin", path)?);

@@ -53,9 +53,9 @@ pub fn run(args: PlayArgs, registry: &Registry) -> anyhow::Result<ExitCode> {
     let mut deformers = vec![None];
     deformers.extend(
         registry
-            .entries()
+            .deformers()
             .iter()
-            .map(|e| Some(e.deformer.name().to_owned())),
+            .map(|e| Some(e.info.name.clone())),
     );
     let event_loop = EventLoop::new().map_err(|e| {
         anyhow::anyhow!(

@@ -3,7 +3,8 @@
 use std::process::ExitCode;
 
 use clap::Subcommand;
-use xface_host::plugins::Registry;
+use xface_host::plugins::{Origin, Registry};
+use xface_plugin_api::PluginInfo;
 use xface_plugin_api::ffi::PLUGIN_ABI_VERSION;
 
 #[derive(Subcommand, Debug)]
@@ -17,26 +18,22 @@ pub fn run(command: PluginsCommand, registry: &Registry) -> anyhow::Result<ExitC
     let PluginsCommand::List = command;
     println!(
         "plugin ABI {PLUGIN_ABI_VERSION}; {} deformers",
-        registry.entries().len()
+        registry.deformers().len()
     );
-    for entry in registry.entries() {
-        let d = &entry.deformer;
-        println!("\n{} {} ({})", d.name(), d.version(), entry.origin);
-        println!("  {}", d.description());
-        print_params(&d.params());
+    for entry in registry.deformers() {
+        print_info(&entry.info, &entry.origin);
     }
     println!("\n{} animation sources", registry.sources().len());
     for entry in registry.sources() {
-        let s = &entry.factory;
-        println!("\n{} {} ({})", s.name(), s.version(), entry.origin);
-        println!("  {}", s.description());
-        print_params(&s.params());
+        print_info(&entry.info, &entry.origin);
     }
     Ok(ExitCode::SUCCESS)
 }
 
-fn print_params(params: &[xface_plugin_api::ParamInfo]) {
-    for param in params {
+fn print_info(info: &PluginInfo, origin: &Origin) {
+    println!("\n{} {} ({origin})", info.name, info.version);
+    println!("  {}", info.description);
+    for param in &info.params {
         println!(
             "  - {} = {}: {}",
             param.name, param.default, param.description

@@ -140,11 +140,9 @@ pub fn compare(
         .zip(results)
         .map(|((contender, face, bind_ms), mut frames)| {
             time_frames(&face, states, &mut frames);
-            let entry = registry.get(&contender.choice.name).ok();
+            let entry = registry.deformer(&contender.choice.name).ok();
             Result {
-                version: entry
-                    .map(|e| e.deformer.version().to_owned())
-                    .unwrap_or_default(),
+                version: entry.map(|e| e.info.version.clone()).unwrap_or_default(),
                 origin: entry.map(|e| e.origin.to_string()).unwrap_or_default(),
                 contender,
                 bind_ms,

@@ -484,7 +484,7 @@ impl<'a> Builder<'a> {
         region.part_vertices = part_vertices;
 
         let (choice, source) = self.choice(config);
-        let entry = match self.registry.get(&choice.name) {
+        let entry = match self.registry.deformer(&choice.name) {
             Ok(entry) => entry,
             Err(e) => {
                 let problem = self.deformer_problem(
@@ -510,7 +510,7 @@ impl<'a> Builder<'a> {
             Err(e) => {
                 let message = format!("region `{}` (deformer `{}`): {e}", config.name, choice.name);
                 let in_params = match &e {
-                    DeformerError::Params { position, .. } => Some(*position),
+                    DeformerError::Params(e) => Some(e.position),
                     _ => None,
                 };
                 self.problems

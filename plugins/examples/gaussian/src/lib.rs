@@ -11,7 +11,7 @@
 
 use serde::Deserialize;
 use xface_plugin_api::{
-    BoundDeformer, Deformer, DeformerError, LinearDeformer, ParamInfo, Region, SparseWeights,
+    BoundDeformer, Deformer, DeformerError, LinearDeformer, PluginInfo, Region, SparseWeights,
     export_deformers, parse_params,
 };
 
@@ -34,24 +34,13 @@ impl Default for GaussianParams {
 }
 
 impl Deformer for Gaussian {
-    fn name(&self) -> &str {
-        "gaussian"
-    }
-
-    fn version(&self) -> &str {
-        env!("CARGO_PKG_VERSION")
-    }
-
-    fn description(&self) -> &str {
-        "example plugin: a Gaussian bell over each feature point's zone, tapered to 0 at its edge"
-    }
-
-    fn params(&self) -> Vec<ParamInfo> {
-        vec![ParamInfo::new(
-            "sigma",
-            "0.4",
-            "width of the bell as a fraction of the zone's radius",
-        )]
+    fn info(&self) -> PluginInfo {
+        PluginInfo::new(
+            "gaussian",
+            env!("CARGO_PKG_VERSION"),
+            "example plugin: a Gaussian bell over each feature point's zone, tapered to 0 at its edge",
+        )
+        .param("sigma", "0.4", "width of the bell as a fraction of the zone's radius")
     }
 
     fn bind(
@@ -108,6 +97,15 @@ mod tests {
     use xface_plugin_api::{ControlPoint, Falloff, InfluenceSpec};
 
     use super::*;
+
+    #[test]
+    fn the_listed_param_defaults_are_the_defaults() {
+        let info = Gaussian.info();
+        assert_eq!(
+            xface_plugin_api::testing::check_param_defaults::<GaussianParams>(&info),
+            Ok(())
+        );
+    }
 
     #[test]
     fn the_point_moves_fully_and_the_edge_not_at_all() {

@@ -15,11 +15,11 @@ use std::f64::consts::TAU;
 
 use serde::Deserialize;
 use xface_plugin_api::{
-    AnimationSource, FaceState, FapId, ParamInfo, SourceContext, SourceError, SourceFactory,
+    AnimationSource, FaceState, FapId, PluginInfo, SourceContext, SourceError, SourceFactory,
     SourceTiming, parse_params, smoothstep,
 };
 
-#[derive(Deserialize, Clone)]
+#[derive(Deserialize, Clone, Debug, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 struct IdleParams {
     seed: u64,
@@ -47,39 +47,18 @@ impl Default for IdleParams {
 pub struct Idle;
 
 impl SourceFactory for Idle {
-    fn name(&self) -> &str {
-        "idle"
-    }
-
-    fn version(&self) -> &str {
-        env!("CARGO_PKG_VERSION")
-    }
-
-    fn description(&self) -> &str {
-        "idle behaviour: blinks at natural intervals, gaze saccades, slow head sway (deterministic from a seed)"
-    }
-
-    fn params(&self) -> Vec<ParamInfo> {
-        vec![
-            ParamInfo::new("seed", "1", "the random seed"),
-            ParamInfo::new("blink", "[\"blink\"]", "morph targets a blink drives"),
-            ParamInfo::new(
-                "blink_interval",
-                "(2.0, 6.0)",
-                "seconds between blinks, min and max",
-            ),
-            ParamInfo::new(
-                "saccade_interval",
-                "(0.8, 2.5)",
-                "seconds between gaze shifts",
-            ),
-            ParamInfo::new(
-                "gaze_degrees",
-                "4.0",
-                "largest gaze angle from straight ahead",
-            ),
-            ParamInfo::new("sway_degrees", "1.5", "largest head sway angle per axis"),
-        ]
+    fn info(&self) -> PluginInfo {
+        PluginInfo::new(
+            "idle",
+            env!("CARGO_PKG_VERSION"),
+            "idle behaviour: blinks at natural intervals, gaze saccades, slow head sway (deterministic from a seed)",
+        )
+        .param("seed", "1", "the random seed")
+        .param("blink", "[\"blink\"]", "morph targets a blink drives")
+        .param("blink_interval", "(2.0, 6.0)", "seconds between blinks, min and max")
+        .param("saccade_interval", "(0.8, 2.5)", "seconds between gaze shifts")
+        .param("gaze_degrees", "4.0", "largest gaze angle from straight ahead")
+        .param("sway_degrees", "1.5", "largest head sway angle per axis")
     }
 
     fn create(
@@ -271,4 +250,17 @@ impl AnimationSource for IdleSource {
 xface_plugin_api::export_plugin! {
     deformers: [],
     sources: [Idle],
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_listed_param_defaults_are_the_defaults() {
+        assert_eq!(
+            xface_plugin_api::testing::check_param_defaults::<IdleParams>(&Idle.info()),
+            Ok(())
+        );
+    }
 }

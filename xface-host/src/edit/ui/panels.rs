@@ -347,9 +347,9 @@ impl EditorApp {
         let mut label = String::new();
         let deformers: Vec<(String, Vec<crate::plugin_api::ParamInfo>)> = self
             .registry
-            .entries()
+            .deformers()
             .iter()
-            .map(|e| (e.deformer.name().to_owned(), e.deformer.params()))
+            .map(|e| (e.info.name.clone(), e.info.params.clone()))
             .collect();
         if edited.regions.is_empty() {
             ui.label("No regions yet: give a feature point a zone (Point page).");
