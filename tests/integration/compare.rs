@@ -15,7 +15,8 @@ use xface_plugin_api::{
 };
 
 use super::builtin_head::config_path;
-use super::plugins::{built, library};
+use super::plugins::library;
+use xface_tests::xface_binary;
 
 fn contender(name: &str) -> Contender {
     Contender {
@@ -215,7 +216,7 @@ fn a_folding_deformer_is_caught_by_the_inversion_metric() {
 
 fn xface_compare(dir: &Path, output: &str) -> String {
     let hello = Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs/examples/hello.fap");
-    let result = Command::new(&built()["xface"])
+    let result = Command::new(xface_binary())
         .current_dir(dir)
         .args(["compare", "--fap"])
         .arg(&hello)
@@ -288,7 +289,7 @@ fn the_report_reads_back_whole_and_repeats() {
         b.row.apply_us = 0.0;
         assert_eq!(a, b);
     }
-    let existing = Command::new(&built()["xface"])
+    let existing = Command::new(xface_binary())
         .current_dir(dir.path())
         .args([
             "compare",

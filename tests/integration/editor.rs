@@ -18,7 +18,8 @@ use xface_host::edit::{EditSession, SessionError};
 use xface_host::mesh::{distance, to_obj};
 use xface_host::mpeg4::FeaturePointId;
 
-use super::render::{has_adapter, xface};
+use super::render::has_adapter;
+use xface_tests::{skip, xface};
 
 fn fp(name: &str) -> FeaturePointId {
     name.parse().unwrap()
@@ -320,7 +321,7 @@ fn a_geodesic_zone_on_the_makehuman_lips() {
     let Some(config) = xface_tests::shared_file("data/meshes/makehuman-head/anny_head_neutral.obj")
         .map(|_| Path::new(env!("CARGO_MANIFEST_DIR")).join("data/makehuman-head.face.ron"))
     else {
-        eprintln!("SKIPPED: ../shared/data/meshes/makehuman-head is absent");
+        skip("../shared/data/meshes/makehuman-head is absent");
         return;
     };
     let mut session = EditSession::open(&config, None).unwrap();
@@ -561,7 +562,8 @@ fn fdp_commands_run_the_editor_operations_headless() {
     let (ok, out, err) = xface(
         &["fdp", "mirror", "head.face.ron", "-o", "mirrored.face.ron"],
         dir.path(),
-    );
+    )
+    .parts();
     assert!(ok, "{err}");
     assert_eq!(
         out.trim(),
@@ -580,7 +582,7 @@ fn fdp_commands_run_the_editor_operations_headless() {
         assert_eq!(placed.as_ref(), Some(&points[right]), "{right}");
     }
     // The FAPU from the points: the built-in head's own (README: ES0 62, MNS0 15.3, MW0 56.4).
-    let (ok, out, err) = xface(&["fdp", "fapu", "mirrored.face.ron"], dir.path());
+    let (ok, out, err) = xface(&["fdp", "fapu", "mirrored.face.ron"], dir.path()).parts();
     assert!(ok, "{err}");
     let values: BTreeMap<&str, f32> = out
         .lines()
@@ -596,7 +598,8 @@ fn fdp_commands_run_the_editor_operations_headless() {
     let (ok, _, err) = xface(
         &["fdp", "fapu", "head.face.ron", "-o", "x.face.ron"],
         dir.path(),
-    );
+    )
+    .parts();
     assert!(!ok);
     assert!(
         err.contains("cannot compute ES0, MW0: feature points 3.6, 8.4 not defined"),
@@ -615,7 +618,8 @@ fn fdp_commands_run_the_editor_operations_headless() {
             "zoned.face.ron",
         ],
         dir.path(),
-    );
+    )
+    .parts();
     assert!(ok, "{err}");
     assert_eq!(
         out.lines().next().unwrap(),
@@ -637,13 +641,14 @@ fn fdp_commands_run_the_editor_operations_headless() {
             "zoned.face.ron",
         ],
         dir.path(),
-    );
+    )
+    .parts();
     assert!(!ok);
     assert!(
         err.contains("zoned.face.ron already exists; pass --force to replace it"),
         "{err}"
     );
-    let (ok, out, err) = xface(&["face", "check", "zoned.face.ron"], dir.path());
+    let (ok, out, err) = xface(&["face", "check", "zoned.face.ron"], dir.path()).parts();
     assert!(ok, "{out}{err}");
 }
 
@@ -883,7 +888,7 @@ mod ui {
             xface_tests::shared_file("data/meshes/makehuman-head/anny_head_neutral.obj"),
             xface_tests::shared_file("data/xface/faps/fear.fap"),
         ) else {
-            eprintln!("SKIPPED: ../shared (MakeHuman head, fear.fap) is absent");
+            skip("../shared (MakeHuman head, fear.fap) is absent");
             return;
         };
         if !has_adapter() {
@@ -979,7 +984,8 @@ mod ui {
                 "frames",
             ],
             dir.path(),
-        );
+        )
+        .parts();
         assert!(ok, "{out}{err}");
         let frames = std::fs::read_dir(dir.path().join("frames"))
             .unwrap()

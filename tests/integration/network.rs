@@ -11,10 +11,7 @@ use std::time::{Duration, Instant};
 
 use xface_host::formats::fap::FapSequence;
 use xface_host::formats::smil::read_smil;
-use xface_tests::shared_file;
-
-use super::plugins::built;
-use super::render::xface as xface_in;
+use xface_tests::{shared_file, skip, xface, xface_binary};
 
 /// A server process, killed when dropped.
 struct Server {
@@ -70,7 +67,7 @@ impl Drop for Server {
 fn server_binary() -> PathBuf {
     match std::env::var_os("XFACE_SERVE_BIN") {
         Some(path) => Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join(path),
-        None => built()["xface"].clone(),
+        None => xface_binary().to_owned(),
     }
 }
 
@@ -594,28 +591,30 @@ fn xface_client_uploads_plays_and_fails_on_error() {
     let server = Server::start(dir.path(), &[]);
     let port = server.address.port().to_string();
     let fap = hello_fap().display().to_string();
-    let (ok, out, err) = xface_in(&["client", "--port", &port, "upload-fap", &fap], dir.path());
+    let (ok, out, err) =
+        xface(&["client", "--port", &port, "upload-fap", &fap], dir.path()).parts();
     assert!(ok, "{out}{err}");
     assert!(
         out.contains("UPLOAD_FAP task 1000001 (owner 1): Finished"),
         "{out}"
     );
-    let (ok, out, err) = xface_in(&["client", "--port", &port, "play"], dir.path());
+    let (ok, out, err) = xface(&["client", "--port", &port, "play"], dir.path()).parts();
     assert!(ok, "{out}{err}");
     assert!(
         out.ends_with("RESUME_PLAYBACK task 2000001 (owner 2): Finished\n"),
         "{out}"
     );
-    let (ok, out, _) = xface_in(
+    let (ok, out, _) = xface(
         &["client", "--port", &port, "load-fap", "/etc/passwd"],
         dir.path(),
-    );
+    )
+    .parts();
     assert!(!ok);
     assert!(
         out.contains("LOAD_FAP task 3000001 (owner 3): Error"),
         "{out}"
     );
-    let (ok, _, err) = xface_in(&["client", "--port", &port, "task", "DANCE"], dir.path());
+    let (ok, _, err) = xface(&["client", "--port", &port, "task", "DANCE"], dir.path()).parts();
     assert!(!ok);
     assert!(err.contains("unknown task `DANCE`"), "{err}");
 
@@ -635,7 +634,7 @@ fn xface_client_uploads_plays_and_fails_on_error() {
         ),
     )
     .unwrap();
-    let (ok, out, err) = xface_in(
+    let (ok, out, err) = xface(
         &[
             "client",
             "--port",
@@ -644,7 +643,8 @@ fn xface_client_uploads_plays_and_fails_on_error() {
             &pipeline.display().to_string(),
         ],
         dir.path(),
-    );
+    )
+    .parts();
     assert!(ok, "{out}{err}");
     assert!(
         out.contains("UPLOAD_FAP task 5000001 (owner 5): Finished"),
@@ -655,7 +655,7 @@ fn xface_client_uploads_plays_and_fails_on_error() {
         "{out}"
     );
     std::fs::write(&pipeline, "Pipeline(steps: [Dance()])").unwrap();
-    let (ok, _, err) = xface_in(
+    let (ok, _, err) = xface(
         &[
             "client",
             "--port",
@@ -664,12 +664,13 @@ fn xface_client_uploads_plays_and_fails_on_error() {
             &pipeline.display().to_string(),
         ],
         dir.path(),
-    );
+    )
+    .parts();
     assert!(!ok);
     assert!(err.contains("copy.pipeline.ron:1:"), "{err}");
 
     // Interactive: commands on standard input, notifications as they come.
-    let mut child = Command::new(&built()["xface"])
+    let mut child = Command::new(xface_binary())
         .current_dir(dir.path())
         .args(["client", "--port", &port, "interactive"])
         .stdin(Stdio::piped())
@@ -726,7 +727,7 @@ fn every_shared_smil_script_parses() {
 fn has_festival() -> bool {
     let found = Command::new("festival").arg("--version").output().is_ok();
     if !found {
-        eprintln!("SKIPPED: Festival is not installed (apt-get install festival)");
+        skip("Festival is not installed (apt-get install festival)");
     }
     found
 }
@@ -741,12 +742,13 @@ fn simple_english_smil_renders_with_its_speech() {
     }
     let dir = tempfile::tempdir().unwrap();
     let smil = smil.display().to_string();
-    let (ok, out, err) = xface_in(
+    let (ok, out, err) = xface(
         &[
             "render", "--smil", &smil, "--size", "48x48", "--msaa", "1", "-o", "frames",
         ],
         dir.path(),
-    );
+    )
+    .parts();
     assert!(ok, "{out}{err}");
     let wav = dir.path().join("frames-speech.wav");
     let reader = hound::WavReader::open(&wav).unwrap();
@@ -841,14 +843,14 @@ fn pause_from_another_client_stops_playback_and_resume_continues_where_it_was() 
 #[test]
 fn serve_window_shows_playback_under_a_virtual_display_and_kill_app_closes_it() {
     if Command::new("xvfb-run").arg("--help").output().is_err() {
-        eprintln!("SKIPPED: xvfb-run is not installed (apt-get install xvfb xauth)");
+        skip("xvfb-run is not installed (apt-get install xvfb xauth)");
         return;
     }
     if !super::render::has_adapter() {
         return;
     }
     let dir = tempfile::tempdir().unwrap();
-    let xface = built()["xface"].display().to_string();
+    let xface = xface_binary().display().to_string();
     let mut child = Command::new("xvfb-run")
         .current_dir(dir.path())
         .args([

@@ -8,64 +8,21 @@ use std::sync::OnceLock;
 
 use xface_host::plugins::{Origin, PluginError, Registry};
 use xface_plugin_api::ffi::PLUGIN_ABI_VERSION;
+use xface_tests::{cargo_build, skip, workspace, xface_binary};
 
 use super::deformers::{example, frame, load};
 
-fn workspace() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("..")
-        .canonicalize()
-        .unwrap()
-}
-
-/// Runs `cargo build` and returns the dynamic libraries and executables it produced, by
-/// target name.
-fn cargo_build(args: &[&str], env: &[(&str, &str)]) -> BTreeMap<String, PathBuf> {
-    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".to_owned());
-    let output = Command::new(cargo)
-        .current_dir(workspace())
-        .arg("build")
-        .args(args)
-        .arg("--message-format=json")
-        .envs(env.iter().copied())
-        .output()
-        .unwrap();
-    assert!(
-        output.status.success(),
-        "cargo build {args:?} failed:\n{}",
-        String::from_utf8_lossy(&output.stderr)
-    );
-    let mut artifacts = BTreeMap::new();
-    for line in String::from_utf8_lossy(&output.stdout).lines() {
-        let Ok(message) = serde_json::from_str::<serde_json::Value>(line) else {
-            continue;
-        };
-        if message["reason"] != "compiler-artifact" {
-            continue;
-        }
-        let name = message["target"]["name"].as_str().unwrap_or("").to_owned();
-        if let Some(executable) = message["executable"].as_str() {
-            artifacts.insert(name.clone(), PathBuf::from(executable));
-        }
-        let library = message["filenames"]
-            .as_array()
-            .into_iter()
-            .flatten()
-            .filter_map(|f| f.as_str())
-            .find(|f| f.ends_with(std::env::consts::DLL_SUFFIX));
-        if let Some(library) = library {
-            artifacts.insert(name, PathBuf::from(library));
-        }
-    }
-    artifacts
-}
-
-/// The four plugin libraries (the built-ins as plugins and the example) and the `xface`
-/// binary, built once for all tests.
+/// The plugin libraries (the built-ins as plugins and the examples) and the `xface` binary,
+/// built once for all tests.
+///
+/// The plugins build in a target folder of their own: a crate that is also a `cdylib` gets
+/// file names without a hash, so its plugin build would replace the very library the host's
+/// own build linked (and the doc tests would find the wrong one).
 pub fn built() -> &'static BTreeMap<String, PathBuf> {
     static BUILT: OnceLock<BTreeMap<String, PathBuf>> = OnceLock::new();
     BUILT.get_or_init(|| {
-        cargo_build(
+        let plugins = workspace().join("target/plugins");
+        let mut built = cargo_build(
             &[
                 "-p",
                 "xface-raised-cosine",
@@ -77,13 +34,15 @@ pub fn built() -> &'static BTreeMap<String, PathBuf> {
                 "xface-example-gaussian",
                 "-p",
                 "xface-example-idle",
-                "-p",
-                "xface-host",
                 "--features",
                 "xface-raised-cosine/plugin,xface-rbf/plugin,xface-ffd/plugin",
+                "--target-dir",
+                plugins.to_str().unwrap(),
             ],
             &[],
-        )
+        );
+        built.insert("xface".to_owned(), xface_binary().to_owned());
+        built
     })
 }
 
@@ -248,7 +207,7 @@ fn a_library_that_is_not_a_plugin_is_refused() {
         "/usr/lib/libm.so.6",
     ];
     let Some(libm) = candidates.iter().map(Path::new).find(|p| p.exists()) else {
-        eprintln!("SKIPPED: no system libm found to load as a non-plugin library");
+        skip("no system libm found to load as a non-plugin library");
         return;
     };
     let err = Registry::empty().load_library(libm).unwrap_err();
@@ -264,7 +223,7 @@ fn a_library_that_is_not_a_plugin_is_refused() {
 #[test]
 fn plugins_list_shows_where_each_deformer_comes_from() {
     let gaussian = library("xface_example_gaussian");
-    let output = Command::new(&built()["xface"])
+    let output = Command::new(xface_binary())
         .arg("--plugin")
         .arg(gaussian)
         .args(["plugins", "list"])
@@ -301,7 +260,7 @@ fn plugins_are_found_in_the_folders_of_xface_plugin_path() {
         "not a library, and not named like one",
     )
     .unwrap();
-    let output = Command::new(&built()["xface"])
+    let output = Command::new(xface_binary())
         .env("XFACE_PLUGIN_PATH", dir.path())
         .args(["plugins", "list"])
         .output()
@@ -317,7 +276,7 @@ fn plugins_are_found_in_the_folders_of_xface_plugin_path() {
         "{text}"
     );
 
-    let output = Command::new(&built()["xface"])
+    let output = Command::new(xface_binary())
         .args(["--plugin", "/nonexistent/libplugin.so", "plugins", "list"])
         .output()
         .unwrap();

@@ -14,7 +14,7 @@ use xface_host::face::Face;
 use xface_host::render::{Offscreen, RenderError, View};
 
 use super::builtin_head::head;
-use super::plugins::built;
+use xface_tests::{skip, xface, xface_binary};
 
 /// Pixels may differ by this much per channel (out of 255) without counting as different:
 /// room for another LLVM or Mesa version's rounding.
@@ -38,7 +38,9 @@ fn offscreen(face: &Face, size: u32) -> Option<Offscreen> {
     match Offscreen::new(face, view) {
         Ok(offscreen) => Some(offscreen),
         Err(RenderError::NoAdapter(reason)) => {
-            eprintln!("SKIPPED: no graphics adapter ({reason}); install mesa-vulkan-drivers");
+            skip(&format!(
+                "no graphics adapter ({reason}); install mesa-vulkan-drivers"
+            ));
             None
         }
         Err(e) => panic!("{e}"),
@@ -145,20 +147,6 @@ fn a_frame_renders_the_same_twice() {
     assert_ne!(pixel(64, 64), pixel(0, 0));
 }
 
-/// Runs `xface` in `dir`: success, stdout, stderr.
-pub fn xface(args: &[&str], dir: &Path) -> (bool, String, String) {
-    let output = Command::new(&built()["xface"])
-        .current_dir(dir)
-        .args(args)
-        .output()
-        .unwrap();
-    (
-        output.status.success(),
-        String::from_utf8_lossy(&output.stdout).into_owned(),
-        String::from_utf8_lossy(&output.stderr).into_owned(),
-    )
-}
-
 fn hello_fap() -> String {
     Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../configs/examples/hello.fap")
@@ -191,7 +179,8 @@ fn render_to_a_folder_writes_duration_times_fps_frames() {
             "frames",
         ],
         dir.path(),
-    );
+    )
+    .parts();
     assert!(ok, "{stdout}{stderr}");
     let mut names: Vec<String> = std::fs::read_dir(dir.path().join("frames"))
         .unwrap()
@@ -236,7 +225,7 @@ fn render_to_mp4_matches_the_animation_and_carries_the_audio() {
         return;
     }
     if Command::new("ffprobe").arg("-version").output().is_err() {
-        eprintln!("SKIPPED: ffmpeg is not installed (apt-get install ffmpeg; CI installs it)");
+        skip("ffmpeg is not installed (apt-get install ffmpeg; CI installs it)");
         return;
     }
     let dir = tempfile::tempdir().unwrap();
@@ -264,7 +253,8 @@ fn render_to_mp4_matches_the_animation_and_carries_the_audio() {
             "hello.mp4",
         ],
         dir.path(),
-    );
+    )
+    .parts();
     assert!(ok, "{stdout}{stderr}");
     let streams = probe(&dir.path().join("hello.mp4"));
     let video = streams
@@ -285,7 +275,8 @@ fn render_to_mp4_matches_the_animation_and_carries_the_audio() {
     let (again, _, stderr) = xface(
         &["render", "--fap", &hello_fap(), "-o", "hello.mp4"],
         dir.path(),
-    );
+    )
+    .parts();
     assert!(!again, "an existing video is not replaced without --force");
     assert!(
         stderr.contains("hello.mp4 already exists; pass --force"),
@@ -296,7 +287,7 @@ fn render_to_mp4_matches_the_animation_and_carries_the_audio() {
 #[test]
 fn play_opens_a_window_under_a_virtual_display_and_plays() {
     if Command::new("xvfb-run").arg("--help").output().is_err() {
-        eprintln!("SKIPPED: xvfb-run is not installed (apt-get install xvfb; CI installs it)");
+        skip("xvfb-run is not installed (apt-get install xvfb; CI installs it)");
         return;
     }
     if !has_adapter() {
@@ -304,7 +295,7 @@ fn play_opens_a_window_under_a_virtual_display_and_plays() {
     }
     let output = Command::new("xvfb-run")
         .args(["-a", "-s", "-screen 0 640x640x24"])
-        .arg(&built()["xface"])
+        .arg(xface_binary())
         .args([
             "play",
             "--fap",
@@ -332,7 +323,7 @@ fn play_opens_a_window_under_a_virtual_display_and_plays() {
 
 #[test]
 fn play_without_a_display_points_to_render() {
-    let output = Command::new(&built()["xface"])
+    let output = Command::new(xface_binary())
         .env_remove("DISPLAY")
         .env_remove("WAYLAND_DISPLAY")
         .args(["play", "--fap", &hello_fap()])
@@ -352,7 +343,8 @@ fn the_readme_main_job_renders_the_demo_video() {
         return;
     }
     let dir = tempfile::tempdir().unwrap();
-    let (ok, stdout, stderr) = xface(&["demo", "--no-install", "--size", "96x96"], dir.path());
+    let (ok, stdout, stderr) =
+        xface(&["demo", "--no-install", "--size", "96x96"], dir.path()).parts();
     assert!(ok, "{stdout}{stderr}");
     assert!(stdout.contains("the built-in head"), "{stdout}");
     let ffmpeg = Command::new("ffprobe").arg("-version").output().is_ok();
@@ -412,7 +404,8 @@ fn a_camera_in_the_config_is_honoured_and_checked() {
         ]
         .concat(),
         dir.path(),
-    );
+    )
+    .parts();
     assert!(ok, "{stdout}{stderr}");
     let (ok, _, stderr) = xface(
         &[
@@ -421,7 +414,8 @@ fn a_camera_in_the_config_is_honoured_and_checked() {
         ]
         .concat(),
         dir.path(),
-    );
+    )
+    .parts();
     assert!(ok, "{stderr}");
     let close = image::open(dir.path().join("close.png"))
         .unwrap()
@@ -438,7 +432,7 @@ fn a_camera_in_the_config_is_honoured_and_checked() {
     );
     let bad = "Camera(eye: (0.0, 0.0, 10.0), target: (0.0, 0.0, 10.0), fov_degrees: 200.0)";
     std::fs::write(dir.path().join("bad.face.ron"), with_camera(bad)).unwrap();
-    let (ok, stdout, _) = xface(&["face", "check", "bad.face.ron"], dir.path());
+    let (ok, stdout, _) = xface(&["face", "check", "bad.face.ron"], dir.path()).parts();
     assert!(!ok);
     assert!(
         stdout.contains("the camera's target is where the camera is"),
@@ -501,7 +495,8 @@ fn obj_materials_and_textures_colour_the_surface() {
             "--force",
         ],
         dir.path(),
-    );
+    )
+    .parts();
     assert!(ok, "{stdout}{stderr}");
     let image = image::open(dir.path().join("quad.png")).unwrap().to_rgba8();
     let at = |x, y| image.get_pixel(x, y).0.map(u16::from);
@@ -534,7 +529,7 @@ fn without_ffmpeg_an_mp4_becomes_png_frames_and_the_wav() {
     let mut writer = hound::WavWriter::create(dir.path().join("a.wav"), spec).unwrap();
     (0..800).for_each(|_| writer.write_sample(0i16).unwrap());
     writer.finalize().unwrap();
-    let output = Command::new(&built()["xface"])
+    let output = Command::new(xface_binary())
         .current_dir(dir.path())
         .env("PATH", dir.path())
         .args([

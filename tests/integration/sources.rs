@@ -15,10 +15,10 @@ use xface_host::formats::fap::{FapHeader, FapRecord, FapSequence, FapWriter};
 use xface_host::formats::phonemes::{PhonemeFormat, read_phonemes};
 use xface_host::plugins::Registry;
 use xface_plugin_api::{Expression, FapFrame, FapId, Viseme};
-use xface_tests::shared_file;
+use xface_tests::{shared_file, skip, xface_binary};
 
 use super::builtin_head::{config_path, head};
-use super::plugins::{built, library};
+use super::plugins::library;
 use super::quality::FAP_FILES;
 
 fn fap(n: u32) -> FapId {
@@ -410,12 +410,12 @@ fn a_fap_file_and_the_dynamic_idle_plugin_play_layered() {
 #[test]
 fn xface_say_speaks_with_festival_and_the_mouth_opens_on_vowels() {
     if Command::new("festival").arg("--version").output().is_err() {
-        eprintln!("SKIPPED: Festival is not installed (apt-get install festival; CI installs it)");
+        skip("Festival is not installed (apt-get install festival; CI installs it)");
         return;
     }
     let dir = tempfile::tempdir().unwrap();
     let stem = dir.path().join("hello");
-    let output = Command::new(&built()["xface"])
+    let output = Command::new(xface_binary())
         .args(["say", "Hello, I am a talking head.", "-o"])
         .arg(&stem)
         .output()
@@ -462,7 +462,7 @@ fn xface_say_speaks_with_festival_and_the_mouth_opens_on_vowels() {
 fn say_refuses_empty_text_and_reports_a_failing_tts_command() {
     let dir = tempfile::tempdir().unwrap();
     let run = |args: &[&str]| {
-        let output = Command::new(&built()["xface"])
+        let output = Command::new(xface_binary())
             .current_dir(dir.path())
             .args(args)
             .output()
@@ -556,7 +556,7 @@ fn an_arkit_take_drives_the_makehuman_blendshapes() {
 #[test]
 fn plugins_list_shows_the_built_in_and_dynamic_sources() {
     let idle = library("xface_example_idle");
-    let output = Command::new(&built()["xface"])
+    let output = Command::new(xface_binary())
         .arg("--plugin")
         .arg(idle)
         .args(["plugins", "list"])
@@ -588,7 +588,7 @@ fn a_fap_stream_on_stdin_bakes_to_the_same_frames() {
     };
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("copy.fap");
-    let output = Command::new(&built()["xface"])
+    let output = Command::new(xface_binary())
         .args(["bake", "--fap", "-", "-o"])
         .arg(&out)
         .stdin(std::fs::File::open(&joy).unwrap())
@@ -615,7 +615,7 @@ fn a_malformed_anim_line_stops_the_command_at_its_place() {
     let dir = tempfile::tempdir().unwrap();
     let script = dir.path().join("bad.anim");
     std::fs::write(&script, "Expression joy 0 1000 1\nBlinkEyes often\n").unwrap();
-    let output = Command::new(&built()["xface"])
+    let output = Command::new(xface_binary())
         .args(["deform", "--anim"])
         .arg(&script)
         .args(["--time", "0.5", "-o"])

@@ -1,8 +1,12 @@
-//! Helpers for the integration tests: where the shared real data is, and skipping visibly
-//! when it is not there (a user's fresh clone has no `../shared`).
+//! Helpers for the integration tests: where the shared real data is, skipping visibly when
+//! something a test needs is not there (a user's fresh clone has no `../shared`), and running
+//! the `xface` binary of this workspace.
 
+use std::collections::BTreeMap;
 use std::io::Write;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+use std::process::{Command, ExitStatus};
+use std::sync::OnceLock;
 
 /// The shared data folder (`../shared` beside the repository), if present.
 pub fn shared_dir() -> Option<PathBuf> {
@@ -18,13 +22,115 @@ pub fn shared_file(relative: &str) -> Option<PathBuf> {
     {
         Some(path) => Some(path),
         None => {
-            // Written straight to stderr: the test harness captures `eprintln!` in passing
-            // tests, and a skip must be seen.
-            let notice = format!(
-                "SKIPPED: ../shared/{relative} is not available (tests on real data need ../shared)\n"
-            );
-            let _ = std::io::stderr().write_all(notice.as_bytes());
+            skip(&format!(
+                "../shared/{relative} is not available (tests on real data need ../shared)"
+            ));
             None
         }
+    }
+}
+
+/// Says a test is skipped, and why: `SKIPPED: {reason}` on the real standard error (the test
+/// harness captures `eprintln!` in passing tests, and a skip must be seen).
+pub fn skip(reason: &str) {
+    let notice = format!("SKIPPED: {reason}\n");
+    let _ = std::io::stderr().write_all(notice.as_bytes());
+}
+
+/// The workspace's root folder.
+pub fn workspace() -> PathBuf {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    root.canonicalize().unwrap_or(root)
+}
+
+/// Runs `cargo build` in the workspace and returns the dynamic libraries and executables it
+/// produced, by target name; panics with cargo's errors when the build fails.
+pub fn cargo_build(args: &[&str], env: &[(&str, &str)]) -> BTreeMap<String, PathBuf> {
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".to_owned());
+    let output = Command::new(cargo)
+        .current_dir(workspace())
+        .arg("build")
+        .args(args)
+        .arg("--message-format=json")
+        .envs(env.iter().copied())
+        .output()
+        .unwrap_or_else(|e| panic!("cannot run cargo: {e}"));
+    assert!(
+        output.status.success(),
+        "cargo build {args:?} failed:\n{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let mut artifacts = BTreeMap::new();
+    for line in String::from_utf8_lossy(&output.stdout).lines() {
+        let Ok(message) = serde_json::from_str::<serde_json::Value>(line) else {
+            continue;
+        };
+        if message["reason"] != "compiler-artifact" {
+            continue;
+        }
+        let name = message["target"]["name"].as_str().unwrap_or("").to_owned();
+        if let Some(executable) = message["executable"].as_str() {
+            artifacts.insert(name.clone(), PathBuf::from(executable));
+        }
+        let library = message["filenames"]
+            .as_array()
+            .into_iter()
+            .flatten()
+            .filter_map(|f| f.as_str())
+            .find(|f| f.ends_with(std::env::consts::DLL_SUFFIX));
+        if let Some(library) = library {
+            artifacts.insert(name, PathBuf::from(library));
+        }
+    }
+    artifacts
+}
+
+/// The `xface` binary, built once for all tests.
+pub fn xface_binary() -> &'static Path {
+    static BINARY: OnceLock<PathBuf> = OnceLock::new();
+    BINARY.get_or_init(|| {
+        let built = cargo_build(&["-p", "xface-host", "--bin", "xface"], &[]);
+        built
+            .get("xface")
+            .cloned()
+            .unwrap_or_else(|| panic!("cargo built no `xface`: {built:?}"))
+    })
+}
+
+/// A command running `xface` in `dir`; add arguments, environment and input as needed.
+pub fn xface_command(dir: &Path) -> Command {
+    let mut command = Command::new(xface_binary());
+    command.current_dir(dir);
+    command
+}
+
+/// What a run of `xface` did.
+#[derive(Debug)]
+pub struct Ran {
+    /// How it exited.
+    pub status: ExitStatus,
+    /// Its standard output.
+    pub stdout: String,
+    /// Its standard error.
+    pub stderr: String,
+}
+
+impl Ran {
+    /// Whether it succeeded, and what it printed.
+    pub fn parts(self) -> (bool, String, String) {
+        (self.status.success(), self.stdout, self.stderr)
+    }
+}
+
+/// Runs `xface ARGS` in `dir` to its end.
+pub fn xface(args: &[&str], dir: &Path) -> Ran {
+    let output = xface_command(dir)
+        .args(args)
+        .output()
+        .unwrap_or_else(|e| panic!("cannot run xface: {e}"));
+    Ran {
+        status: output.status,
+        stdout: String::from_utf8_lossy(&output.stdout).into_owned(),
+        stderr: String::from_utf8_lossy(&output.stderr).into_owned(),
     }
 }

@@ -20,14 +20,21 @@ pub enum WriteError {
     },
 }
 
+/// Fails when `path` exists and replacing it was not asked for: the check a command makes
+/// before work that would end by writing there.
+pub fn refuse_existing(path: &Path, replace: bool) -> Result<(), WriteError> {
+    if path.exists() && !replace {
+        return Err(WriteError::Exists(path.to_owned()));
+    }
+    Ok(())
+}
+
 /// Writes `contents` to `path`, refusing to replace an existing file unless `replace`. The
 /// bytes go to a temporary file of its own in the same folder, are synced, then renamed over
 /// `path`: a failure leaves the old file as it was, and two writers never share a temporary
 /// file.
 pub fn write_atomic(path: &Path, contents: &[u8], replace: bool) -> Result<(), WriteError> {
-    if path.exists() && !replace {
-        return Err(WriteError::Exists(path.to_owned()));
-    }
+    refuse_existing(path, replace)?;
     let io = |source| WriteError::Io {
         path: path.to_owned(),
         source,

@@ -23,6 +23,7 @@
 
 pub mod animation;
 pub mod builtin;
+#[cfg(feature = "compare")]
 pub mod compare;
 pub mod config;
 pub mod diag;
@@ -32,9 +33,11 @@ pub mod files;
 pub mod formats;
 pub mod mesh;
 pub mod mpeg4;
+#[cfg(feature = "net")]
 pub mod net;
 pub mod placement;
 pub mod plugins;
+#[cfg(feature = "render")]
 pub mod render;
 
 pub use xface_plugin_api as plugin_api;

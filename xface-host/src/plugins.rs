@@ -415,6 +415,15 @@ impl Origin {
     }
 }
 
+/// A deformer or source named on a command line or in a task: `NAME` or `NAME:PARAMS`
+/// (PARAMS in RON, e.g. `idle:(seed: 7)`), as the name and the params text.
+pub fn split_choice(spec: &str) -> (&str, Option<&str>) {
+    match spec.split_once(':') {
+        Some((name, params)) => (name.trim(), Some(params.trim())),
+        None => (spec.trim(), None),
+    }
+}
+
 /// The error for a name not registered, with a close one and the known ones.
 fn unknown(kind: &'static str, name: &str, names: &[&str]) -> UnknownName {
     UnknownName {

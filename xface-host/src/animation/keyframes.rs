@@ -12,6 +12,7 @@
 use xface_plugin_api::{AnimationSource, FaceState, FapId, SourceError, SourceTiming, smoothstep};
 
 use super::lipsync::LipSync;
+use crate::config::FaceConfig;
 
 /// What a channel looks like at one key.
 #[derive(Clone, PartialEq, Debug, Default)]
@@ -130,6 +131,29 @@ pub struct Timeline {
 }
 
 impl Timeline {
+    /// One of a config's morph targets at full weight, held (a viseme, an expression,
+    /// `blink`, …): the face as that target shapes it.
+    pub fn of_target(config: &FaceConfig, name: &str) -> Result<Timeline, SourceError> {
+        let targets = &config.morph_targets;
+        if !targets.iter().any(|t| t.name == name) {
+            let names: Vec<&str> = targets.iter().map(|t| t.name.as_str()).collect();
+            let known = if names.is_empty() {
+                "none".to_owned()
+            } else {
+                names.join(", ")
+            };
+            return Err(SourceError::Input(format!(
+                "the config has no morph target `{name}`; its targets are: {known}"
+            )));
+        }
+        let mut channel = Channel::new(name);
+        channel.key(0.0, Shape::target(name, 1.0));
+        Ok(Timeline {
+            channels: vec![channel],
+            ..Timeline::default()
+        })
+    }
+
     /// Length in seconds: the last key, the end of the last speech, or `length`.
     pub fn duration(&self) -> f64 {
         let keys = self.channels.iter().map(Channel::end);

@@ -8,14 +8,21 @@
 //! - `arkit` ([`arkit`]): ARKit blendshape takes from CSV;
 //! - text to speech ([`tts`]) gives the phonemes and the WAV for `xface say`.
 //!
-//! [`layers`] stacks sources with an explicit rule. A face turns a state into geometry with
+//! [`layers`] stacks sources with an explicit rule; [`inputs`] builds the stack a user names
+//! (files, speech, SMIL, plugin layers). A face turns a state into geometry with
 //! [`crate::face::Face::deform_state`], whose blend rule is in [`crate::face::morph`].
+//! [`playback`] is the frame loop everything runs (timing checked once, sample, deform), and
+//! [`clock`] the wall clock and soundtrack of real-time players.
 
 pub mod arkit;
+pub mod bake;
+pub mod clock;
 pub mod fap_stream;
+pub mod inputs;
 pub mod keyframes;
 pub mod layers;
 pub mod lipsync;
+pub mod playback;
 pub mod smil;
 pub mod speech;
 pub mod tts;
@@ -57,14 +64,5 @@ pub fn context_of(config: &FaceConfig) -> SourceContext {
                     .collect(),
             })
             .collect(),
-    }
-}
-
-/// A source named on a command line: `NAME` or `NAME:PARAMS` (PARAMS in RON, e.g.
-/// `idle:(seed: 7)`).
-pub fn split_spec(spec: &str) -> (&str, Option<&str>) {
-    match spec.split_once(':') {
-        Some((name, params)) => (name.trim(), Some(params.trim())),
-        None => (spec.trim(), None),
     }
 }

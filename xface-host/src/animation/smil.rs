@@ -17,7 +17,7 @@ use crate::animation::tts::{Speech, TtsEngine, synthesise};
 use crate::diag::SyntaxError;
 use crate::formats::anim::AnimCommand;
 use crate::formats::phonemes::{Phoneme, PhonemeTimeline};
-use crate::formats::smil::{Animation, Element, Piece, SmilScript, Timing};
+use crate::formats::smil::{Animation, Element, Piece, SmilScript, Timing, read_smil};
 
 /// Why a script cannot be played.
 #[derive(Debug, Error)]
@@ -551,6 +551,43 @@ fn festival_segments(timeline: &PhonemeTimeline) -> String {
         text.push_str(&format!("{:.6} 125 {}\n", p.end, p.symbol));
     }
     text
+}
+
+/// Reads, speaks and times an SMIL-Agent script (its text, named `file` in messages): writes
+/// `stem.wav`, `stem.segs` and `stem.anim`; recorded WAVs are found by `resolve`. The notices
+/// (skipped elements, unknown actions) are in what it returns.
+pub fn speak(
+    text: &str,
+    file: &str,
+    stem: &Path,
+    engine: &TtsEngine,
+    resolve: &FileResolver,
+) -> Result<Built, SmilError> {
+    let script = read_smil(text, file)?;
+    let mut speaker = tts_speaker(engine);
+    build(&script, file, stem, &mut speaker, resolve)
+}
+
+/// [`speak`] for a script file; its recorded WAVs are looked for beside it.
+pub fn speak_file(path: &Path, engine: &TtsEngine, stem: &Path) -> Result<Built, SmilError> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| SmilError::Output(format!("cannot read {}: {e}", path.display())))?;
+    let folder = path.parent().unwrap_or(Path::new(".")).to_owned();
+    let resolve = move |file: &str| -> Result<PathBuf, String> {
+        let found = folder.join(file);
+        if found.is_file() {
+            Ok(found)
+        } else {
+            Err(format!("{} does not exist", found.display()))
+        }
+    };
+    speak(
+        text.as_str(),
+        &path.display().to_string(),
+        stem,
+        engine,
+        &resolve,
+    )
 }
 
 /// A speaker using `engine`. Festival, as installed here, speaks English only.

@@ -165,27 +165,43 @@ impl SourceFactory for PhonemeSourceFactory {
         if p.file.is_empty() {
             return Err(SourceError::param("file", "name a phoneme file"));
         }
-        let (timeline, format) = read_phoneme_file(Path::new(&p.file))?;
         let options = LipSyncOptions {
             min_hold: p.min_hold,
             coarticulation: p.coarticulation,
             intensity: p.intensity,
         };
-        let mut notices = Vec::new();
-        let lips = lipsync(
-            &timeline,
-            format,
-            &p.language,
-            context,
-            options,
-            &mut notices,
-        )?;
-        Ok(Box::new(Timeline {
-            speech: vec![(0.0, lips)],
-            notices,
-            ..Timeline::default()
-        }))
+        let timeline = phoneme_file_timeline(Path::new(&p.file), &p.language, context, options)?;
+        Ok(Box::new(timeline))
     }
+}
+
+/// The keyframe timeline of lip sync for a phoneme timeline (what [`lipsync`] reports is in
+/// its notices).
+pub fn lipsync_timeline(
+    phonemes: &PhonemeTimeline,
+    format: PhonemeFormat,
+    language: &str,
+    context: &SourceContext,
+    options: LipSyncOptions,
+) -> Result<Timeline, SourceError> {
+    let mut notices = Vec::new();
+    let lips = lipsync(phonemes, format, language, context, options, &mut notices)?;
+    Ok(Timeline {
+        speech: vec![(0.0, lips)],
+        notices,
+        ..Timeline::default()
+    })
+}
+
+/// The lip-sync timeline of a phoneme file (its format guessed).
+pub fn phoneme_file_timeline(
+    path: &Path,
+    language: &str,
+    context: &SourceContext,
+    options: LipSyncOptions,
+) -> Result<Timeline, SourceError> {
+    let (phonemes, format) = read_phoneme_file(path)?;
+    lipsync_timeline(&phonemes, format, language, context, options)
 }
 
 /// Blink timing of `BlinkEyes` (Xface): closed in 50 ms, open again in 150 ms, the first at

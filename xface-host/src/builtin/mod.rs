@@ -5,6 +5,7 @@
 //! in the same order, every time and on every machine (no randomness but a seeded PRNG of our
 //! own), so feature points can be given as vertex indices.
 
+pub mod demo;
 mod head;
 
 use serde::{Deserialize, Serialize};

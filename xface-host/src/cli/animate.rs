@@ -3,21 +3,18 @@
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use std::time::Instant;
 
-use anyhow::{Context, bail};
-use xface_host::animation::fap_stream::{Sampling, open_fap};
-use xface_host::animation::keyframes::Timeline;
-use xface_host::animation::layers::{LayerMode, Layered};
+use xface_host::animation::bake::{SayOptions, bake_fap, say as speak};
+use xface_host::animation::context_of;
+use xface_host::animation::fap_stream::Sampling;
+use xface_host::animation::inputs::{Inputs, Layer};
+use xface_host::animation::layers::LayerMode;
 use xface_host::animation::lipsync::LipSyncOptions;
-use xface_host::animation::speech::{anim_timeline, lipsync, read_phoneme_file};
-use xface_host::animation::tts::{TtsEngine, synthesise};
-use xface_host::animation::{AnimationSource, FaceState, SourceContext, context_of, split_spec};
-use xface_host::face::Face;
-use xface_host::formats::fap::{FapHeader, FapRecord, FapWriter};
+use xface_host::animation::playback::Sampler;
+use xface_host::animation::tts::TtsEngine;
 use xface_host::plugins::Registry;
 
-use super::{DeformerOverride, load_file, read_config, write_file};
+use super::{DeformerOverride, open, print_notices, write_file};
 
 /// The animation inputs a command can take, layered bottom to top in this order: `--fap`,
 /// `--anim`, `--pho`, `--arkit`, then each `--layer`/`--add-layer` in turn.
@@ -61,136 +58,32 @@ enum SamplingArg {
 }
 
 impl SourceArgs {
-    fn lipsync_options(&self) -> LipSyncOptions {
-        LipSyncOptions {
-            min_hold: self.min_hold,
-            ..LipSyncOptions::default()
-        }
-    }
-
-    /// The FAP file, when one is given (not standard input).
-    pub fn fap_file(&self) -> Option<&str> {
-        self.fap.as_deref().filter(|f| *f != "-")
-    }
-
-    /// The `.anim` script, when given.
-    pub fn anim_file(&self) -> Option<&Path> {
-        self.anim.as_deref()
-    }
-
-    /// The phoneme file, when given.
-    pub fn pho_file(&self) -> Option<&Path> {
-        self.pho.as_deref()
-    }
-
-    /// The ARKit take, when given.
-    pub fn arkit_file(&self) -> Option<&Path> {
-        self.arkit.as_deref()
-    }
-
-    /// How the animation is named in messages.
-    pub fn describe(&self) -> String {
-        let mut parts: Vec<String> = Vec::new();
-        parts.extend(self.fap.clone());
-        for path in [&self.anim, &self.pho, &self.arkit].into_iter().flatten() {
-            parts.push(path.display().to_string());
-        }
-        parts.extend(
-            self.layer
-                .iter()
-                .chain(&self.add_layer)
-                .map(|l| format!("layer {l}")),
-        );
-        parts.join(" + ")
-    }
-
-    /// A file stem for frames of this animation: the first input file's, else `frame`.
-    pub fn stem(&self) -> String {
-        let first = self.fap.as_deref().filter(|f| *f != "-").map(Path::new);
-        first
-            .or(self.anim.as_deref())
-            .or(self.pho.as_deref())
-            .or(self.arkit.as_deref())
-            .and_then(Path::file_stem)
-            .map_or("frame".into(), |s| s.to_string_lossy().into_owned())
-    }
-
-    /// The layered source these arguments name (with `extra` put above the files).
-    pub fn build(
-        &self,
-        context: &SourceContext,
-        registry: &Registry,
-        extra: Option<Box<dyn AnimationSource>>,
-    ) -> anyhow::Result<Layered> {
-        let mut layers = Layered::new();
-        if let Some(fap) = &self.fap {
-            let sampling = match self.sampling {
+    /// The inputs these arguments name.
+    pub fn inputs(&self) -> Inputs {
+        let layers = self.layer.iter().map(|spec| (spec, LayerMode::Set));
+        let added = self.add_layer.iter().map(|spec| (spec, LayerMode::Add));
+        Inputs {
+            fap: self.fap.clone(),
+            sampling: match self.sampling {
                 SamplingArg::Hold => Sampling::Hold,
                 SamplingArg::Linear => Sampling::Linear,
-            };
-            layers.push(
-                open_fap(fap, sampling).with_context(|| format!("--fap {fap}"))?,
-                LayerMode::Set,
-            );
+            },
+            anim: self.anim.clone(),
+            pho: self.pho.clone(),
+            language: self.language.clone(),
+            lipsync: LipSyncOptions {
+                min_hold: self.min_hold,
+                ..LipSyncOptions::default()
+            },
+            arkit: self.arkit.clone(),
+            layers: layers
+                .chain(added)
+                .map(|(spec, mode)| Layer {
+                    spec: spec.clone(),
+                    mode,
+                })
+                .collect(),
         }
-        if let Some(anim) = &self.anim {
-            let timeline = anim_timeline(anim, context, self.lipsync_options())?;
-            layers.push(Box::new(timeline), LayerMode::Set);
-        }
-        if let Some(pho) = &self.pho {
-            let (phonemes, format) = read_phoneme_file(pho)?;
-            layers.push(
-                Box::new(self.speech(&phonemes, format, context)?),
-                LayerMode::Set,
-            );
-        }
-        if let Some(arkit) = &self.arkit {
-            let params = format!("(file: {:?})", arkit.display().to_string());
-            let source = registry
-                .source("arkit")?
-                .factory
-                .create(Some(&params), context)?;
-            layers.push(source, LayerMode::Set);
-        }
-        if let Some(extra) = extra {
-            layers.push(extra, LayerMode::Set);
-        }
-        let specs = self.layer.iter().map(|s| (s, LayerMode::Set));
-        for (spec, mode) in specs.chain(self.add_layer.iter().map(|s| (s, LayerMode::Add))) {
-            let (name, params) = split_spec(spec);
-            let source = registry
-                .source(name)?
-                .factory
-                .create(params, context)
-                .with_context(|| format!("layer `{spec}`"))?;
-            layers.push(source, mode);
-        }
-        if layers.is_empty() {
-            bail!("no animation: give --fap, --anim, --pho, --arkit or --layer");
-        }
-        Ok(layers)
-    }
-
-    pub fn speech(
-        &self,
-        phonemes: &xface_host::formats::phonemes::PhonemeTimeline,
-        format: xface_host::formats::phonemes::PhonemeFormat,
-        context: &SourceContext,
-    ) -> anyhow::Result<Timeline> {
-        let mut notices = Vec::new();
-        let lips = lipsync(
-            phonemes,
-            format,
-            &self.language,
-            context,
-            self.lipsync_options(),
-            &mut notices,
-        )?;
-        Ok(Timeline {
-            speech: vec![(0.0, lips)],
-            notices,
-            ..Timeline::default()
-        })
     }
 }
 
@@ -218,71 +111,30 @@ pub struct BakeArgs {
 }
 
 pub fn bake(args: BakeArgs, registry: &Registry) -> anyhow::Result<ExitCode> {
-    let file = read_config(args.face.as_deref())?;
-    let face = load_file(
-        &file,
-        args.face.as_deref(),
-        registry,
-        &args.deformer.options()?,
-    )?;
-    let context = context_of(&file.config);
-    let mut source = args.sources.build(&context, registry, None)?;
-    let timing = source.timing();
-    let fps = args.fps.or(timing.frame_rate).unwrap_or(25.0);
-    let Some(duration) = args.duration.or(timing.duration) else {
-        bail!("the sources do not end; give --duration SECONDS");
-    };
-    let frames = write_fap(&face, &mut source, fps, duration, &args.output, args.force)?;
+    let loaded = open(args.face.as_deref(), registry, &args.deformer.options()?)?;
+    let context = context_of(&loaded.file.config);
+    let source = args.sources.inputs().build(&context, registry, None)?;
+    let mut sampler = Sampler::of(Box::new(source), args.fps, args.duration)?;
+    let baked = bake_fap(&loaded.face, &mut sampler, &file_stem(&args.output))?;
+    print_notices(baked.notices);
+    write_file(&args.output, &baked.bytes, args.force)?;
+    let timing = sampler.timing();
     println!(
-        "wrote {}: {frames} frames at {fps} fps ({:.3} s) from {duration:.3} s of animation",
+        "wrote {}: {} frames at {} fps ({:.3} s) from {:.3} s of animation",
         args.output.display(),
-        f64::from(frames) / fps
+        baked.frames,
+        timing.fps(),
+        f64::from(baked.frames) / timing.fps(),
+        timing.duration()
     );
     Ok(ExitCode::SUCCESS)
 }
 
-/// Frames needed to cover `duration` at `fps`: the animation ends within one frame after it.
-pub fn frame_count(duration: f64, fps: f64) -> u32 {
-    ((duration * fps - 1e-9).ceil().max(1.0)) as u32
-}
-
-/// Samples `source` at every frame time, blends in the face's FAP-defined morph targets, and
-/// writes the FAP file; returns the number of frames. Notices are printed once.
-fn write_fap(
-    face: &Face,
-    source: &mut dyn AnimationSource,
-    fps: f64,
-    duration: f64,
-    output: &Path,
-    force: bool,
-) -> anyhow::Result<u32> {
-    if fps.is_nan() || fps <= 0.0 || fps.is_infinite() {
-        bail!("--fps must be above 0, found {fps}");
-    }
-    let frames = frame_count(duration, fps);
-    let name = output
+/// A FAP file's name for its header: the output's stem.
+fn file_stem(output: &Path) -> String {
+    output
         .file_stem()
-        .map_or("xface-rs".into(), |s| s.to_string_lossy().into_owned());
-    let header = FapHeader {
-        version: "2.1".to_owned(),
-        name: name.replace(char::is_whitespace, "_"),
-        fps,
-        frame_count: frames,
-    };
-    let mut writer = FapWriter::new(Vec::new(), &header)?;
-    let mut state = FaceState::new();
-    for index in 0..frames {
-        state.clear();
-        source.sample(f64::from(index) / fps, &mut state)?;
-        let frame = face.state_faps(&state);
-        writer.write(&FapRecord { index, frame })?;
-    }
-    for notice in source.notices() {
-        eprintln!("notice: {notice}");
-    }
-    let bytes = writer.finish()?;
-    write_file(output, &bytes, force)?;
-    Ok(frames)
+        .map_or("xface-rs".into(), |s| s.to_string_lossy().into_owned())
 }
 
 #[derive(clap::Args, Debug)]
@@ -319,26 +171,22 @@ pub struct SayArgs {
     force: bool,
 }
 
+/// Festival, or the TTS command given.
+pub fn tts_engine(command: Option<&String>) -> TtsEngine {
+    command
+        .cloned()
+        .map_or(TtsEngine::Festival, TtsEngine::Command)
+}
+
 pub fn say(args: SayArgs, registry: &Registry) -> anyhow::Result<ExitCode> {
-    let started = Instant::now();
-    let engine = args
-        .tts_command
-        .clone()
-        .map_or(TtsEngine::Festival, TtsEngine::Command);
+    let engine = tts_engine(args.tts_command.as_ref());
     let fap_path = args.output.with_extension("fap");
     let [wav, phonemes] = engine.outputs(&args.output);
     for path in [wav, phonemes, fap_path.clone()] {
-        if path.exists() && !args.force {
-            bail!(
-                "{} already exists; pass --force to replace it",
-                path.display()
-            );
-        }
+        xface_host::files::refuse_existing(&path, args.force)?;
     }
-    let file = read_config(args.face.as_deref())?;
-    let face = load_file(&file, args.face.as_deref(), registry, &Default::default())?;
-    let context = context_of(&file.config);
-    let speech = synthesise(&args.text, &engine, &args.output)?;
+    let loaded = open(args.face.as_deref(), registry, &Default::default())?;
+    let context = context_of(&loaded.file.config);
     let sources = SourceArgs {
         language: args.language.clone(),
         min_hold: args.min_hold,
@@ -346,23 +194,25 @@ pub fn say(args: SayArgs, registry: &Registry) -> anyhow::Result<ExitCode> {
         add_layer: args.add_layer.clone(),
         ..SourceArgs::default()
     };
-    let timeline = sources.speech(&speech.phonemes, speech.format, &context)?;
-    let mut source = sources.build(&context, registry, Some(Box::new(timeline)))?;
-    let mut state = FaceState::new();
-    source.sample(0.0, &mut state)?;
-    let mut pose = face.rest_pose();
-    face.deform_state(&state, &mut pose);
-    let first_frame = started.elapsed();
-    let animation = speech.phonemes.duration();
-    let frames = write_fap(
-        &face,
-        &mut source,
-        args.fps,
-        animation,
-        &fap_path,
-        args.force,
+    let options = SayOptions {
+        engine,
+        fps: args.fps,
+        inputs: sources.inputs(),
+    };
+    let said = speak(
+        &args.text,
+        &options,
+        &args.output,
+        &loaded.face,
+        &context,
+        registry,
     )?;
+    print_notices(said.baked.notices.clone());
+    write_file(&fap_path, &said.baked.bytes, args.force)?;
+    let speech = &said.speech;
+    let frames = said.baked.frames;
     let played = f64::from(frames) / args.fps;
+    let animation = said.phonemes_end();
     println!(
         "said {:?}: {} ({:.3} s of audio), {} ({} phonemes, last ends at {animation:.3} s), {} ({frames} frames at {} fps, {played:.3} s)",
         args.text,
@@ -375,7 +225,7 @@ pub fn say(args: SayArgs, registry: &Registry) -> anyhow::Result<ExitCode> {
     );
     println!(
         "text to first frame {:.0} ms; animation vs audio: phonemes end {:+.1} ms, FAP file ends {:+.1} ms from the audio's end",
-        first_frame.as_secs_f64() * 1000.0,
+        said.first_frame.as_secs_f64() * 1000.0,
         (animation - speech.audio_seconds) * 1000.0,
         (played - speech.audio_seconds) * 1000.0,
     );

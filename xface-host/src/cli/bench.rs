@@ -2,13 +2,13 @@
 
 use std::path::PathBuf;
 use std::process::ExitCode;
-use std::time::Instant;
 
 use anyhow::bail;
+use xface_host::face::bench::{Percentiles, time_frames};
 use xface_host::formats::fap::FapSequence;
 use xface_host::plugins::Registry;
 
-use super::{DeformerOverride, load};
+use super::{DeformerOverride, open};
 
 #[derive(clap::Args, Debug)]
 pub struct BenchArgs {
@@ -26,7 +26,7 @@ pub struct BenchArgs {
 }
 
 pub fn run(args: BenchArgs, registry: &Registry) -> anyhow::Result<ExitCode> {
-    let face = load(args.face.as_deref(), registry, &args.deformer.options()?)?;
+    let face = open(args.face.as_deref(), registry, &args.deformer.options()?)?.face;
     let sequence = FapSequence::read_file(&args.fap)?;
     if sequence.frames.is_empty() || args.passes == 0 {
         bail!(
@@ -34,26 +34,7 @@ pub fn run(args: BenchArgs, registry: &Registry) -> anyhow::Result<ExitCode> {
             args.fap.display()
         );
     }
-    let mut pose = face.rest_pose();
-    // One untimed pass, so caches and the allocator are warm.
-    sequence
-        .frames
-        .iter()
-        .for_each(|f| face.deform(f, &mut pose));
-
-    let samples = sequence.frames.len() * args.passes as usize;
-    let (mut deformation, mut whole) = (Vec::with_capacity(samples), Vec::with_capacity(samples));
-    for _ in 0..args.passes {
-        for frame in &sequence.frames {
-            let start = Instant::now();
-            face.deform_positions(frame, &mut pose);
-            let deformed = Instant::now();
-            face.update_normals(&mut pose);
-            let done = Instant::now();
-            deformation.push((deformed - start).as_secs_f64() * 1e6);
-            whole.push((done - start).as_secs_f64() * 1e6);
-        }
-    }
+    let costs = time_frames(&face, &sequence.frames, args.passes);
     let mut deformers: Vec<&str> = face.regions.iter().map(|r| r.deformer.as_str()).collect();
     deformers.sort_unstable();
     deformers.dedup();
@@ -74,19 +55,18 @@ pub fn run(args: BenchArgs, registry: &Registry) -> anyhow::Result<ExitCode> {
     );
     print_line(
         "deformation (controls, deformers, rigid parts)",
-        &mut deformation,
+        costs.deformation,
     );
-    print_line("whole frame (the above, then normals)         ", &mut whole);
+    print_line(
+        "whole frame (the above, then normals)         ",
+        costs.whole,
+    );
     Ok(ExitCode::SUCCESS)
 }
 
-fn print_line(label: &str, samples: &mut [f64]) {
-    samples.sort_by(f64::total_cmp);
-    let at = |q: f64| samples[((samples.len() - 1) as f64 * q).round() as usize];
+fn print_line(label: &str, p: Percentiles) {
     println!(
         "  {label}: median {:.2} µs per frame (p10 {:.2}, p90 {:.2})",
-        at(0.5),
-        at(0.1),
-        at(0.9)
+        p.median, p.p10, p.p90
     );
 }

@@ -1,19 +1,17 @@
 //! `xface deform`: a face deformed by one frame (or every frame) of its animation, as OBJ.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::ExitCode;
 
-use anyhow::{Context, bail};
-use indicatif::{ProgressBar, ProgressStyle};
-use xface_host::animation::keyframes::{Channel, Shape, Timeline};
-use xface_host::animation::{AnimationSource, FaceState, context_of};
-use xface_host::config::ConfigFile;
-use xface_host::face::{Face, Pose};
-use xface_host::mesh::with_positions;
+use anyhow::bail;
+use xface_host::animation::context_of;
+use xface_host::animation::keyframes::Timeline;
+use xface_host::animation::playback::{Playback, Sampler, TimingError};
+use xface_host::face::export::{ObjExport, check_failures, largest_displacement, write_obj_frames};
 use xface_host::plugins::Registry;
 
-use super::animate::{SourceArgs, frame_count};
-use super::{DeformerOverride, config_name, load_file, read_config, write_file};
+use super::animate::SourceArgs;
+use super::{Bar, DeformerOverride, open, print_notices};
 
 #[derive(clap::Args, Debug)]
 pub struct DeformArgs {
@@ -51,92 +49,61 @@ pub struct DeformArgs {
 }
 
 pub fn run(args: DeformArgs, registry: &Registry) -> anyhow::Result<ExitCode> {
-    let file = read_config(args.face.as_deref())?;
-    let face = load_file(
-        &file,
-        args.face.as_deref(),
-        registry,
-        &args.deformer.options()?,
-    )?;
-    let (mut source, label): (Box<dyn AnimationSource>, String) = match &args.target {
-        Some(target) => (
-            target_source(&file, target)?,
-            format!("morph target `{target}`"),
-        ),
-        None => {
-            let context = context_of(&file.config);
-            let source = args.sources.build(&context, registry, None)?;
-            (Box::new(source), args.sources.describe())
-        }
-    };
-    let timing = source.timing();
-    let fps = args.fps.or(timing.frame_rate).unwrap_or(25.0);
-    let originals: Vec<String> = (0..face.meshes.len())
-        .map(|m| {
-            face.rest_obj(m).with_context(|| {
-                format!(
-                    "cannot read mesh {m} of {}",
-                    config_name(args.face.as_deref())
-                )
-            })
-        })
-        .collect::<Result<_, _>>()?;
-    let mut pose = face.rest_pose();
-    let mut state = FaceState::new();
-    let mut deform_at = |source: &mut dyn AnimationSource, time: f64, pose: &mut Pose| {
-        state.clear();
-        source.sample(time, &mut state)?;
-        face.deform_state(&state, pose);
-        anyhow::Ok(())
-    };
-    if let Some(folder) = &args.all_frames {
-        let Some(duration) = timing.duration else {
-            bail!("the animation does not end; deform single frames with --time");
+    let loaded = open(args.face.as_deref(), registry, &args.deformer.options()?)?;
+    let (source, label): (Box<dyn xface_host::animation::AnimationSource>, String) =
+        match &args.target {
+            Some(target) => (
+                Box::new(Timeline::of_target(&loaded.file.config, target)?),
+                format!("morph target `{target}`"),
+            ),
+            None => {
+                let context = context_of(&loaded.file.config);
+                let source = args.sources.inputs().build(&context, registry, None)?;
+                (Box::new(source), args.sources.inputs().describe())
+            }
         };
-        std::fs::create_dir_all(folder)
-            .with_context(|| format!("cannot create {}", folder.display()))?;
-        let stem = args.sources.stem();
-        let frames = frame_count(duration, fps);
-        let progress = ProgressBar::new(u64::from(frames)).with_style(
-            ProgressStyle::with_template("{bar:40} {pos}/{len} frames {eta}")
-                .unwrap_or_else(|_| ProgressStyle::default_bar()),
-        );
-        for index in 0..frames {
-            deform_at(source.as_mut(), f64::from(index) / fps, &mut pose)?;
-            report_failures(&pose, index)?;
-            let path = folder.join(format!("{stem}_{index:05}.obj"));
-            write_meshes(&face, &pose, &originals, &path, args.force)?;
-            progress.inc(1);
+    // A single frame needs no end: an endless animation is sampled where asked.
+    let ends = source.timing().duration.is_some();
+    let length = (!ends && args.all_frames.is_none()).then_some(0.0);
+    let sampler = Sampler::of(source, args.fps, length).map_err(|e| match e {
+        TimingError::Endless => {
+            anyhow::anyhow!("the animation does not end; deform single frames with --time")
         }
-        progress.finish_and_clear();
+        other => other.into(),
+    })?;
+    let mut playback = Playback::new(loaded.face, sampler);
+    if let Some(folder) = &args.all_frames {
+        let stem = args.sources.inputs().stem();
+        let frames =
+            write_obj_frames(&mut playback, folder, &stem, args.force, &mut Bar::frames())?;
         println!("wrote {frames} frames of {label} into {}", folder.display());
-        print_notices(source.as_mut());
+        print_notices(playback.notices());
         return Ok(ExitCode::SUCCESS);
     }
     let Some(output) = &args.output else {
         bail!("give --frame N or --time T with -o OUT.obj, or --all-frames DIR");
     };
+    let timing = playback.timing();
     let (time, what) = match (args.frame, args.time, &args.target) {
         (_, _, Some(_)) => (0.0, String::new()),
         (Some(frame), _, None) => {
-            if let Some(duration) = timing.duration {
-                let count = frame_count(duration, fps);
-                if frame >= count {
-                    bail!(
-                        "frame {frame} is not in {label}: it has frames 0 to {} at {fps} fps",
-                        count.saturating_sub(1)
-                    );
-                }
+            if ends && frame >= timing.frame_count() {
+                bail!(
+                    "frame {frame} is not in {label}: it has frames 0 to {} at {} fps",
+                    timing.frame_count().saturating_sub(1),
+                    timing.fps()
+                );
             }
-            (f64::from(frame) / fps, format!("frame {frame} of "))
+            (timing.time_of(frame), format!("frame {frame} of "))
         }
         (None, Some(time), None) => (time, format!("{time} s of ")),
         (None, None, None) => bail!("give --frame N or --time T (or --all-frames DIR)"),
     };
-    deform_at(source.as_mut(), time, &mut pose)?;
-    report_failures(&pose, args.frame.unwrap_or(0))?;
-    let written = write_meshes(&face, &pose, &originals, output, args.force)?;
-    let (distance, vertex) = largest_displacement(&face, &pose);
+    let export = ObjExport::new(playback.face())?;
+    let pose = playback.pose_at(time)?;
+    check_failures(pose, args.frame.unwrap_or(0))?;
+    let written = export.write(playback.face(), playback.pose(), output, args.force)?;
+    let (distance, vertex) = largest_displacement(playback.face(), playback.pose());
     println!(
         "wrote {}: {what}{label}, largest displacement {distance:.4} at face vertex {vertex}",
         written
@@ -145,85 +112,6 @@ pub fn run(args: DeformArgs, registry: &Registry) -> anyhow::Result<ExitCode> {
             .collect::<Vec<_>>()
             .join(", "),
     );
-    print_notices(source.as_mut());
+    print_notices(playback.notices());
     Ok(ExitCode::SUCCESS)
-}
-
-fn print_notices(source: &mut dyn AnimationSource) {
-    for notice in source.notices() {
-        eprintln!("notice: {notice}");
-    }
-}
-
-/// The config's morph target `name` at full weight, as a source.
-fn target_source(file: &ConfigFile, name: &str) -> anyhow::Result<Box<dyn AnimationSource>> {
-    let targets = &file.config.morph_targets;
-    if !targets.iter().any(|t| t.name == name) {
-        let names: Vec<&str> = targets.iter().map(|t| t.name.as_str()).collect();
-        bail!(
-            "the config has no morph target `{name}`; its targets are: {}",
-            if names.is_empty() {
-                "none".to_owned()
-            } else {
-                names.join(", ")
-            }
-        );
-    }
-    let mut channel = Channel::new(name);
-    channel.key(0.0, Shape::target(name, 1.0));
-    Ok(Box::new(Timeline {
-        channels: vec![channel],
-        ..Timeline::default()
-    }))
-}
-
-fn report_failures(pose: &Pose, frame: u32) -> anyhow::Result<()> {
-    if let Some((region, error)) = pose.failures.first() {
-        bail!("frame {frame}: region `{region}` could not be deformed: {error}");
-    }
-    Ok(())
-}
-
-/// Writes each mesh of the face; returns the files written.
-fn write_meshes(
-    face: &Face,
-    pose: &Pose,
-    originals: &[String],
-    output: &Path,
-    force: bool,
-) -> anyhow::Result<Vec<PathBuf>> {
-    let mut written = Vec::new();
-    let world = face.world_positions(pose);
-    for (m, original) in originals.iter().enumerate() {
-        let path = if originals.len() == 1 {
-            output.to_owned()
-        } else {
-            let mesh = face.mesh_files[m]
-                .as_ref()
-                .and_then(|p| p.file_stem())
-                .map_or(format!("{m}"), |s| s.to_string_lossy().into_owned());
-            output.with_extension(format!("{mesh}.obj"))
-        };
-        write_file(
-            &path,
-            with_positions(original, &world[face.mesh_range(m)]),
-            force,
-        )?;
-        written.push(path);
-    }
-    Ok(written)
-}
-
-/// The largest distance any vertex moved from rest, and which vertex.
-fn largest_displacement(face: &Face, pose: &Pose) -> (f32, usize) {
-    let rest = face.meshes.iter().flat_map(|m| m.positions.iter());
-    rest.zip(&face.world_positions(pose))
-        .map(|(a, b)| {
-            ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
-        })
-        .enumerate()
-        .fold(
-            (0.0, 0),
-            |best, (v, d)| if d > best.0 { (d, v) } else { best },
-        )
 }

@@ -7,28 +7,20 @@
 //! blinks; without it, it plays the project's own FAP sequence (`configs/examples/hello.fap`:
 //! a smile, a blink, an "ah", a glance). Without ffmpeg the frames are written as PNGs.
 
-use std::io::BufReader;
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode, Stdio};
 use std::time::Instant;
 
 use anyhow::Context;
-use xface_host::animation::fap_stream::{FapFileSource, Sampling};
-use xface_host::animation::keyframes::{Channel, Shape, Timeline};
-use xface_host::animation::lipsync::LipSyncOptions;
-use xface_host::animation::speech::lipsync;
-use xface_host::animation::tts::{TtsEngine, synthesise};
-use xface_host::animation::{AnimationSource, context_of};
-use xface_host::formats::fap::{FapReader, FapSequence};
+use xface_host::animation::context_of;
+use xface_host::animation::playback::{Playback, Sampler};
+use xface_host::builtin::demo::{SENTENCE, performance};
+use xface_host::files::refuse_existing;
 use xface_host::plugins::Registry;
+use xface_host::render::video::{self, VideoOptions, VideoOutput};
+use xface_host::render::{View, config_camera};
 
-use super::render::{AnimationArgs, Job, RenderArgs, render_job};
-use super::{load_file, read_config};
-
-/// What the head says in the demo.
-const SENTENCE: &str = "Hello! I am the Xface-rs talking head. I can smile, blink, and speak.";
-/// The project's own FAP sequence, for machines without Festival.
-const HELLO_FAP: &str = include_str!("../../../configs/examples/hello.fap");
+use super::{Bar, open};
 
 #[derive(clap::Args, Debug)]
 pub struct DemoArgs {
@@ -46,107 +38,56 @@ pub struct DemoArgs {
     force: bool,
 }
 
+/// The demo's frame rate, and its length when the animation has none.
+const FPS: f64 = 25.0;
+const FALLBACK_SECONDS: f64 = 4.0;
+
 pub fn run(args: DemoArgs, registry: &Registry) -> anyhow::Result<ExitCode> {
     let started = Instant::now();
     if !args.no_install {
         install_missing();
     }
-    let file = read_config(None)?;
-    let face = load_file(&file, None, registry, &Default::default())?;
-    let context = context_of(&file.config);
+    let loaded = open(None, registry, &Default::default())?;
+    let context = context_of(&loaded.file.config);
     let stem = super::render::speech_stem(&args.output);
-    super::render::check_speech_outputs(Some(SENTENCE), None, &stem, args.force)?;
-    if args.output.extension().is_some() {
-        super::render::refuse_existing(&args.output, args.force)?;
+    for path in xface_host::animation::tts::TtsEngine::Festival.outputs(&stem) {
+        refuse_existing(&path, args.force)?;
     }
-    let (source, wav, what): (Box<dyn AnimationSource>, Option<PathBuf>, String) =
-        match synthesise(SENTENCE, &TtsEngine::Festival, &stem) {
-            Ok(speech) => {
-                let lips = lipsync(
-                    &speech.phonemes,
-                    speech.format,
-                    "english",
-                    &context,
-                    LipSyncOptions::default(),
-                    &mut Vec::new(),
-                )?;
-                let timeline = performance(lips);
-                (
-                    Box::new(timeline),
-                    Some(speech.wav),
-                    format!("saying {SENTENCE:?} (Festival) with a smile and blinks"),
-                )
-            }
-            Err(e) => {
-                eprintln!("notice: no speech ({e}); playing configs/examples/hello.fap instead");
-                let reader = FapReader::new(BufReader::new(HELLO_FAP.as_bytes()), "hello.fap")?;
-                let sequence = FapSequence::read(reader)?;
-                (
-                    Box::new(FapFileSource::new(sequence, Sampling::Linear)),
-                    None,
-                    "playing configs/examples/hello.fap (a smile, a blink, an \"ah\", a glance)"
-                        .to_owned(),
-                )
-            }
-        };
-    let timing = source.timing();
-    let mut job = Job {
-        face,
-        fps: 25.0,
-        duration: timing.duration.unwrap_or(4.0),
-        source,
-        wav,
-        camera: super::render::config_camera(&file.config),
+    if args.output.extension().is_some() {
+        refuse_existing(&args.output, args.force)?;
+    }
+    let performance = performance(&context, &stem)?;
+    if let Some(reason) = &performance.no_speech {
+        eprintln!("notice: no speech ({reason}); playing configs/examples/hello.fap instead");
+    }
+    let length = performance
+        .source
+        .timing()
+        .duration
+        .unwrap_or(FALLBACK_SECONDS);
+    let sampler = Sampler::of(performance.source, Some(FPS), Some(length))?;
+    let mut playback = Playback::new(loaded.face, sampler).with_audio(performance.wav);
+    let (width, height) = args.size;
+    let view = View {
+        width,
+        height,
+        background: xface_host::render::DEFAULT_BACKGROUND,
+        samples: 4,
+        camera: config_camera(&loaded.file.config),
     };
-    let render = RenderArgs {
-        animation: AnimationArgs {
-            size: args.size,
-            background: [0.149, 0.157, 0.18],
-            msaa: 4,
-            ..AnimationArgs::default()
-        },
-        frame: None,
-        time: None,
-        output: args.output.clone(),
+    let options = VideoOptions {
         force: args.force,
+        time: 0.0,
     };
-    let summary = render_job(&mut job, &render)?;
-    println!("the built-in head {what}:");
-    println!("{summary} in {:.1} s", started.elapsed().as_secs_f64());
+    let output = VideoOutput::of(&args.output);
+    let written = video::write(&mut playback, view, &output, options, &mut Bar::frames())?;
+    println!("the built-in head {}:", performance.what);
+    println!("{written} in {:.1} s", started.elapsed().as_secs_f64());
     println!(
         "watch it: ffplay {0} (or any video player); live in a window: xface play --say {SENTENCE:?}",
         args.output.display()
     );
     Ok(ExitCode::SUCCESS)
-}
-
-/// The speech with a smile that comes and goes, two blinks and a glance.
-fn performance(lips: xface_host::animation::lipsync::LipSync) -> Timeline {
-    let end = lips.duration();
-    let mut smile = Channel::new("smile");
-    smile
-        .key(0.0, Shape::rest())
-        .key(0.8, Shape::target("joy", 0.55))
-        .key(end - 0.8, Shape::target("joy", 0.55))
-        .key(end, Shape::target("joy", 0.25));
-    let mut blinks = Channel::new("blinks");
-    for at in [1.3, end * 0.62] {
-        blinks
-            .key(at, Shape::rest())
-            .key(at + 0.05, Shape::target("blink", 1.0))
-            .key(at + 0.2, Shape::rest());
-    }
-    let mut glance = Channel::new("glance");
-    glance
-        .key(end * 0.4, Shape::rest())
-        .key(end * 0.4 + 0.15, Shape::target("look_left", 0.6))
-        .key(end * 0.5, Shape::target("look_left", 0.6))
-        .key(end * 0.5 + 0.15, Shape::rest());
-    Timeline {
-        channels: vec![smile, blinks, glance],
-        speech: vec![(0.0, lips)],
-        ..Timeline::default()
-    }
 }
 
 /// Installs lavapipe, ffmpeg and Festival with apt-get when they are missing and this runs

@@ -6,13 +6,13 @@ use std::process::ExitCode;
 use clap::Subcommand;
 
 use xface_host::config::{
-    ConfigError, ConfigFile, FaceCheck, FapuConfig, MeshStatus, MorphCategory,
+    ConfigError, ConfigFile, FaceCheck, FapuConfig, MeshStatus, MorphCategory, config_name,
 };
 use xface_host::face::{Face, load_face};
 use xface_host::placement::place_from_file;
 use xface_host::plugins::Registry;
 
-use super::{DeformerOverride, config_name, read_config};
+use super::DeformerOverride;
 
 #[derive(Subcommand, Debug)]
 pub enum FaceCommand {
@@ -37,7 +37,7 @@ pub fn run(command: FaceCommand, registry: &Registry) -> anyhow::Result<ExitCode
         FaceCommand::Check { config, deformer } => (config, deformer),
         FaceCommand::Place { rules } => return place(&rules),
     };
-    let file = match read_config(config.as_deref()) {
+    let file = match ConfigFile::read_or_builtin(config.as_deref()) {
         Ok(file) => file,
         Err(ConfigError::Invalid(problems)) => {
             println!(

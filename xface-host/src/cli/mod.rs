@@ -23,10 +23,10 @@ mod serve;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-use anyhow::bail;
+use anyhow::Context;
 use clap::{Parser, Subcommand};
-use xface_host::config::{ConfigFile, DeformerChoice};
-use xface_host::face::{Face, LoadOptions, load_face};
+use xface_host::config::DeformerChoice;
+use xface_host::face::{LoadOptions, LoadedFace, open_face};
 use xface_host::plugins::Registry;
 
 /// Xface-rs: MPEG-4 talking heads — faces, FAP streams, deformers.
@@ -118,12 +118,9 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
 /// `--plugin`. A library named on the command line must load; one found on the path that does
 /// not is reported and skipped.
 fn registry(plugins: &[PathBuf]) -> anyhow::Result<Registry> {
-    let mut registry = Registry::with_builtins();
-    for error in registry.load_plugin_path() {
+    let (registry, skipped) = Registry::with_plugins(plugins)?;
+    for error in skipped {
         eprintln!("warning: {error}");
-    }
-    for path in plugins {
-        registry.load_library(path)?;
     }
     Ok(registry)
 }
@@ -144,17 +141,12 @@ struct DeformerOverride {
 
 impl DeformerOverride {
     fn options(&self) -> anyhow::Result<LoadOptions> {
-        let params = match &self.params {
-            Some(text) => Some(
-                ron::value::RawValue::from_boxed_ron(text.clone().into_boxed_str())
-                    .map_err(|e| anyhow::anyhow!("--params is not valid RON: {e}"))?,
-            ),
+        let deformer = match &self.deformer {
+            Some(name) => {
+                Some(DeformerChoice::new(name, self.params.as_deref()).context("--params")?)
+            }
             None => None,
         };
-        let deformer = self
-            .deformer
-            .clone()
-            .map(|name| DeformerChoice { name, params });
         Ok(LoadOptions {
             deformer,
             preset: self.preset.clone(),
@@ -163,58 +155,17 @@ impl DeformerOverride {
     }
 }
 
-/// Reads a face config; with none given, the built-in head's, which the binary carries.
-fn read_config(config: Option<&Path>) -> Result<ConfigFile, xface_host::config::ConfigError> {
-    match config {
-        Some(path) => ConfigFile::read(path),
-        None => ConfigFile::parse(
-            xface_host::builtin::HEAD_CONFIG.to_owned(),
-            Path::new(xface_host::builtin::HEAD_CONFIG_NAME),
-        ),
-    }
-}
-
-/// How a face config is named in messages.
-fn config_name(config: Option<&Path>) -> String {
-    config.map_or_else(
-        || {
-            format!(
-                "the built-in head ({})",
-                xface_host::builtin::HEAD_CONFIG_NAME
-            )
-        },
-        |path| path.display().to_string(),
-    )
-}
-
-/// Loads a face (the built-in head when `config` is `None`), or fails with every problem found.
-fn load(config: Option<&Path>, registry: &Registry, options: &LoadOptions) -> anyhow::Result<Face> {
-    load_file(&read_config(config)?, config, registry, options)
-}
-
-/// Loads the face of a config read already (named `config` in messages).
-fn load_file(
-    file: &ConfigFile,
+/// Loads a face (the built-in head when `config` is `None`), printing its warnings.
+fn open(
     config: Option<&Path>,
     registry: &Registry,
     options: &LoadOptions,
-) -> anyhow::Result<Face> {
-    let (check, face) = load_face(file, registry, options);
-    for warning in &check.warnings {
+) -> anyhow::Result<LoadedFace> {
+    let loaded = open_face(config, registry, options)?;
+    for warning in &loaded.warnings {
         eprintln!("warning: {warning}");
     }
-    match face {
-        Some(face) => Ok(face),
-        None => {
-            let problems: Vec<String> = check.problems.iter().map(|p| format!("  {p}")).collect();
-            bail!(
-                "{} does not load ({} problems):\n{}",
-                config_name(config),
-                problems.len(),
-                problems.join("\n")
-            )
-        }
-    }
+    Ok(loaded)
 }
 
 /// Where a command writes its result, and whether it may replace an existing file.
@@ -235,13 +186,55 @@ impl Output {
     }
 }
 
-/// Writes `contents` to `path`, refusing to replace a file unless `force`. Writes to a
-/// temporary file in the same folder first, then renames it, so a failure leaves no
-/// half-written output and two writers never share a temporary file.
-pub fn write_file(path: &Path, contents: impl AsRef<[u8]>, force: bool) -> anyhow::Result<()> {
+/// Writes `contents` to `path`, refusing to replace a file unless `force`
+/// ([`xface_host::files::write_atomic`]: a failure leaves no half-written output).
+fn write_file(path: &Path, contents: impl AsRef<[u8]>, force: bool) -> anyhow::Result<()> {
     Ok(xface_host::files::write_atomic(
         path,
         contents.as_ref(),
         force,
     )?)
+}
+
+/// A progress bar of frames for long work, on standard error.
+struct Bar(indicatif::ProgressBar);
+
+impl Bar {
+    fn new(template: &str) -> Bar {
+        let style = indicatif::ProgressStyle::with_template(template)
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar());
+        Bar(indicatif::ProgressBar::hidden().with_style(style))
+    }
+
+    /// Frames, with their rate and the time left.
+    fn frames() -> Bar {
+        Bar::new("{bar:40} {pos}/{len} frames {per_sec} {eta}")
+    }
+}
+
+impl xface_host::animation::playback::Progress for Bar {
+    fn start(&mut self, total: u32) {
+        self.0.set_length(u64::from(total));
+        self.0
+            .set_draw_target(indicatif::ProgressDrawTarget::stderr());
+    }
+
+    fn tick(&mut self) {
+        self.0.inc(1);
+    }
+
+    fn finish(&mut self) {
+        self.0.finish_and_clear();
+    }
+
+    fn notice(&mut self, message: &str) {
+        self.0.suspend(|| eprintln!("{message}"));
+    }
+}
+
+/// Prints what a source fell back on.
+fn print_notices(notices: impl IntoIterator<Item = String>) {
+    for notice in notices {
+        eprintln!("notice: {notice}");
+    }
 }

@@ -9,6 +9,8 @@
 
 pub mod metrics;
 pub mod report;
+pub mod sheet;
+pub mod study;
 
 use std::time::Instant;
 
@@ -53,7 +55,45 @@ pub type Loaded = (Contender, Face, f64);
 
 /// Why a comparison could not run.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum CompareError {
+    /// The face config could not be read.
+    #[error(transparent)]
+    Config(#[from] crate::config::ConfigError),
+    /// The animation could not be made.
+    #[error(transparent)]
+    Input(#[from] crate::animation::inputs::InputError),
+    /// The animation could not be sampled.
+    #[error(transparent)]
+    Source(#[from] xface_plugin_api::SourceError),
+    /// Params for a contender that do not parse, or name no contender.
+    #[error("params {spec}: {reason}")]
+    Params {
+        /// The `NAME:RON` spec.
+        spec: String,
+        /// What is wrong.
+        reason: String,
+    },
+    /// A deformer named twice.
+    #[error("deformer {0} is given twice")]
+    Twice(String),
+    /// The reference names no contender.
+    #[error("the reference {0} is not one of the deformers compared")]
+    Reference(String),
+    /// The report folder holds a report, and replacing it was not asked for.
+    #[error("{} holds a report already; pass --force to replace it", .0.display())]
+    ReportExists(std::path::PathBuf),
+    /// A file of the report could not be written.
+    #[error("cannot write {}: {reason}", .path.display())]
+    Io {
+        /// The file.
+        path: std::path::PathBuf,
+        /// Why.
+        reason: String,
+    },
+    /// `metrics.csv` does not read back.
+    #[error("{0}")]
+    Readback(String),
     /// A contender's face does not load.
     #[error("deformer `{label}` does not load on this face:\n{problems}")]
     Load {

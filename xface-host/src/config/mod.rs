@@ -58,6 +58,14 @@ pub enum ConfigError {
     Invalid(Vec<Problem>),
 }
 
+/// How a face config is named in messages: its path, or the built-in head's.
+pub fn config_name(path: Option<&Path>) -> String {
+    path.map_or_else(
+        || format!("the built-in head ({})", crate::builtin::HEAD_CONFIG_NAME),
+        |path| path.display().to_string(),
+    )
+}
+
 /// A config read from a file, with its source kept for locating problems.
 #[derive(Clone, Debug)]
 pub struct ConfigFile {
@@ -79,6 +87,17 @@ impl ConfigFile {
             source,
         })?;
         ConfigFile::parse(text, path)
+    }
+
+    /// Reads a config file, or with none given the built-in head's, which the library carries.
+    pub fn read_or_builtin(path: Option<&Path>) -> Result<ConfigFile, ConfigError> {
+        match path {
+            Some(path) => ConfigFile::read(path),
+            None => ConfigFile::parse(
+                crate::builtin::HEAD_CONFIG.to_owned(),
+                Path::new(crate::builtin::HEAD_CONFIG_NAME),
+            ),
+        }
     }
 
     /// Parses config text; `path` names it and anchors its relative paths.

@@ -222,6 +222,48 @@ pub struct DeformerChoice {
     pub params: Option<Box<ron::value::RawValue>>,
 }
 
+impl DeformerChoice {
+    /// A deformer by name, with params as RON text (`None` or blank: its defaults). The text is
+    /// checked to be RON here; the deformer checks its fields when it binds.
+    pub fn new(name: &str, params: Option<&str>) -> Result<DeformerChoice, ParamsSyntaxError> {
+        let params = match params.map(str::trim).filter(|p| !p.is_empty()) {
+            Some(text) => Some(
+                ron::value::RawValue::from_boxed_ron(text.to_owned().into_boxed_str())
+                    .map_err(|e| ParamsSyntaxError(e.to_string()))?,
+            ),
+            None => None,
+        };
+        Ok(DeformerChoice {
+            name: name.trim().to_owned(),
+            params,
+        })
+    }
+
+    /// A choice written `NAME` or `NAME:(RON params)`, e.g. `rbf:(support: 1.5)`.
+    pub fn parse(spec: &str) -> Result<DeformerChoice, ParamsSyntaxError> {
+        let (name, params) = crate::plugins::split_choice(spec);
+        DeformerChoice::new(name, params)
+    }
+
+    /// The params as RON text, when given.
+    pub fn params_text(&self) -> Option<&str> {
+        self.params.as_ref().map(|p| p.get_ron())
+    }
+
+    /// `NAME`, or `NAME PARAMS` when there are params: a label for tables and plots.
+    pub fn label(&self) -> String {
+        match self.params_text() {
+            Some(params) => [self.name.as_str(), params].join(" "),
+            None => self.name.clone(),
+        }
+    }
+}
+
+/// Deformer params that are not RON.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("the params are not valid RON: {0}")]
+pub struct ParamsSyntaxError(pub String);
+
 /// An MPEG-4 feature point placed on a vertex.
 #[derive(Clone, PartialEq, Eq, Debug, Serialize, Deserialize)]
 #[serde(rename = "FeaturePoint")]

@@ -5,10 +5,11 @@
 //!   editor's buttons and `xface fdp auto-zones|fapu|mirror` call the same ones.
 //! - [`session`]: a config being edited, with undo/redo and saving that never loses what the
 //!   file had (atomic writes; unknown fields and comments guarded).
-//! - [`ui`]: the desktop editor (`xface edit`), egui on wgpu.
+//! - [`ui`] (feature `editor`): the desktop editor (`xface edit`), egui on wgpu.
 
 pub mod ops;
 pub mod session;
+#[cfg(feature = "editor")]
 pub mod ui;
 
 pub use ops::EditError;

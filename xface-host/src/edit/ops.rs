@@ -4,8 +4,8 @@
 use std::collections::{BTreeMap, BTreeSet};
 
 use crate::config::{
-    FaceCheck, FaceConfig, FapuConfig, FeaturePointConfig, InfluenceConfig, MorphCategory,
-    MorphSource, MorphTargetConfig, PartRole, RegionConfig, Zone, ZonePoint,
+    DeformerChoice, FaceCheck, FaceConfig, FapuConfig, FeaturePointConfig, InfluenceConfig,
+    MorphCategory, MorphSource, MorphTargetConfig, PartRole, RegionConfig, Zone, ZonePoint,
 };
 use crate::mesh::{Mesh, Part, distance};
 use crate::mpeg4::{
@@ -738,21 +738,15 @@ pub fn set_deformer(
     deformer: &str,
     params: &str,
 ) -> Result<(), EditError> {
-    let params = if params.trim().is_empty() {
-        None
-    } else {
-        Some(
-            ron::value::RawValue::from_boxed_ron(params.trim().to_owned().into_boxed_str())
-                .map_err(|e| EditError::BadParams(e.to_string()))?,
-        )
-    };
+    let choice =
+        DeformerChoice::new(deformer, Some(params)).map_err(|e| EditError::BadParams(e.0))?;
     let found = config
         .regions
         .iter_mut()
         .find(|r| r.name == region)
         .ok_or_else(|| EditError::UnknownRegion(region.to_owned()))?;
-    found.deformer = deformer.to_owned();
-    found.params = params;
+    found.deformer = choice.name;
+    found.params = choice.params;
     Ok(())
 }
 

@@ -10,8 +10,8 @@ use super::controls::{Control, Ignored};
 use super::rigid::{Eye, Head};
 use super::{BoundRegion, Face, FusedWeights};
 use crate::config::{
-    ConfigFile, DeformerChoice, FaceCheck, MeshStatus, PartRole, Problem, RegionConfig, Step,
-    check_face,
+    ConfigError, ConfigFile, DeformerChoice, FaceCheck, MeshStatus, PartRole, Problem,
+    RegionConfig, Step, check_face,
 };
 use crate::mesh::{Mesh, Part};
 use crate::mpeg4::FeaturePointId;
@@ -44,6 +44,72 @@ pub struct LoadOptions {
     /// Apply `deformer` or `preset` only to the regions of these names (the others keep the
     /// config's choice); `None` is every region.
     pub regions: Option<Vec<String>>,
+}
+
+/// Why a face did not load: its config could not be read, or it has problems (every one).
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum FaceLoadError {
+    /// The config could not be read or parsed.
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    /// The config was read and has problems.
+    #[error("{name} does not load ({} problems):\n{}", problems.len(), indented(problems))]
+    Problems {
+        /// The config, as [`crate::config::config_name`] names it.
+        name: String,
+        /// Every problem.
+        problems: Vec<Problem>,
+    },
+}
+
+fn indented(problems: &[Problem]) -> String {
+    let lines: Vec<String> = problems.iter().map(|p| format!("  {p}")).collect();
+    lines.join("\n")
+}
+
+/// A face loaded from its config, with the config and what is worth a look.
+pub struct LoadedFace {
+    /// The config the face was loaded from.
+    pub file: ConfigFile,
+    /// The face.
+    pub face: Face,
+    /// Things the face ignores or that look wrong but do not stop it.
+    pub warnings: Vec<Problem>,
+}
+
+/// Reads a config (the built-in head's when `config` is `None`) and loads its face, or fails
+/// with every problem found.
+pub fn open_face(
+    config: Option<&Path>,
+    registry: &Registry,
+    options: &LoadOptions,
+) -> Result<LoadedFace, FaceLoadError> {
+    let file = ConfigFile::read_or_builtin(config)?;
+    let (face, warnings) = load_checked(&file, config, registry, options)?;
+    Ok(LoadedFace {
+        file,
+        face,
+        warnings,
+    })
+}
+
+/// Loads the face of a config read already (`config` names it in messages): the face and its
+/// warnings, or every problem.
+pub fn load_checked(
+    file: &ConfigFile,
+    config: Option<&Path>,
+    registry: &Registry,
+    options: &LoadOptions,
+) -> Result<(Face, Vec<Problem>), FaceLoadError> {
+    let (check, face) = load_face(file, registry, options);
+    match face {
+        Some(face) => Ok((face, check.warnings)),
+        None => Err(FaceLoadError::Problems {
+            name: crate::config::config_name(config),
+            problems: check.problems,
+        }),
+    }
 }
 
 /// Checks a config and, when it has no problems, loads the face. The check's problems then

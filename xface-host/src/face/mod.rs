@@ -15,8 +15,10 @@
 //! **Invariant:** vertex indices here are the concatenation of the config's meshes in order,
 //! each mesh's vertices in file order ([`Face::mesh_range`]).
 
+pub mod bench;
 mod build;
 pub mod controls;
+pub mod export;
 pub mod morph;
 pub mod rigid;
 
@@ -27,7 +29,7 @@ use std::path::PathBuf;
 use glam::Mat3;
 use xface_plugin_api::{BoundDeformer, DeformerError, FaceState, FapFrame, Vec3};
 
-pub use build::{LoadOptions, load_face};
+pub use build::{FaceLoadError, LoadOptions, LoadedFace, load_checked, load_face, open_face};
 
 use crate::mesh::Mesh;
 use controls::Control;

@@ -10,16 +10,21 @@ mod panels;
 pub mod viewport;
 
 use std::collections::BTreeMap;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use eframe::egui;
 use glam::Vec3;
 
-use crate::animation::{AnimationSource, FaceState, context_of};
+use crate::animation::fap_stream::{Sampling, open_fap};
+use crate::animation::lipsync::LipSyncOptions;
+use crate::animation::playback::Sampler;
+use crate::animation::speech::anim_timeline;
+use crate::animation::{AnimationSource, context_of};
 use crate::config::{ConfigFile, FaceConfig, FapuConfig, PartRole};
 use crate::face::{Face, LoadOptions, Pose, load_face};
 use crate::mpeg4::{Fapu, FeaturePointId};
+use crate::plugin_api::SourceError;
 use crate::plugin_api::{FapFrame, FapId};
 use crate::plugins::Registry;
 
@@ -79,9 +84,8 @@ struct Preview {
 
 /// An animation playing through the preview.
 struct Playback {
-    source: Box<dyn AnimationSource>,
+    sampler: Sampler,
     started: Instant,
-    duration: Option<f64>,
     name: String,
 }
 
@@ -353,15 +357,13 @@ impl EditorApp {
         match &mut self.playback {
             Some(playback) => {
                 let time = playback.started.elapsed().as_secs_f64();
-                let mut state = FaceState::new();
-                let ended = playback.duration.is_some_and(|d| time > d);
-                if ended {
+                if time > playback.sampler.timing().duration() {
                     self.status = format!("played {}", playback.name);
                     self.playback = None;
                     face.deform(&slider_frame(&self.sliders), &mut self.preview.pose);
                 } else {
-                    match playback.source.sample(time, &mut state) {
-                        Ok(()) => face.deform_state(&state, &mut self.preview.pose),
+                    match playback.sampler.deform(time, face, &mut self.preview.pose) {
+                        Ok(()) => {}
                         Err(e) => {
                             self.status = format!("{}: {e}", playback.name);
                             self.playback = None;
@@ -383,31 +385,21 @@ impl EditorApp {
 
     /// Starts playing a FAP file or an `.anim` script through the preview.
     pub fn play_file(&mut self, file: &str) {
-        let result = if file.ends_with(".anim") {
-            let params = format!("(file: {file:?})");
-            self.registry
-                .source("anim")
-                .map_err(|e| e.to_string())
-                .and_then(|entry| {
-                    entry
-                        .factory
-                        .create(Some(&params), &context_of(self.session.config()))
-                        .map_err(|e| e.to_string())
-                })
+        let source: Result<Box<dyn AnimationSource>, SourceError> = if file.ends_with(".anim") {
+            let context = context_of(self.session.config());
+            anim_timeline(Path::new(file), &context, LipSyncOptions::default())
+                .map(|t| Box::new(t) as Box<dyn AnimationSource>)
         } else {
-            crate::animation::fap_stream::open_fap(
-                file,
-                crate::animation::fap_stream::Sampling::Linear,
-            )
-            .map_err(|e| e.to_string())
+            open_fap(file, Sampling::Linear)
         };
-        match result {
-            Ok(source) => {
-                let duration = source.timing().duration;
+        let sampler = source
+            .map_err(|e| e.to_string())
+            .and_then(|source| Sampler::of(source, None, None).map_err(|e| e.to_string()));
+        match sampler {
+            Ok(sampler) => {
                 self.playback = Some(Playback {
-                    source,
+                    sampler,
                     started: Instant::now(),
-                    duration,
                     name: file.to_owned(),
                 });
                 self.status = format!("playing {file}");

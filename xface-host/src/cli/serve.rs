@@ -6,21 +6,17 @@
 //! sent, the queues served in turn. A client that misbehaves gets `ERROR` or a closed socket;
 //! the others carry on.
 
-mod connection;
-mod player;
-mod window;
-
-use std::net::{IpAddr, SocketAddr, TcpListener};
-use std::path::{Path, PathBuf};
+use std::io::Write;
+use std::net::{IpAddr, SocketAddr};
+use std::path::PathBuf;
 use std::process::ExitCode;
-use std::sync::Arc;
-use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
 use std::time::Duration;
 
-use anyhow::{Context, bail};
-use xface_host::net::confine::Confinement;
+use anyhow::bail;
 use xface_host::net::protocol::DEFAULT_PORT;
+use xface_host::net::server::{Server, ServerConfig, ServerEvent, ServerHandle};
 use xface_host::plugins::Registry;
+use xface_host::render::window::{self, has_display};
 
 use super::DeformerOverride;
 use super::render::parse_size;
@@ -81,131 +77,77 @@ pub struct ServeArgs {
     allow_kill: bool,
 }
 
-/// What every thread reads: the limits and the folders.
-pub struct Settings {
-    pub max_message: usize,
-    pub max_upload: u64,
-    pub idle_timeout: Duration,
-    pub max_clients: usize,
-    pub allow_kill: bool,
-    pub fast: bool,
-    pub size: (u32, u32),
-    pub output: Option<PathBuf>,
-    pub uploads: PathBuf,
-    pub confinement: Confinement,
-    /// Clients connected now.
-    pub connected: AtomicUsize,
-    /// The last client id given.
-    pub last_client: AtomicU64,
-}
-
 pub fn run(args: ServeArgs, registry: Registry) -> anyhow::Result<ExitCode> {
-    let temporary = match &args.upload_dir {
-        Some(_) => None,
-        None => Some(
-            tempfile::Builder::new()
-                .prefix("xface-uploads-")
-                .tempdir()?,
-        ),
-    };
-    let uploads = match (&args.upload_dir, &temporary) {
-        (Some(dir), _) => {
-            std::fs::create_dir_all(dir)
-                .with_context(|| format!("cannot create {}", dir.display()))?;
-            dir.clone()
-        }
-        (None, Some(temp)) => temp.path().to_owned(),
-        (None, None) => unreachable!("a temporary folder exists when none is given"),
-    };
-    if let Some(output) = &args.output {
-        std::fs::create_dir_all(output)
-            .with_context(|| format!("cannot create {}", output.display()))?;
+    if args.window && !has_display() {
+        bail!(
+            "no display (neither DISPLAY nor WAYLAND_DISPLAY is set) for --window: serve headless (leave it out, with -o DIR to render), or run under `xvfb-run`"
+        );
     }
-    let current = std::env::current_dir()?;
-    let mut folders: Vec<&Path> = args.allow.iter().map(PathBuf::as_path).collect();
-    if folders.is_empty() {
-        folders.push(&current);
-    }
-    folders.push(&uploads);
-    let confinement = Confinement::new(&folders).context("an --allow folder")?;
-    let settings = Arc::new(Settings {
+    let config = ServerConfig {
+        address: SocketAddr::new(args.bind, args.port),
+        face: args.face.clone(),
+        load: args.deformer.options()?,
+        output: args.output.clone(),
+        show: args.window,
+        allow: args.allow.clone(),
+        upload_dir: args.upload_dir.clone(),
+        fast: args.fast,
+        size: args.size,
         max_message: args.max_message_kib.max(1) * 1024,
         max_upload: args.max_upload_mib * 1024 * 1024,
         idle_timeout: Duration::from_secs(args.idle_timeout.max(1)),
         max_clients: args.max_clients.max(1),
         allow_kill: args.allow_kill,
-        fast: args.fast,
-        size: args.size,
-        output: args.output.clone(),
-        uploads,
-        confinement,
-        connected: AtomicUsize::new(0),
-        last_client: AtomicU64::new(0),
-    });
-    if args.window
-        && std::env::var_os("DISPLAY").is_none()
-        && std::env::var_os("WAYLAND_DISPLAY").is_none()
-    {
-        bail!(
-            "no display (neither DISPLAY nor WAYLAND_DISPLAY is set) for --window: serve headless (leave it out, with -o DIR to render), or run under `xvfb-run`"
-        );
-    }
-    let window_registry = registry.clone();
-    let mut player = player::Player::new(
-        args.face.as_deref(),
-        &args.deformer,
-        registry,
-        settings.clone(),
-    )?;
-    let display = args.window.then(window::Display::default);
-    if let Some(display) = &display {
-        player.show_in(display.clone());
-    }
-    let listener = TcpListener::bind(SocketAddr::new(args.bind, args.port))
-        .with_context(|| format!("cannot listen on {}:{}", args.bind, args.port))?;
-    let address = listener.local_addr()?;
+    };
+    let server = Server::spawn(config, registry.clone())?;
     println!(
-        "xface serve: listening on {address}; loads from {}; uploads into {}{}",
-        settings
-            .confinement
-            .folders()
+        "xface serve: listening on {}; loads from {}; uploads into {}{}",
+        server.local_addr(),
+        server
+            .allowed()
             .iter()
             .map(|f| f.display().to_string())
             .collect::<Vec<_>>()
             .join(", "),
-        settings.uploads.display(),
-        settings
-            .output
+        server.uploads().display(),
+        args.output
             .as_ref()
             .map(|o| format!("; renders into {}", o.display()))
             .unwrap_or_default()
     );
-    use std::io::Write;
     std::io::stdout().flush()?;
-    let to_player = player.start(temporary.as_ref().map(|t| t.path().to_owned()));
-    let accept = {
-        let settings = settings.clone();
-        move || {
-            for stream in listener.incoming() {
-                match stream {
-                    Ok(stream) => connection::accept(stream, settings.clone(), to_player.clone()),
-                    Err(e) => eprintln!("xface serve: accept failed: {e}"),
+    match server.stage().cloned() {
+        None => {
+            for event in server.events() {
+                if log(&event) {
+                    break;
                 }
             }
         }
-    };
-    match display {
-        None => accept(),
-        Some(display) => {
-            std::thread::spawn(accept);
-            let frames = window::run(display, window_registry, args.size)?;
+        Some(stage) => {
+            let frames = window::show_stage(
+                stage,
+                &registry,
+                args.size,
+                &mut || drain(&server),
+                &mut |notice| eprintln!("xface serve: {notice}"),
+            )?;
             println!("xface serve: the window closed after {frames} frames drawn");
         }
     }
+    server.shutdown();
     Ok(ExitCode::SUCCESS)
 }
 
-/// Ids clients are given, from 1.
-fn next_client(settings: &Settings) -> u64 {
-    settings.last_client.fetch_add(1, Ordering::Relaxed) + 1
+/// Logs what is worth a look; returns whether a client asked the server to stop.
+fn log(event: &ServerEvent) -> bool {
+    if !event.is_routine() {
+        eprintln!("xface serve: {event}");
+    }
+    matches!(event, ServerEvent::KillRequested { .. })
+}
+
+/// Logs the events so far; returns whether to go on.
+fn drain(server: &ServerHandle) -> bool {
+    !server.events().try_iter().any(|event| log(&event))
 }

@@ -11,35 +11,35 @@ use std::io::Cursor;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::mpsc::{self, Receiver, RecvTimeoutError, Sender};
+use std::sync::mpsc::{Receiver, RecvTimeoutError};
 use std::time::{Duration, Instant};
 
-use anyhow::{Context, anyhow, bail};
-use xface_host::animation::fap_stream::{FapFileSource, Sampling};
-use xface_host::animation::layers::Layered;
-use xface_host::animation::speech::PhonemeSourceFactory;
-use xface_host::animation::tts::{TtsEngine, synthesise};
-use xface_host::animation::{AnimationSource, FaceState, SourceContext, SourceFactory, context_of};
-use xface_host::config::{ConfigFile, DeformerChoice};
-use xface_host::face::{Face, LoadOptions, Pose};
-use xface_host::formats::fap::{FapReader, FapSequence};
-use xface_host::net::confine::upload_path;
-use xface_host::net::protocol::{Notification, Status, Task, TaskName};
-use xface_host::plugins::Registry;
-use xface_host::render::{Offscreen, View};
+use xface_plugin_api::{SourceContext, SourceError};
 
-use super::Settings;
-use super::connection::{Outbox, notify};
-use super::window::Display;
-use crate::cli::animate::frame_count;
-use crate::cli::play::Audio;
-use crate::cli::render::{
-    AnimationArgs, Job, RenderArgs, anim_source, build_smil, config_camera, default_background,
-    render_job, save_png,
-};
-use crate::cli::{DeformerOverride, load_file, read_config, write_file};
+use super::connection::{Outbox, close, notify};
+use super::{ServerError, ServerEvent, Settings};
+use crate::animation::AnimationSource;
+use crate::animation::clock::Soundtrack;
+use crate::animation::context_of;
+use crate::animation::fap_stream::{FapFileSource, Sampling};
+use crate::animation::layers::Layered;
+use crate::animation::lipsync::LipSyncOptions;
+use crate::animation::playback::{DEFAULT_FPS, Playback, Sampler, Timing, TimingError};
+use crate::animation::smil::{self, SmilError};
+use crate::animation::speech::{anim_timeline, phoneme_file_timeline};
+use crate::animation::tts::{TtsEngine, TtsError, synthesise};
+use crate::config::{ConfigError, ConfigFile, DeformerChoice, ParamsSyntaxError};
+use crate::face::{FaceLoadError, LoadOptions, load_checked};
+use crate::files::{WriteError, write_atomic};
+use crate::formats::fap::{FapError, FapReader, FapSequence};
+use crate::net::confine::{PathError, upload_path};
+use crate::net::protocol::{Notification, Status, Task, TaskName};
+use crate::plugins::Registry;
+use crate::render::stage::Stage;
+use crate::render::video::{self, VideoError, VideoOptions, VideoOutput};
+use crate::render::{Camera, DEFAULT_BACKGROUND, Offscreen, RenderError, View, config_camera};
 
-/// What the readers send the player.
+/// What the readers (and the handle) send the player.
 pub enum Request {
     Connect {
         client: u64,
@@ -59,7 +59,44 @@ pub enum Request {
     Gone {
         client: u64,
     },
+    /// The server is shutting down.
+    Shutdown,
 }
+
+/// Why a task failed (its client gets `Error`; the owner an event saying this).
+#[derive(Debug, thiserror::Error)]
+enum TaskError {
+    #[error("{0}")]
+    Refused(String),
+    #[error(transparent)]
+    Path(#[from] PathError),
+    #[error(transparent)]
+    Fap(#[from] FapError),
+    #[error(transparent)]
+    Source(#[from] SourceError),
+    #[error(transparent)]
+    Timing(#[from] TimingError),
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    #[error(transparent)]
+    Face(#[from] FaceLoadError),
+    #[error(transparent)]
+    Params(#[from] ParamsSyntaxError),
+    #[error(transparent)]
+    Write(#[from] WriteError),
+    #[error(transparent)]
+    Render(#[from] RenderError),
+    #[error(transparent)]
+    Video(#[from] VideoError),
+    #[error(transparent)]
+    Speech(#[from] TtsError),
+    #[error(transparent)]
+    Script(#[from] SmilError),
+    #[error("{}: {reason}", .path.display())]
+    Io { path: PathBuf, reason: String },
+}
+
+type TaskResult = Result<(), TaskError>;
 
 /// Work waiting in a client's queue.
 enum Queued {
@@ -79,6 +116,7 @@ enum Ending {
     Stopped,
     Paused,
     OwnerGone,
+    Shutdown,
 }
 
 pub struct Player {
@@ -88,147 +126,112 @@ pub struct Player {
     config_path: Option<PathBuf>,
     options: LoadOptions,
     context: SourceContext,
+    camera: Option<Camera>,
     /// The face, what is loaded (an empty layer stack until something is) and the WAV.
-    job: Job,
+    playback: Playback,
     /// What is loaded, for messages; `None` until a FAP, phonemes or script is.
     loaded: Option<String>,
     frame: u32,
-    pose: Pose,
-    state: FaceState,
     offscreen: Option<Offscreen>,
     clients: HashMap<u64, Client>,
     /// Clients in the order their queues are served.
     turns: VecDeque<u64>,
     /// Numbers given to uploads and renders, so none overwrites another.
     counter: u64,
-    /// The window's share, with `--window`.
-    display: Option<Display>,
-    /// Changes with the face (the window reloads it).
-    generation: u64,
-    /// The soundtrack, played along in the window.
-    audio: Option<Audio>,
+    /// What a window shows, with `show`.
+    stage: Option<Stage>,
+    /// The soundtrack, played along when shown.
+    audio: Option<Soundtrack>,
+    /// Set on shutdown: the loop ends.
+    stopping: bool,
 }
 
 impl Player {
     pub fn new(
-        face: Option<&Path>,
-        deformer: &DeformerOverride,
         registry: Registry,
         settings: Arc<Settings>,
-    ) -> anyhow::Result<Player> {
-        let config = read_config(face)?;
-        let options = deformer.options()?;
-        let loaded_face = load_file(&config, face, &registry, &options)?;
-        let pose = loaded_face.rest_pose();
-        Ok(Player {
+        stage: Option<Stage>,
+    ) -> Result<Player, ServerError> {
+        let config_path = settings.config.face.clone();
+        let options = settings.config.load.clone();
+        let config =
+            ConfigFile::read_or_builtin(config_path.as_deref()).map_err(FaceLoadError::from)?;
+        let (face, warnings) = load_checked(&config, config_path.as_deref(), &registry, &options)?;
+        for warning in warnings {
+            settings
+                .events
+                .send(ServerEvent::Notice(format!("warning: {warning}")));
+        }
+        let nothing = Sampler::new(Box::new(Layered::new()), Timing::STILL);
+        let player = Player {
             context: context_of(&config.config),
-            job: Job {
-                face: loaded_face,
-                source: Box::new(Layered::new()),
-                fps: 25.0,
-                duration: 0.0,
-                wav: None,
-                camera: config_camera(&config.config),
-            },
+            camera: config_camera(&config.config),
+            playback: Playback::new(face, nothing),
             config,
-            config_path: face.map(Path::to_owned),
+            config_path,
             options,
             registry,
             settings,
             loaded: None,
             frame: 0,
-            pose,
-            state: FaceState::new(),
             offscreen: None,
             clients: HashMap::new(),
             turns: VecDeque::new(),
             counter: 0,
-            display: None,
-            generation: 0,
+            stage,
             audio: None,
-        })
-    }
-
-    /// Shows what plays in a window: poses and a title are published to `display`.
-    pub fn show_in(&mut self, display: Display) {
-        if let Ok(mut shown) = display.lock() {
-            shown.config = self.config_path.clone();
-            shown.generation = self.generation;
+            stopping: false,
+        };
+        if let Some(stage) = &player.stage {
+            stage.set_face(player.config_path.clone());
         }
-        self.display = Some(display);
-        self.publish("waiting for a task");
+        player.publish("waiting for a task");
+        Ok(player)
     }
 
-    /// Publishes the pose and a title to the window, if there is one.
+    /// Publishes the pose and a title to the stage, if there is one.
     fn publish(&self, status: &str) {
-        let Some(display) = &self.display else {
+        let Some(stage) = &self.stage else {
             return;
         };
-        let Ok(mut shown) = display.lock() else {
-            return;
-        };
-        match &mut shown.pose {
-            Some((generation, pose)) if *generation == self.generation => {
-                pose.positions.clone_from(&self.pose.positions);
-                pose.normals.clone_from(&self.pose.normals);
-            }
-            slot => *slot = Some((self.generation, self.pose.clone())),
-        }
-        let time = f64::from(self.frame) / self.job.fps;
-        shown.title = format!(
-            "xface serve — {time:.2} / {:.2} s · frame {} · {} · {} client(s) · {status}",
-            self.job.duration,
+        let timing = self.playback.timing();
+        let title = format!(
+            "xface serve — {:.2} / {:.2} s · frame {} · {} · {} client(s) · {status}",
+            timing.time_of(self.frame),
+            timing.duration(),
             self.frame,
             self.loaded.as_deref().unwrap_or("nothing loaded"),
             self.clients.len()
         );
-        shown.dirty = true;
+        stage.publish(self.playback.pose(), title);
     }
 
-    /// Starts the player thread; returns where readers send requests. `temporary` (the
-    /// upload folder when none was given) is removed when the player exits on `KILL_APP`.
-    pub fn start(mut self, temporary: Option<PathBuf>) -> Sender<Request> {
-        let (to_player, inbox) = mpsc::channel();
-        std::thread::spawn(move || self.run(&inbox, temporary.as_deref()));
-        to_player
-    }
-
-    fn run(&mut self, inbox: &Receiver<Request>, temporary: Option<&Path>) {
-        loop {
+    /// The player's loop: until shutdown, or until every sender is gone.
+    pub fn run(mut self, inbox: &Receiver<Request>) {
+        while !self.stopping {
             if self.turns.iter().all(|c| self.queue_len(*c) == 0) {
                 match inbox.recv() {
                     Ok(request) => self.take(request),
-                    Err(_) => return,
+                    Err(_) => break,
                 }
             }
             while let Ok(request) = inbox.try_recv() {
                 self.take(request);
             }
+            if self.stopping {
+                break;
+            }
             if let Some((client, work)) = self.next_work() {
-                let kill = self.execute(client, work, inbox);
+                self.execute(client, work, inbox);
                 self.task_done(client);
-                if kill {
-                    self.quit(temporary);
-                    return;
-                }
             }
         }
-    }
-
-    /// KILL_APP: the window closes (and the server with it), or the server exits.
-    fn quit(&mut self, temporary: Option<&Path>) {
-        std::thread::sleep(Duration::from_millis(200));
-        eprintln!("xface serve: KILL_APP: exiting");
-        if let Some(display) = &self.display
-            && let Ok(mut shown) = display.lock()
-        {
-            shown.quit = true;
-            return;
+        for client in self.clients.values() {
+            close(&client.outbox);
         }
-        if let Some(dir) = temporary {
-            let _ = std::fs::remove_dir_all(dir);
+        if let Some(stage) = &self.stage {
+            stage.quit();
         }
-        std::process::exit(0);
     }
 
     /// Counts one of the client's tasks as ended (its idle clock may run again).
@@ -270,6 +273,7 @@ impl Player {
                 self.clients.remove(&client);
                 self.turns.retain(|c| *c != client);
             }
+            Request::Shutdown => self.stopping = true,
         }
     }
 
@@ -304,47 +308,80 @@ impl Player {
         }
     }
 
-    /// Runs one piece of work; returns whether the server should exit.
-    fn execute(&mut self, client: u64, work: Queued, inbox: &Receiver<Request>) -> bool {
+    fn event(&self, event: ServerEvent) {
+        self.settings.events.send(event);
+    }
+
+    /// Runs one piece of work.
+    fn execute(&mut self, client: u64, work: Queued, inbox: &Receiver<Request>) {
         let task = match work {
             Queued::UploadedWav(path) => {
                 if let Err(e) = self.load_wav(&path) {
-                    eprintln!("xface serve: client {client}: the uploaded WAV: {e:#}");
+                    self.event(ServerEvent::TaskFailed {
+                        client,
+                        task: TaskName::UploadWav,
+                        error: format!("the uploaded WAV: {e}"),
+                    });
                 }
-                return false;
+                return;
             }
             Queued::Task(task) => task,
         };
         if task.name == TaskName::KillApp {
-            if self.settings.allow_kill {
-                self.send(client, &task, Status::Finished);
-                return true;
-            }
-            eprintln!(
-                "xface serve: client {client}: KILL_APP refused (start the server with --allow-kill to obey it)"
-            );
-            self.send(client, &task, Status::Error);
-            return false;
+            self.kill(client, &task);
+            return;
         }
         if sends_started(task.name) {
             self.send(client, &task, Status::Started);
+            self.event(ServerEvent::TaskStarted {
+                client,
+                task: task.name,
+            });
         }
         let result = match task.name {
             TaskName::ResumePlayback => self.play(client, inbox),
             _ => self.command(&task, client),
         };
         match result {
-            Ok(()) => self.send(client, &task, Status::Finished),
+            Ok(()) => {
+                self.send(client, &task, Status::Finished);
+                self.event(ServerEvent::TaskFinished {
+                    client,
+                    task: task.name,
+                });
+            }
             Err(e) => {
-                eprintln!("xface serve: client {client}: {}: {e:#}", task.name);
                 self.send(client, &task, Status::Error);
+                self.event(ServerEvent::TaskFailed {
+                    client,
+                    task: task.name,
+                    error: e.to_string(),
+                });
             }
         }
-        false
+    }
+
+    /// `KILL_APP`: obeyed (as a request to the handle's owner) only when allowed.
+    fn kill(&mut self, client: u64, task: &Task) {
+        if !self.settings.config.allow_kill {
+            self.send(client, task, Status::Error);
+            self.event(ServerEvent::TaskFailed {
+                client,
+                task: task.name,
+                error: "KILL_APP refused (start the server with --allow-kill to obey it)"
+                    .to_owned(),
+            });
+            return;
+        }
+        self.send(client, task, Status::Finished);
+        self.event(ServerEvent::KillRequested { client });
+        if let Some(stage) = &self.stage {
+            stage.quit();
+        }
     }
 
     /// Every task but playback and KILL_APP.
-    fn command(&mut self, task: &Task, client: u64) -> anyhow::Result<()> {
+    fn command(&mut self, task: &Task, client: u64) -> TaskResult {
         match task.name {
             TaskName::StopPlayback | TaskName::RewindPlayback => {
                 self.frame = 0;
@@ -352,7 +389,7 @@ impl Player {
             }
             TaskName::PausePlayback => Ok(()),
             TaskName::AdvanceFrame => {
-                let last = frame_count(self.job.duration, self.job.fps).saturating_sub(1);
+                let last = self.playback.timing().frame_count().saturating_sub(1);
                 self.frame = (self.frame + 1).min(last);
                 Ok(())
             }
@@ -360,15 +397,13 @@ impl Player {
             TaskName::LoadFap => {
                 let path = self.confined(task.param(0))?;
                 let sequence = FapSequence::read_file(&path)?;
-                self.set_fap(sequence, &path.display().to_string());
-                Ok(())
+                self.set_fap(sequence, &path.display().to_string())
             }
             TaskName::UploadFap => {
                 let name = format!("UPLOAD_FAP from client {client}");
                 let reader = FapReader::new(Cursor::new(task.param(0).as_bytes()), &*name)?;
                 let sequence = FapSequence::read(reader)?;
-                self.set_fap(sequence, &name);
-                Ok(())
+                self.set_fap(sequence, &name)
             }
             TaskName::LoadPho => {
                 let path = self.confined(task.param(0))?;
@@ -379,8 +414,7 @@ impl Player {
                     "" => format!("upload-{}.pho", self.next_number()),
                     name => name.to_owned(),
                 };
-                let path = upload_path(&self.settings.uploads, &name)?;
-                write_file(&path, task.param(0), true)?;
+                let path = self.upload(&name, task.param(0))?;
                 self.set_phonemes(&path, task.param(1))
             }
             TaskName::LoadAnim => {
@@ -389,8 +423,7 @@ impl Player {
             }
             TaskName::UploadAnim => {
                 let name = format!("upload-{}.anim", self.next_number());
-                let path = upload_path(&self.settings.uploads, &name)?;
-                write_file(&path, task.param(0), true)?;
+                let path = self.upload(&name, task.param(0))?;
                 self.set_anim(&path)
             }
             TaskName::LoadWav => {
@@ -402,9 +435,9 @@ impl Player {
             TaskName::Say => self.say(task.param(0)),
             TaskName::UploadScript => self.script(task.param(0), task.param(1)),
             TaskName::SaveAvi => self.save_video(task.param(0)),
-            TaskName::ResumePlayback | TaskName::KillApp | TaskName::UploadWav => {
-                bail!("handled elsewhere")
-            }
+            TaskName::ResumePlayback | TaskName::KillApp | TaskName::UploadWav => Err(
+                TaskError::Refused(format!("{} is handled elsewhere", task.name)),
+            ),
         }
     }
 
@@ -413,163 +446,152 @@ impl Player {
         self.counter
     }
 
-    fn confined(&self, path: &str) -> anyhow::Result<PathBuf> {
+    fn confined(&self, path: &str) -> Result<PathBuf, TaskError> {
         Ok(self.settings.confinement.resolve(path.trim())?)
     }
 
-    fn set_source(&mut self, source: Box<dyn AnimationSource>, what: String) {
+    /// Saves uploaded text as `name` in the upload folder (replacing an upload of that name).
+    fn upload(&self, name: &str, text: &str) -> Result<PathBuf, TaskError> {
+        let path = upload_path(&self.settings.uploads, name)?;
+        write_atomic(&path, text.as_bytes(), true)?;
+        Ok(path)
+    }
+
+    /// Plays `source` from now on, at its own rate (25 fps when it has none) and length (none
+    /// for a stream).
+    fn set_source(&mut self, source: Box<dyn AnimationSource>, what: String) -> TaskResult {
         let timing = source.timing();
-        self.job.fps = timing.frame_rate.unwrap_or(25.0);
-        self.job.duration = timing.duration.unwrap_or(0.0);
-        self.job.source = source;
+        let timing = Timing::new(
+            timing.frame_rate.unwrap_or(DEFAULT_FPS),
+            timing.duration.unwrap_or(0.0),
+        )?;
+        self.playback.set_sampler(Sampler::new(source, timing));
         self.loaded = Some(what);
         self.frame = 0;
+        Ok(())
     }
 
-    fn set_fap(&mut self, sequence: FapSequence, what: &str) {
+    fn set_fap(&mut self, sequence: FapSequence, what: &str) -> TaskResult {
         let source = FapFileSource::new(sequence, Sampling::Hold);
-        self.set_source(Box::new(source), what.to_owned());
+        self.set_source(Box::new(source), what.to_owned())
     }
 
-    fn set_phonemes(&mut self, path: &Path, language: &str) -> anyhow::Result<()> {
+    fn set_phonemes(&mut self, path: &Path, language: &str) -> TaskResult {
         let language = match language.trim() {
             "" => "english",
             language => language,
         };
-        let params = format!(
-            "(file: {}, language: {})",
-            ron::to_string(&path.display().to_string())?,
-            ron::to_string(language)?
-        );
-        let source = PhonemeSourceFactory.create(Some(&params), &self.context)?;
-        self.set_source(source, path.display().to_string());
-        Ok(())
+        let timeline =
+            phoneme_file_timeline(path, language, &self.context, LipSyncOptions::default())?;
+        self.set_source(Box::new(timeline), path.display().to_string())
     }
 
-    fn set_anim(&mut self, path: &Path) -> anyhow::Result<()> {
-        let source = anim_source(path, &self.context)?;
-        self.set_source(source, path.display().to_string());
-        Ok(())
+    fn set_anim(&mut self, path: &Path) -> TaskResult {
+        let timeline = anim_timeline(path, &self.context, LipSyncOptions::default())?;
+        self.set_source(Box::new(timeline), path.display().to_string())
     }
 
-    fn load_wav(&mut self, path: &Path) -> anyhow::Result<()> {
-        hound::WavReader::open(path)
-            .with_context(|| format!("{} is not a readable WAV", path.display()))?;
-        self.job.wav = Some(path.to_owned());
+    fn load_wav(&mut self, path: &Path) -> TaskResult {
+        hound::WavReader::open(path).map_err(|e| TaskError::Io {
+            path: path.to_owned(),
+            reason: format!("not a readable WAV: {e}"),
+        })?;
+        self.playback.set_audio(Some(path.to_owned()));
         Ok(())
     }
 
     /// `LOAD_FDP file folder`: Xface joined the two; here the file is a face config.
-    fn load_face(&mut self, file: &str, folder: &str) -> anyhow::Result<()> {
-        let joined = format!("{}{}", folder.trim(), file.trim());
+    fn load_face(&mut self, file: &str, folder: &str) -> TaskResult {
+        let joined = [folder.trim(), file.trim()].concat();
         let path = self.confined(&joined)?;
         if path
             .extension()
             .is_some_and(|e| e.eq_ignore_ascii_case("fdp"))
         {
-            bail!(
+            return Err(TaskError::Refused(format!(
                 "{} is an Xface .fdp, which names no mesh this player can read: convert it with `xface fdp import` and load the .face.ron",
                 path.display()
-            );
+            )));
         }
         let config = ConfigFile::read(&path)?;
-        let face = load_file(&config, Some(&path), &self.registry, &self.options)?;
+        let (face, _) = load_checked(&config, Some(&path), &self.registry, &self.options)?;
         self.context = context_of(&config.config);
-        self.job.camera = config_camera(&config.config);
+        self.camera = config_camera(&config.config);
         self.config = config;
         self.config_path = Some(path);
-        self.replace_face(face, true);
+        self.playback.set_face(face);
+        self.offscreen = None;
+        if let Some(stage) = &self.stage {
+            stage.set_face(self.config_path.clone());
+        }
+        self.publish("face loaded");
         Ok(())
     }
 
     /// `SET_DEFORMER name [params]` (an extension): the deformer for every region, or the
     /// config's own for `config`.
-    fn set_deformer(&mut self, name: &str, params: &str) -> anyhow::Result<()> {
+    fn set_deformer(&mut self, name: &str, params: &str) -> TaskResult {
         let name = name.trim();
         let mut options = LoadOptions::default();
         if !name.is_empty() && name != "config" {
-            let params = match params.trim() {
-                "" => None,
-                text => Some(
-                    ron::value::RawValue::from_boxed_ron(text.to_owned().into_boxed_str())
-                        .map_err(|e| anyhow!("the params are not RON: {e}"))?,
-                ),
-            };
-            options.deformer = Some(DeformerChoice {
-                name: name.to_owned(),
-                params,
-            });
+            options.deformer = Some(DeformerChoice::new(name, Some(params))?);
         }
-        let face = load_file(
+        let (face, _) = load_checked(
             &self.config,
             self.config_path.as_deref(),
             &self.registry,
             &options,
         )?;
-        self.replace_face(face, false);
+        self.playback.set_face(face);
+        self.offscreen = None;
         self.options = options;
         Ok(())
     }
 
-    /// Puts a face in place; `new_mesh` when it may have another topology (the window loads
-    /// it anew).
-    fn replace_face(&mut self, face: Face, new_mesh: bool) {
-        self.pose = face.rest_pose();
-        self.job.face = face;
-        self.offscreen = None;
-        if !new_mesh {
-            return;
-        }
-        self.generation += 1;
-        if let Some(display) = &self.display
-            && let Ok(mut shown) = display.lock()
-        {
-            shown.config = self.config_path.clone();
-            shown.generation = self.generation;
-        }
-        self.publish("face loaded");
-    }
-
     /// `SAY text` (an extension): Festival speaks it on the server; the speech and its lip
     /// sync are loaded.
-    fn say(&mut self, text: &str) -> anyhow::Result<()> {
+    fn say(&mut self, text: &str) -> TaskResult {
         let number = self.next_number();
         let stem = self.settings.uploads.join(format!("say-{number}"));
         let speech = synthesise(text, &TtsEngine::Festival, &stem)?;
         self.set_phonemes(&speech.phonemes_file, "english")?;
-        self.job.wav = Some(speech.wav);
+        self.playback.set_audio(Some(speech.wav));
         Ok(())
     }
 
     /// `UPLOAD_SCRIPT script processor`: an SMIL-Agent script, spoken and timed on the
     /// server.
-    fn script(&mut self, script: &str, processor: &str) -> anyhow::Result<()> {
+    fn script(&mut self, script: &str, processor: &str) -> TaskResult {
         let processor = processor.trim();
         if !processor.is_empty() && !processor.eq_ignore_ascii_case("SMIL-Agent") {
-            bail!("unknown script processor `{processor}`; this player has SMIL-Agent");
+            return Err(TaskError::Refused(format!(
+                "unknown script processor `{processor}`; this player has SMIL-Agent"
+            )));
         }
         let number = self.next_number();
         let stem = self.settings.uploads.join(format!("script-{number}"));
         let name = format!("UPLOAD_SCRIPT {number}");
         let confinement = self.settings.confinement.clone();
         let resolve = move |file: &str| confinement.resolve(file).map_err(|e| e.to_string());
-        let built = build_smil(script, &name, &stem, &TtsEngine::Festival, &resolve)?;
-        let source = anim_source(&built.anim, &self.context)?;
-        self.set_source(source, name);
-        self.job.wav = built.wav;
+        let built = smil::speak(script, &name, &stem, &TtsEngine::Festival, &resolve)?;
+        for notice in &built.notices {
+            self.event(ServerEvent::Notice(format!("{name}: {notice}")));
+        }
+        let timeline = anim_timeline(&built.anim, &self.context, LipSyncOptions::default())?;
+        self.set_source(Box::new(timeline), name)?;
+        self.playback.set_audio(built.wav);
         Ok(())
     }
 
     /// The folder renders go to, or an error naming the option.
-    fn output(&self) -> anyhow::Result<&Path> {
-        self.settings
-            .output
-            .as_deref()
-            .context("this server renders nothing: start it with -o DIR")
+    fn output(&self) -> Result<&Path, TaskError> {
+        self.settings.config.output.as_deref().ok_or_else(|| {
+            TaskError::Refused("this server renders nothing: start it with -o DIR".to_owned())
+        })
     }
 
     /// A name in the output folder not taken yet: `stem-N.ext`.
-    fn fresh_output(&mut self, stem: &str, extension: &str) -> anyhow::Result<PathBuf> {
+    fn fresh_output(&mut self, stem: &str, extension: &str) -> Result<PathBuf, TaskError> {
         let folder = self.output()?.to_owned();
         loop {
             let n = self.next_number();
@@ -580,53 +602,49 @@ impl Player {
         }
     }
 
-    /// Poses the face at the current frame.
-    fn pose_frame(&mut self, frame: u32) -> anyhow::Result<()> {
-        self.state.clear();
-        self.job
-            .source
-            .sample(f64::from(frame) / self.job.fps, &mut self.state)?;
-        self.job.face.deform_state(&self.state, &mut self.pose);
+    /// How the server's renders look.
+    fn view(&self) -> View {
+        let (width, height) = self.settings.config.size;
+        View {
+            width,
+            height,
+            background: DEFAULT_BACKGROUND,
+            samples: 4,
+            camera: self.camera,
+        }
+    }
+
+    /// Draws the pose made last into `path`.
+    fn render_pose(&mut self, path: &Path) -> TaskResult {
+        if self.offscreen.is_none() {
+            self.offscreen = Some(Offscreen::new(self.playback.face(), self.view())?);
+        }
+        let Some(offscreen) = self.offscreen.as_mut() else {
+            return Ok(());
+        };
+        let size = offscreen.size();
+        let pixels = offscreen.render(self.playback.pose())?;
+        video::save_png(path, size, pixels)?;
         Ok(())
     }
 
-    fn render_pose(&mut self, path: &Path) -> anyhow::Result<()> {
-        if self.offscreen.is_none() {
-            let (width, height) = self.settings.size;
-            let view = View {
-                width,
-                height,
-                background: default_background(),
-                samples: 4,
-                camera: self.job.camera,
-            };
-            self.offscreen = Some(Offscreen::new(&self.job.face, view)?);
-        }
-        let Some(offscreen) = self.offscreen.as_mut() else {
-            bail!("no renderer");
-        };
-        let (width, height) = offscreen.size();
-        let pixels = offscreen.render(&self.pose)?;
-        save_png(path, width, height, pixels)
-    }
-
     /// `RENDER_FRAME`: the current frame, written as a PNG when the server renders.
-    fn render_frame(&mut self) -> anyhow::Result<()> {
-        self.pose_frame(self.frame)?;
+    fn render_frame(&mut self) -> TaskResult {
+        self.playback.frame(self.frame)?;
         self.publish("frame rendered");
-        if self.settings.output.is_some() {
+        if self.settings.config.output.is_some() {
             let path = self.fresh_output("frame", ".png")?;
             self.render_pose(&path)?;
-            eprintln!("xface serve: RENDER_FRAME wrote {}", path.display());
+            self.event(ServerEvent::FrameWritten { path });
         }
         Ok(())
     }
 
     /// `SAVE_AVI name`: the loaded animation rendered to a video in the output folder (the
     /// container from the name's extension; `.avi` when it has none). Nothing is overwritten.
-    fn save_video(&mut self, name: &str) -> anyhow::Result<()> {
+    fn save_video(&mut self, name: &str) -> TaskResult {
         if self.loaded.is_none() {
-            bail!("nothing is loaded to save");
+            return Err(TaskError::Refused("nothing is loaded to save".to_owned()));
         }
         let name = match name.trim() {
             "" => "xface.avi".to_owned(),
@@ -635,96 +653,94 @@ impl Player {
         };
         let path = upload_path(self.output()?, &name)?;
         if path.exists() {
-            bail!(
+            return Err(TaskError::Refused(format!(
                 "{} exists; SAVE_AVI never replaces a file: give another name",
                 path.display()
-            );
+            )));
         }
-        let args = RenderArgs {
-            animation: AnimationArgs {
-                size: self.settings.size,
-                background: default_background(),
-                msaa: 4,
-                ..AnimationArgs::default()
-            },
-            frame: None,
-            time: None,
-            output: path,
-            force: false,
-        };
-        let summary = render_job(&mut self.job, &args)?;
-        eprintln!("xface serve: SAVE_AVI {summary}");
+        let view = self.view();
+        let written = video::write(
+            &mut self.playback,
+            view,
+            &VideoOutput::of(&path),
+            VideoOptions::default(),
+            &mut (),
+        )?;
+        self.event(ServerEvent::VideoWritten {
+            summary: written.to_string(),
+        });
         Ok(())
     }
 
     /// `RESUME_PLAYBACK`: plays from the current frame to the end, in real time unless the
-    /// server is `--fast`, rendering every frame when it has an output folder. STOP and PAUSE
+    /// server is `fast`, rendering every frame when it has an output folder. STOP and PAUSE
     /// from any client take effect at once; other tasks wait for the end.
-    fn play(&mut self, client: u64, inbox: &Receiver<Request>) -> anyhow::Result<()> {
+    fn play(&mut self, client: u64, inbox: &Receiver<Request>) -> TaskResult {
         if self.loaded.is_none() {
-            bail!("nothing to play: load or upload a FAP file, phonemes or a script first");
+            return Err(TaskError::Refused(
+                "nothing to play: load or upload a FAP file, phonemes or a script first".to_owned(),
+            ));
         }
-        let frames = frame_count(self.job.duration, self.job.fps);
-        let folder = match self.settings.output {
+        let timing = self.playback.timing();
+        let frames = timing.frame_count();
+        let folder = match self.settings.config.output {
             Some(_) => Some(self.playback_folder()?),
             None => None,
         };
         let first = self.frame.min(frames.saturating_sub(1));
-        if self.display.is_some() {
-            let mut audio = Audio::new(self.job.wav.clone());
-            audio.start(f64::from(first) / self.job.fps);
+        if self.stage.is_some() {
+            let mut audio = Soundtrack::new(self.playback.audio().map(Path::to_owned));
+            audio.start(timing.time_of(first));
             self.audio = Some(audio);
         }
         let started = Instant::now();
         let mut ending = Ending::End;
         for frame in first..frames {
             self.frame = frame;
-            self.pose_frame(frame)?;
+            self.playback.frame(frame)?;
             self.publish("playing");
             if let Some(folder) = &folder {
-                self.render_pose(&folder.join(format!("frame_{frame:05}.png")))?;
+                self.render_pose(&folder.join(video::frame_file(frame)))?;
             }
-            let due =
-                started + Duration::from_secs_f64(f64::from(frame + 1 - first) / self.job.fps);
+            let due = started + Duration::from_secs_f64(timing.time_of(frame + 1 - first));
             if let Some(end) = self.during_playback(client, inbox, due) {
                 ending = end;
                 break;
             }
         }
-        if let Some(mut audio) = self.audio.take() {
-            audio.stop();
-        }
+        self.audio = None;
         match ending {
-            Ending::End | Ending::Stopped | Ending::OwnerGone => self.frame = 0,
+            Ending::End | Ending::Stopped | Ending::OwnerGone | Ending::Shutdown => self.frame = 0,
             Ending::Paused => self.frame += 1,
         }
         self.publish(match ending {
             Ending::Paused => "paused",
             _ => "stopped",
         });
-        if let (Some(folder), Some(wav)) = (&folder, &self.job.wav) {
-            let copy = folder.join(wav.file_name().unwrap_or("audio.wav".as_ref()));
-            std::fs::copy(wav, &copy).with_context(|| format!("cannot copy {}", wav.display()))?;
-        }
-        if let Some(folder) = &folder {
-            eprintln!(
-                "xface serve: client {client}: played {} into {}",
-                self.loaded.as_deref().unwrap_or(""),
-                folder.display()
-            );
+        if let Some(folder) = folder {
+            if let Some(wav) = self.playback.audio() {
+                video::copy_audio(wav, &folder, true)?;
+            }
+            self.event(ServerEvent::PlaybackWritten {
+                client,
+                what: self.loaded.clone().unwrap_or_default(),
+                folder,
+            });
         }
         Ok(())
     }
 
-    fn playback_folder(&mut self) -> anyhow::Result<PathBuf> {
+    fn playback_folder(&mut self) -> Result<PathBuf, TaskError> {
         let folder = self.fresh_output("playback", "")?;
-        std::fs::create_dir_all(&folder)
-            .with_context(|| format!("cannot create {}", folder.display()))?;
+        std::fs::create_dir_all(&folder).map_err(|e| TaskError::Io {
+            path: folder.clone(),
+            reason: e.to_string(),
+        })?;
         Ok(folder)
     }
 
-    /// Between frames: files requests until `due` (at once when `--fast`); STOP and PAUSE
-    /// end the playback, and so does its owner leaving.
+    /// Between frames: files requests until `due` (at once when `fast`); STOP and PAUSE end
+    /// the playback, and so do its owner leaving and the server shutting down.
     fn during_playback(
         &mut self,
         owner: u64,
@@ -732,7 +748,7 @@ impl Player {
         due: Instant,
     ) -> Option<Ending> {
         loop {
-            let wait = if self.settings.fast {
+            let wait = if self.settings.config.fast {
                 Duration::ZERO
             } else {
                 due.saturating_duration_since(Instant::now())
@@ -746,13 +762,7 @@ impl Player {
                     if matches!(task.name, TaskName::StopPlayback | TaskName::PausePlayback) =>
                 {
                     self.send(client, &task, Status::Finished);
-                    if let Some(c) = self.clients.get(&client) {
-                        let _ = c
-                            .pending
-                            .fetch_update(Ordering::SeqCst, Ordering::SeqCst, |p| {
-                                Some(p.saturating_sub(1))
-                            });
-                    }
+                    self.task_done(client);
                     return Some(if task.name == TaskName::StopPlayback {
                         Ending::Stopped
                     } else {
@@ -762,6 +772,10 @@ impl Player {
                 Request::Gone { client } if client == owner => {
                     self.take(Request::Gone { client });
                     return Some(Ending::OwnerGone);
+                }
+                Request::Shutdown => {
+                    self.stopping = true;
+                    return Some(Ending::Shutdown);
                 }
                 other => self.take(other),
             }

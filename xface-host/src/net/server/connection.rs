@@ -7,12 +7,11 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::mpsc::{self, Sender};
 use std::time::{Duration, Instant};
 
-use xface_host::net::confine::upload_path;
-use xface_host::net::protocol::{Frame, Framer, Notification, Status, Task, TaskName};
-
 use super::player::Request;
-use super::{Settings, next_client};
-use crate::cli::write_file;
+use super::{ServerEvent, Settings};
+use crate::files::write_atomic;
+use crate::net::confine::upload_path;
+use crate::net::protocol::{Frame, Framer, Notification, Status, Task, TaskName};
 
 /// How long a read waits before the idle clock ticks.
 const TICK: Duration = Duration::from_secs(1);
@@ -33,35 +32,45 @@ pub fn accept(stream: TcpStream, settings: Arc<Settings>, to_player: Sender<Requ
     let peer = stream
         .peer_addr()
         .map_or_else(|_| "?".into(), |a| a.to_string());
-    if settings.connected.fetch_add(1, Ordering::SeqCst) >= settings.max_clients {
+    let max_clients = settings.config.max_clients.max(1);
+    if settings.connected.fetch_add(1, Ordering::SeqCst) >= max_clients {
         settings.connected.fetch_sub(1, Ordering::SeqCst);
-        eprintln!(
-            "xface serve: refused {peer}: {} clients connected already",
-            settings.max_clients
-        );
+        settings
+            .events
+            .send(ServerEvent::Refused { peer, max_clients });
         let mut stream = stream;
         let _ = stream.set_write_timeout(Some(WRITE_TIMEOUT));
         let _ = stream.write_all(&Notification::invalid_message().to_wire());
         let _ = stream.shutdown(Shutdown::Both);
         return;
     }
-    let client = next_client(&settings);
+    let client = settings.next_client();
+    let events = settings.events.clone();
+    settings.events.send(ServerEvent::Connected {
+        client,
+        peer: peer.clone(),
+    });
     let spawned = std::thread::Builder::new()
         .name(format!("client-{client}"))
         .spawn(move || {
-            if let Err(e) = serve(stream, client, &settings, &to_player) {
-                eprintln!("xface serve: client {client} ({peer}): {e}");
-            }
+            let reason = serve(stream, client, &settings, &to_player)
+                .err()
+                .map(|e| format!("({peer}): {e}"));
             let _ = to_player.send(Request::Gone { client });
             settings.connected.fetch_sub(1, Ordering::SeqCst);
+            settings
+                .events
+                .send(ServerEvent::Disconnected { client, reason });
         });
     if let Err(e) = spawned {
-        eprintln!("xface serve: cannot start a thread for {client}: {e}");
+        events.send(ServerEvent::Notice(format!(
+            "cannot start a thread for client {client}: {e}"
+        )));
     }
 }
 
 /// Closes the socket once what was sent before has been written.
-fn close(outbox: &Outbox) {
+pub fn close(outbox: &Outbox) {
     let _ = outbox.send(Vec::new());
 }
 
@@ -96,7 +105,9 @@ fn serve(
         pending: pending.clone(),
     });
     stream.set_read_timeout(Some(TICK))?;
-    let mut framer = Framer::new(settings.max_message);
+    let max_message = settings.config.max_message.max(1);
+    let idle_timeout = settings.config.idle_timeout.max(TICK);
+    let mut framer = Framer::new(max_message);
     let mut buffer = vec![0u8; 64 * 1024];
     let mut idle_since = Instant::now();
     loop {
@@ -107,9 +118,13 @@ fn serve(
                 idle_since = Instant::now();
             }
             Err(e) if matches!(e.kind(), ErrorKind::WouldBlock | ErrorKind::TimedOut) => {
+                if settings.stopping.load(Ordering::SeqCst) {
+                    close(&outbox);
+                    return Ok(());
+                }
                 if pending.load(Ordering::SeqCst) > 0 {
                     idle_since = Instant::now();
-                } else if idle_since.elapsed() >= settings.idle_timeout {
+                } else if idle_since.elapsed() >= idle_timeout {
                     let _ = stream.shutdown(Shutdown::Both);
                     return Err(std::io::Error::other("idle too long; closed"));
                 }
@@ -131,8 +146,7 @@ fn serve(
                     notify(&outbox, &Notification::invalid_message());
                     close(&outbox);
                     return Err(std::io::Error::other(format!(
-                        "a message of over {length} bytes (the limit is {}); closed",
-                        settings.max_message
+                        "a message of over {length} bytes (the limit is {max_message}); closed"
                     )));
                 }
             }
@@ -158,11 +172,10 @@ impl Reader<'_> {
         let task = match Task::parse(text) {
             Ok(task) => task,
             Err(e) => {
-                eprintln!(
-                    "xface serve: client {}: {e} in `{}`",
-                    self.client,
-                    preview(text)
-                );
+                self.settings.events.send(ServerEvent::BadMessage {
+                    client: self.client,
+                    reason: format!("{e} in `{}`", preview(text)),
+                });
                 notify(self.outbox, &Notification::invalid_message());
                 return Ok(());
             }
@@ -188,9 +201,14 @@ impl Reader<'_> {
         stream: &mut TcpStream,
     ) -> std::io::Result<()> {
         let fail = |why: String| {
-            eprintln!("xface serve: client {}: UPLOAD_WAV: {why}", self.client);
+            self.settings.events.send(ServerEvent::TaskFailed {
+                client: self.client,
+                task: TaskName::UploadWav,
+                error: why,
+            });
             notify(self.outbox, &Notification::of(task, Status::Error));
         };
+        let max_upload = self.settings.config.max_upload;
         let path = match upload_path(&self.settings.uploads, task.param(0).trim()) {
             Ok(path) => path,
             Err(e) => {
@@ -199,12 +217,9 @@ impl Reader<'_> {
             }
         };
         let size = match task.param(1).trim().parse::<u64>() {
-            Ok(size) if size <= self.settings.max_upload => size as usize,
+            Ok(size) if size <= max_upload => size as usize,
             Ok(size) => {
-                fail(format!(
-                    "{size} bytes is over the limit of {}",
-                    self.settings.max_upload
-                ));
+                fail(format!("{size} bytes is over the limit of {max_upload}"));
                 close(self.outbox);
                 return Err(std::io::Error::other("an upload over the limit; closed"));
             }
@@ -216,7 +231,8 @@ impl Reader<'_> {
                 return Ok(());
             }
         };
-        let bytes = match read_payload(framer, stream, size, self.settings.idle_timeout) {
+        let patience = self.settings.config.idle_timeout.max(TICK);
+        let bytes = match read_payload(framer, stream, size, patience) {
             Ok(bytes) => bytes,
             Err(e) => {
                 fail(format!("got fewer than the {size} bytes announced ({e})"));
@@ -228,8 +244,8 @@ impl Reader<'_> {
             fail(format!("the {size} bytes are not a WAV file: {e}"));
             return Ok(());
         }
-        if let Err(e) = write_file(&path, &bytes, true) {
-            fail(format!("{e:#}"));
+        if let Err(e) = write_atomic(&path, &bytes, true) {
+            fail(e.to_string());
             return Ok(());
         }
         if task.owner != 0 {

@@ -1,31 +1,18 @@
 //! The `xface` command line as a user runs it.
 
-#![allow(clippy::unwrap_used)]
-
 use std::fs;
 use std::path::Path;
-use std::process::{Command, Output};
 
-use xface_tests::shared_file;
+use xface_tests::{Ran, shared_file, xface};
 
-fn xface(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_xface"))
-        .args(args)
-        .output()
-        .unwrap()
-}
-
-fn stdout(output: &Output) -> String {
-    String::from_utf8_lossy(&output.stdout).into_owned()
-}
-
-fn stderr(output: &Output) -> String {
-    String::from_utf8_lossy(&output.stderr).into_owned()
+/// Runs `xface ARGS` here.
+fn run(args: &[&str]) -> Ran {
+    xface(args, Path::new("."))
 }
 
 fn example(name: &str) -> String {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../configs/examples")
+    xface_tests::workspace()
+        .join("configs/examples")
         .join(name)
         .display()
         .to_string()
@@ -36,9 +23,9 @@ fn fap_info_on_joy() {
     let Some(joy) = shared_file("data/xface/faps/joy.fap") else {
         return;
     };
-    let output = xface(&["fap", "info", joy.to_str().unwrap()]);
-    assert!(output.status.success(), "{}", stderr(&output));
-    let text = stdout(&output);
+    let output = run(&["fap", "info", joy.to_str().unwrap()]);
+    assert!(output.status.success(), "{}", output.stderr);
+    let text = output.stdout;
     assert!(text.contains("  frame rate  25 fps\n"), "{text}");
     assert!(
         text.contains("  frames      108 (header), 108 in the file\n"),
@@ -51,8 +38,8 @@ fn fap_info_on_joy() {
         "{text}"
     );
 
-    let output = xface(&["fap", "info", "--json", joy.to_str().unwrap()]);
-    let json = stdout(&output);
+    let output = run(&["fap", "info", "--json", joy.to_str().unwrap()]);
+    let json = output.stdout;
     assert!(json.contains("\"fps\": 25.0"), "{json}");
     assert!(json.contains("\"frame_count\": 108"), "{json}");
 }
@@ -67,20 +54,20 @@ fn fap_info_reports_a_cut_file_with_its_place() {
         format!("2.1 cut 25 2\n{m}\n0 100\n{m}\n1", m = mask.join(" ")),
     )
     .unwrap();
-    let output = xface(&["fap", "info", path.to_str().unwrap()]);
+    let output = run(&["fap", "info", path.to_str().unwrap()]);
     assert_eq!(output.status.code(), Some(2));
     let expected = format!(
         "error: {}:5:2: expected 1 values for frame 1 (as its mask asks), found 0 at the end of the line\n",
         path.display()
     );
-    assert_eq!(stderr(&output), expected);
+    assert_eq!(output.stderr, expected);
 }
 
 #[test]
 fn face_check_passes_the_example_and_fails_a_typo() {
-    let output = xface(&["face", "check", &example("grid.face.ron")]);
-    assert_eq!(output.status.code(), Some(0), "{}", stdout(&output));
-    assert!(stdout(&output).ends_with("ok: no problems\n"));
+    let output = run(&["face", "check", &example("grid.face.ron")]);
+    assert_eq!(output.status.code(), Some(0), "{}", output.stdout);
+    assert!(output.stdout.ends_with("ok: no problems\n"));
 
     let dir = tempfile::tempdir().unwrap();
     let text = fs::read_to_string(example("grid.face.ron"))
@@ -89,9 +76,9 @@ fn face_check_passes_the_example_and_fails_a_typo() {
     fs::copy(example("grid.obj"), dir.path().join("grid.obj")).unwrap();
     let path = dir.path().join("typo.face.ron");
     fs::write(&path, text).unwrap();
-    let output = xface(&["face", "check", path.to_str().unwrap()]);
+    let output = run(&["face", "check", path.to_str().unwrap()]);
     assert_eq!(output.status.code(), Some(1));
-    let text = stdout(&output);
+    let text = output.stdout;
     let shown = path.display();
     assert!(
         text.contains(&format!(
@@ -113,22 +100,23 @@ fn fdp_import_then_face_check_names_the_missing_meshes() {
     };
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("alice.face.ron");
-    let output = xface(&[
+    let output = run(&[
         "fdp",
         "import",
         alice.to_str().unwrap(),
         "-o",
         out.to_str().unwrap(),
     ]);
-    assert!(output.status.success(), "{}", stderr(&output));
+    assert!(output.status.success(), "{}", output.stderr);
     assert!(
-        stdout(&output)
+        output
+            .stdout
             .contains("35 feature-point zones in 3 regions, 43 influences, 29 morph targets")
     );
 
-    let output = xface(&["face", "check", out.to_str().unwrap()]);
+    let output = run(&["face", "check", out.to_str().unwrap()]);
     assert_eq!(output.status.code(), Some(1));
-    let text = stdout(&output);
+    let text = output.stdout;
     assert!(text.contains("alice.wrl: not loaded (not found)"), "{text}");
     assert!(
         text.contains("FAPU (given): ES0=69 IRISD0=16 ENS0=51 MNS0=30 MW0=50"),
@@ -138,7 +126,7 @@ fn fdp_import_then_face_check_names_the_missing_meshes() {
     assert!(text.contains("morph target `aah`: mesh file `"), "{text}");
 
     // A second import does not replace the first without --force.
-    let output = xface(&[
+    let output = run(&[
         "fdp",
         "import",
         alice.to_str().unwrap(),
@@ -147,7 +135,7 @@ fn fdp_import_then_face_check_names_the_missing_meshes() {
     ]);
     assert_eq!(output.status.code(), Some(2));
     assert_eq!(
-        stderr(&output),
+        output.stderr,
         format!(
             "error: {} already exists; pass --force to replace it\n",
             out.display()
@@ -159,15 +147,15 @@ fn fdp_import_then_face_check_names_the_missing_meshes() {
 fn fdp_export_writes_an_fdp_that_imports_again() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("grid.fdp");
-    let output = xface(&[
+    let output = run(&[
         "fdp",
         "export",
         &example("grid.face.ron"),
         "-o",
         out.to_str().unwrap(),
     ]);
-    assert!(output.status.success(), "{}", stderr(&output));
-    let warnings = stderr(&output);
+    assert!(output.status.success(), "{}", output.stderr);
+    let warnings = output.stderr;
     assert!(
         warnings.contains("morph target `open` is defined by FAP values"),
         "{warnings}"
@@ -188,14 +176,14 @@ fn fdp_export_writes_an_fdp_that_imports_again() {
         "{text}"
     );
     let back = dir.path().join("back.face.ron");
-    let output = xface(&[
+    let output = run(&[
         "fdp",
         "import",
         out.to_str().unwrap(),
         "-o",
         back.to_str().unwrap(),
     ]);
-    assert!(output.status.success(), "{}", stderr(&output));
+    assert!(output.status.success(), "{}", output.stderr);
 }
 
 #[test]
@@ -203,9 +191,9 @@ fn pho_info_reads_festival_segments() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("hello.segs");
     fs::write(&path, "#\n0.2100 100 pau\n0.2825 100 hh\n0.3400 100 ax\n").unwrap();
-    let output = xface(&["pho", "info", path.to_str().unwrap()]);
-    assert!(output.status.success(), "{}", stderr(&output));
-    let text = stdout(&output);
+    let output = run(&["pho", "info", path.to_str().unwrap()]);
+    assert!(output.status.success(), "{}", output.stderr);
+    let text = output.stdout;
     assert!(
         text.starts_with(&format!(
             "{} (Festival segments): 3 phonemes, 0.34 s\n",
@@ -230,7 +218,7 @@ fn deform_writes_every_frame_in_file_order() {
     )
     .unwrap();
     let out = dir.path().join("frames");
-    let output = xface(&[
+    let output = run(&[
         "deform",
         "--face",
         &example("grid.face.ron"),
@@ -239,7 +227,7 @@ fn deform_writes_every_frame_in_file_order() {
         "--all-frames",
         out.to_str().unwrap(),
     ]);
-    assert!(output.status.success(), "{}", stderr(&output));
+    assert!(output.status.success(), "{}", output.stderr);
     let original = fs::read_to_string(example("grid.obj")).unwrap();
     let chin = |text: &str| -> f32 {
         // Skin vertex 94 is the chin; the OBJ keeps the file's vertex order.
@@ -260,7 +248,7 @@ fn deform_writes_every_frame_in_file_order() {
     // MNS0 = 10, weight 0.5: 300 lowers the chin by 300 * 10/1024, 600 by twice that.
     assert!((chin(&frames[1]) - (-60.0 - 300.0 * 10.0 / 1024.0)).abs() < 1e-4);
     assert!((chin(&frames[2]) - (-60.0 - 600.0 * 10.0 / 1024.0)).abs() < 1e-4);
-    let again = xface(&[
+    let again = run(&[
         "deform",
         "--face",
         &example("grid.face.ron"),
@@ -291,10 +279,10 @@ fn obj_positions(text: &str) -> Vec<[f32; 3]> {
 fn deform_plays_a_smile_on_the_built_in_head() {
     let dir = tempfile::tempdir().unwrap();
     let (rest, smile) = (dir.path().join("rest.obj"), dir.path().join("smile.obj"));
-    let exported = xface(&["builtin", "export", "head", "-o", rest.to_str().unwrap()]);
-    assert!(exported.status.success(), "{}", stderr(&exported));
+    let exported = run(&["builtin", "export", "head", "-o", rest.to_str().unwrap()]);
+    assert!(exported.status.success(), "{}", exported.stderr);
     // No --face: the built-in head.
-    let output = xface(&[
+    let output = run(&[
         "deform",
         "--fap",
         &example("hello.fap"),
@@ -303,12 +291,8 @@ fn deform_plays_a_smile_on_the_built_in_head() {
         "-o",
         smile.to_str().unwrap(),
     ]);
-    assert!(output.status.success(), "{}", stderr(&output));
-    assert!(
-        stdout(&output).contains("frame 30 of"),
-        "{}",
-        stdout(&output)
-    );
+    assert!(output.status.success(), "{}", output.stderr);
+    assert!(output.stdout.contains("frame 30 of"), "{}", output.stdout);
     let rest = obj_positions(&fs::read_to_string(rest).unwrap());
     let smile = obj_positions(&fs::read_to_string(smile).unwrap());
     assert_eq!(rest.len(), smile.len());
@@ -325,26 +309,36 @@ fn deform_plays_a_smile_on_the_built_in_head() {
 fn deform_by_a_morph_target_and_by_a_preset() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("blink.obj");
-    let output = xface(&["deform", "--target", "blink", "-o", out.to_str().unwrap()]);
-    assert!(output.status.success(), "{}", stderr(&output));
-    assert!(stdout(&output).contains("morph target `blink`, largest displacement 11.0000"));
-    let unknown = xface(&["deform", "--target", "wink", "-o", out.to_str().unwrap()]);
+    let output = run(&["deform", "--target", "blink", "-o", out.to_str().unwrap()]);
+    assert!(output.status.success(), "{}", output.stderr);
+    assert!(
+        output
+            .stdout
+            .contains("morph target `blink`, largest displacement 11.0000")
+    );
+    let unknown = run(&["deform", "--target", "wink", "-o", out.to_str().unwrap()]);
     assert!(!unknown.status.success());
     assert!(
-        stderr(&unknown)
+        unknown
+            .stderr
             .contains("the config has no morph target `wink`; its targets are: Rest, p_b_m,"),
         "{}",
-        stderr(&unknown)
+        unknown.stderr
     );
-    let check = xface(&["face", "check", "--preset", "ffd"]);
-    assert!(check.status.success(), "{}", stdout(&check));
-    assert!(stdout(&check).contains("upper_lids           on skin        deformer ffd"));
-    let missing = xface(&["face", "check", "--preset", "spline"]);
+    let check = run(&["face", "check", "--preset", "ffd"]);
+    assert!(check.status.success(), "{}", check.stdout);
+    assert!(
+        check
+            .stdout
+            .contains("upper_lids           on skin        deformer ffd")
+    );
+    let missing = run(&["face", "check", "--preset", "spline"]);
     assert!(!missing.status.success());
     assert!(
-        stdout(&missing)
+        missing
+            .stdout
             .contains("--preset: the config has no preset `spline`; its presets are: ffd, rbf"),
         "{}",
-        stdout(&missing)
+        missing.stdout
     );
 }

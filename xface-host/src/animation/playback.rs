@@ -1,0 +1,376 @@
+//! Playing an animation, frame by frame: the one loop every command, the server, the window,
+//! `compare` and the editor's preview run.
+//!
+//! - [`Timing`]: a frame rate and a length, checked once; frame `k` is at `k / fps`.
+//! - [`Sampler`]: a source sampled at those frames (clear → sample), the state reused.
+//! - [`Playback`]: a sampler and a face (clear → sample → deform), the pose reused, and the
+//!   audio that goes with it.
+//!
+//! **Invariant:** a [`Timing`] exists only with a frame rate from [`MIN_FPS`] to [`MAX_FPS`]
+//! and a finite length of at most [`MAX_FRAMES`] frames, so every loop over its frames ends
+//! and every frame time is finite.
+
+use std::ops::Range;
+use std::path::{Path, PathBuf};
+
+use xface_plugin_api::{AnimationSource, FaceState, SourceError, SourceTiming};
+
+use crate::face::{Face, Pose};
+
+/// The frame rate when neither the user nor the animation gives one.
+pub const DEFAULT_FPS: f64 = 25.0;
+/// The lowest frame rate played: a frame every 100 s.
+pub const MIN_FPS: f64 = 0.01;
+/// The highest frame rate played.
+pub const MAX_FPS: f64 = 1000.0;
+/// The most frames one playback has (over 46 hours at 60 fps).
+pub const MAX_FRAMES: u32 = 10_000_000;
+
+/// Why an animation cannot be played at the rate and length asked.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum TimingError {
+    /// A frame rate out of range.
+    #[error("the frame rate must be from {MIN_FPS} to {MAX_FPS} frames per second, found {0}")]
+    FrameRate(f64),
+    /// A length that is negative or not a number.
+    #[error("the length must be a finite number of seconds, at least 0, found {0}")]
+    Duration(f64),
+    /// More frames than [`MAX_FRAMES`].
+    #[error("{seconds} s at {fps} fps is over {MAX_FRAMES} frames")]
+    TooLong {
+        /// The length asked.
+        seconds: f64,
+        /// The frame rate.
+        fps: f64,
+    },
+    /// The animation does not end and no length was given.
+    #[error("the animation does not end; give it a length in seconds (--duration SECONDS)")]
+    Endless,
+}
+
+/// A frame rate and a length, checked: what a playback's frames are.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Timing {
+    fps: f64,
+    duration: f64,
+}
+
+impl Timing {
+    /// One frame at [`DEFAULT_FPS`]: the timing of nothing to play yet.
+    pub const STILL: Timing = Timing {
+        fps: DEFAULT_FPS,
+        duration: 0.0,
+    };
+
+    /// `fps` frames per second for `duration` seconds.
+    pub fn new(fps: f64, duration: f64) -> Result<Timing, TimingError> {
+        if !(MIN_FPS..=MAX_FPS).contains(&fps) {
+            return Err(TimingError::FrameRate(fps));
+        }
+        if !(duration.is_finite() && duration >= 0.0) {
+            return Err(TimingError::Duration(duration));
+        }
+        if duration * fps > f64::from(MAX_FRAMES) {
+            return Err(TimingError::TooLong {
+                seconds: duration,
+                fps,
+            });
+        }
+        Ok(Timing { fps, duration })
+    }
+
+    /// The rate and length asked for, each else the source's own; [`DEFAULT_FPS`] when
+    /// neither gives a rate.
+    pub fn of(
+        source: SourceTiming,
+        fps: Option<f64>,
+        duration: Option<f64>,
+    ) -> Result<Timing, TimingError> {
+        let fps = fps.or(source.frame_rate).unwrap_or(DEFAULT_FPS);
+        let duration = duration.or(source.duration).ok_or(TimingError::Endless)?;
+        Timing::new(fps, duration)
+    }
+
+    /// Frames per second.
+    pub fn fps(&self) -> f64 {
+        self.fps
+    }
+
+    /// Length in seconds.
+    pub fn duration(&self) -> f64 {
+        self.duration
+    }
+
+    /// Frames needed to cover the length: the animation ends within one frame after the last
+    /// one; at least one.
+    pub fn frame_count(&self) -> u32 {
+        ((self.duration * self.fps - 1e-9).ceil().max(1.0)) as u32
+    }
+
+    /// Every frame index.
+    pub fn frames(&self) -> Range<u32> {
+        0..self.frame_count()
+    }
+
+    /// The time of frame `index`, in seconds.
+    pub fn time_of(&self, index: u32) -> f64 {
+        f64::from(index) / self.fps
+    }
+
+    /// The frame showing at `time`.
+    pub fn frame_at(&self, time: f64) -> u32 {
+        (time.max(0.0) * self.fps).floor().min(f64::from(u32::MAX)) as u32
+    }
+}
+
+/// A source sampled at the frames of a [`Timing`]: the state is cleared, then the source fills
+/// it, for every frame.
+pub struct Sampler {
+    source: Box<dyn AnimationSource>,
+    timing: Timing,
+    state: FaceState,
+}
+
+impl Sampler {
+    /// Samples `source` at `timing`'s frames.
+    pub fn new(source: Box<dyn AnimationSource>, timing: Timing) -> Sampler {
+        Sampler {
+            source,
+            timing,
+            state: FaceState::new(),
+        }
+    }
+
+    /// Samples `source` at the rate and length asked for, each else the source's own
+    /// ([`Timing::of`]).
+    pub fn of(
+        source: Box<dyn AnimationSource>,
+        fps: Option<f64>,
+        duration: Option<f64>,
+    ) -> Result<Sampler, TimingError> {
+        let timing = Timing::of(source.timing(), fps, duration)?;
+        Ok(Sampler::new(source, timing))
+    }
+
+    /// The frames sampled.
+    pub fn timing(&self) -> Timing {
+        self.timing
+    }
+
+    /// The state at `time` seconds.
+    pub fn state_at(&mut self, time: f64) -> Result<&FaceState, SourceError> {
+        self.state.clear();
+        self.source.sample(time, &mut self.state)?;
+        Ok(&self.state)
+    }
+
+    /// The state of every frame, in order.
+    pub fn states(&mut self) -> Result<Vec<FaceState>, SourceError> {
+        let timing = self.timing;
+        timing
+            .frames()
+            .map(|k| self.state_at(timing.time_of(k)).cloned())
+            .collect()
+    }
+
+    /// Deforms `face` into `pose` for the state at `time`.
+    pub fn deform(&mut self, time: f64, face: &Face, pose: &mut Pose) -> Result<(), SourceError> {
+        let state = self.state_at(time)?;
+        face.deform_state(state, pose);
+        Ok(())
+    }
+
+    /// Prepares to be sampled from `time` on (after a jump back or ahead).
+    pub fn seek(&mut self, time: f64) -> Result<(), SourceError> {
+        self.source.seek(time)
+    }
+
+    /// What the source fell back on, once each (drained).
+    pub fn notices(&mut self) -> Vec<String> {
+        self.source.notices()
+    }
+}
+
+/// What long work tells its caller: how far it is, and what it fell back on.
+pub trait Progress {
+    /// `total` steps (frames) are about to be done.
+    fn start(&mut self, total: u32) {
+        let _ = total;
+    }
+    /// One more step was done.
+    fn tick(&mut self) {}
+    /// The steps are done.
+    fn finish(&mut self) {}
+    /// Something the user should hear about (e.g. ffmpeg missing).
+    fn notice(&mut self, message: &str) {
+        let _ = message;
+    }
+}
+
+/// Progress nobody watches.
+impl Progress for () {}
+
+/// One frame of a playback.
+#[derive(Clone, Copy, Debug)]
+pub struct Frame<'p> {
+    /// Its index, from 0.
+    pub index: u32,
+    /// Its time in seconds.
+    pub time: f64,
+    /// The face's geometry.
+    pub pose: &'p Pose,
+}
+
+/// An animation playing on a face: its frames as poses, and the audio that goes with them.
+pub struct Playback {
+    sampler: Sampler,
+    face: Face,
+    pose: Pose,
+    audio: Option<PathBuf>,
+}
+
+impl Playback {
+    /// `sampler`'s animation on `face`, silent.
+    pub fn new(face: Face, sampler: Sampler) -> Playback {
+        Playback {
+            pose: face.rest_pose(),
+            face,
+            sampler,
+            audio: None,
+        }
+    }
+
+    /// With this soundtrack (a WAV that starts with the animation).
+    pub fn with_audio(mut self, wav: Option<PathBuf>) -> Playback {
+        self.audio = wav;
+        self
+    }
+
+    /// The soundtrack, if any.
+    pub fn audio(&self) -> Option<&Path> {
+        self.audio.as_deref()
+    }
+
+    /// Replaces the soundtrack.
+    pub fn set_audio(&mut self, wav: Option<PathBuf>) {
+        self.audio = wav;
+    }
+
+    /// The frames played.
+    pub fn timing(&self) -> Timing {
+        self.sampler.timing()
+    }
+
+    /// The face.
+    pub fn face(&self) -> &Face {
+        &self.face
+    }
+
+    /// Plays on another face from now on (e.g. another deformer); the pose starts at its rest.
+    pub fn set_face(&mut self, face: Face) {
+        self.pose = face.rest_pose();
+        self.face = face;
+    }
+
+    /// The sampler.
+    pub fn sampler_mut(&mut self) -> &mut Sampler {
+        &mut self.sampler
+    }
+
+    /// Plays another animation from now on.
+    pub fn set_sampler(&mut self, sampler: Sampler) {
+        self.sampler = sampler;
+    }
+
+    /// The pose made last (the rest pose before any).
+    pub fn pose(&self) -> &Pose {
+        &self.pose
+    }
+
+    /// The face at `time` seconds.
+    pub fn pose_at(&mut self, time: f64) -> Result<&Pose, SourceError> {
+        self.sampler.deform(time, &self.face, &mut self.pose)?;
+        Ok(&self.pose)
+    }
+
+    /// Frame `index`.
+    pub fn frame(&mut self, index: u32) -> Result<Frame<'_>, SourceError> {
+        let time = self.timing().time_of(index);
+        let pose = self.pose_at(time)?;
+        Ok(Frame { index, time, pose })
+    }
+
+    /// What the source fell back on, once each (drained).
+    pub fn notices(&mut self) -> Vec<String> {
+        self.sampler.notices()
+    }
+
+    /// The face, given back.
+    pub fn into_face(self) -> Face {
+        self.face
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn frame_counts_cover_the_length() {
+        let timing = Timing::new(25.0, 4.32).unwrap();
+        assert_eq!(timing.frame_count(), 108);
+        assert_eq!(timing.time_of(25), 1.0);
+        assert_eq!(timing.frame_at(1.039), 25);
+        assert_eq!(Timing::new(25.0, 0.0).unwrap().frame_count(), 1);
+        assert_eq!(Timing::new(10.0, 0.25).unwrap().frame_count(), 3);
+    }
+
+    #[test]
+    fn rates_and_lengths_out_of_range_are_refused() {
+        assert_eq!(Timing::new(0.0, 1.0), Err(TimingError::FrameRate(0.0)));
+        assert_eq!(
+            Timing::new(1e-300, 1.0),
+            Err(TimingError::FrameRate(1e-300))
+        );
+        assert!(matches!(
+            Timing::new(f64::NAN, 1.0),
+            Err(TimingError::FrameRate(_))
+        ));
+        assert_eq!(
+            Timing::new(1001.0, 1.0),
+            Err(TimingError::FrameRate(1001.0))
+        );
+        assert_eq!(
+            Timing::new(25.0, f64::INFINITY),
+            Err(TimingError::Duration(f64::INFINITY))
+        );
+        assert_eq!(Timing::new(25.0, -1.0), Err(TimingError::Duration(-1.0)));
+        assert_eq!(
+            Timing::new(1000.0, 1e5).unwrap_err().to_string(),
+            "100000 s at 1000 fps is over 10000000 frames"
+        );
+        assert_eq!(
+            Timing::new(-3.0, 1.0).unwrap_err().to_string(),
+            "the frame rate must be from 0.01 to 1000 frames per second, found -3"
+        );
+    }
+
+    #[test]
+    fn the_asked_rate_and_length_come_before_the_sources() {
+        let file = SourceTiming {
+            duration: Some(2.0),
+            frame_rate: Some(30.0),
+        };
+        let timing = Timing::of(file, None, None).unwrap();
+        assert_eq!((timing.fps(), timing.duration()), (30.0, 2.0));
+        let timing = Timing::of(file, Some(10.0), Some(1.0)).unwrap();
+        assert_eq!((timing.fps(), timing.duration()), (10.0, 1.0));
+        let endless = SourceTiming::default();
+        assert_eq!(Timing::of(endless, None, None), Err(TimingError::Endless));
+        assert_eq!(
+            Timing::of(endless, None, Some(3.0)).unwrap().fps(),
+            DEFAULT_FPS
+        );
+    }
+}

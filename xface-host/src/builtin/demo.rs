@@ -1,0 +1,97 @@
+//! The project's main job, `xface demo`: the built-in head speaking a sentence with a smile,
+//! two blinks and a glance — or, without Festival, playing the project's own FAP sequence.
+
+use std::io::BufReader;
+use std::path::{Path, PathBuf};
+
+use xface_plugin_api::{AnimationSource, SourceContext, SourceError};
+
+use crate::animation::fap_stream::{FapFileSource, Sampling};
+use crate::animation::keyframes::{Channel, Shape, Timeline};
+use crate::animation::lipsync::{LipSync, LipSyncOptions};
+use crate::animation::speech::lipsync;
+use crate::animation::tts::{TtsEngine, TtsError, synthesise};
+use crate::formats::fap::{FapReader, FapSequence};
+
+/// What the head says in the demo.
+pub const SENTENCE: &str = "Hello! I am the Xface-rs talking head. I can smile, blink, and speak.";
+/// The project's own FAP sequence (a smile, a blink, an "ah", a glance), for machines without
+/// Festival.
+pub const HELLO_FAP: &str = include_str!("../../../configs/examples/hello.fap");
+
+/// The demo's animation.
+pub struct Performance {
+    /// What moves the face.
+    pub source: Box<dyn AnimationSource>,
+    /// The speech, when there is some.
+    pub wav: Option<PathBuf>,
+    /// What it is, for a message.
+    pub what: String,
+    /// Why there is no speech, when there is none.
+    pub no_speech: Option<TtsError>,
+}
+
+/// The demo's animation on a face offering `context`: [`SENTENCE`] spoken by Festival into
+/// `stem.wav`/`.segs`, with a smile, blinks and a glance; without Festival, [`HELLO_FAP`].
+pub fn performance(context: &SourceContext, stem: &Path) -> Result<Performance, SourceError> {
+    match synthesise(SENTENCE, &TtsEngine::Festival, stem) {
+        Ok(speech) => {
+            let lips = lipsync(
+                &speech.phonemes,
+                speech.format,
+                "english",
+                context,
+                LipSyncOptions::default(),
+                &mut Vec::new(),
+            )?;
+            Ok(Performance {
+                source: Box::new(speaking(lips)),
+                wav: Some(speech.wav),
+                what: format!("saying {SENTENCE:?} (Festival) with a smile and blinks"),
+                no_speech: None,
+            })
+        }
+        Err(e) => {
+            let input = |e: crate::formats::fap::FapError| SourceError::Input(e.to_string());
+            let reader =
+                FapReader::new(BufReader::new(HELLO_FAP.as_bytes()), "hello.fap").map_err(input)?;
+            let sequence = FapSequence::read(reader).map_err(input)?;
+            Ok(Performance {
+                source: Box::new(FapFileSource::new(sequence, Sampling::Linear)),
+                wav: None,
+                what: "playing configs/examples/hello.fap (a smile, a blink, an \"ah\", a glance)"
+                    .to_owned(),
+                no_speech: Some(e),
+            })
+        }
+    }
+}
+
+/// The speech with a smile that comes and goes, two blinks and a glance.
+fn speaking(lips: LipSync) -> Timeline {
+    let end = lips.duration();
+    let mut smile = Channel::new("smile");
+    smile
+        .key(0.0, Shape::rest())
+        .key(0.8, Shape::target("joy", 0.55))
+        .key(end - 0.8, Shape::target("joy", 0.55))
+        .key(end, Shape::target("joy", 0.25));
+    let mut blinks = Channel::new("blinks");
+    for at in [1.3, end * 0.62] {
+        blinks
+            .key(at, Shape::rest())
+            .key(at + 0.05, Shape::target("blink", 1.0))
+            .key(at + 0.2, Shape::rest());
+    }
+    let mut glance = Channel::new("glance");
+    glance
+        .key(end * 0.4, Shape::rest())
+        .key(end * 0.4 + 0.15, Shape::target("look_left", 0.6))
+        .key(end * 0.5, Shape::target("look_left", 0.6))
+        .key(end * 0.5 + 0.15, Shape::rest());
+    Timeline {
+        channels: vec![smile, blinks, glance],
+        speech: vec![(0.0, lips)],
+        ..Timeline::default()
+    }
+}

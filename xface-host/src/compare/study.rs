@@ -1,0 +1,228 @@
+//! A whole comparison, as `xface compare` runs it: the animation sampled once, every contender
+//! loaded and measured, and the report folder written (`metrics.csv`, `summary.json`, plots,
+//! `contact-sheet.png`, `index.html`).
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use super::report::{
+    InputFile, Summary, read_csv, summarise, table, write_csv, write_html, write_plots,
+};
+use super::sheet::contact_sheet;
+use super::{CompareError, Contender, compare, load_contenders};
+use crate::animation::context_of;
+use crate::animation::inputs::{AnimationSpec, Spoken};
+use crate::config::{ConfigFile, DeformerChoice};
+use crate::face::Face;
+use crate::plugins::{Origin, Registry, split_choice};
+
+/// A comparison to run: plain data.
+#[derive(Clone, Debug, Default)]
+pub struct Study {
+    /// The face config; the built-in head when `None`.
+    pub face: Option<PathBuf>,
+    /// The animation every contender plays (text in `spoken` is spoken by Festival).
+    pub animation: AnimationSpec,
+    /// The deformers compared, at least one.
+    pub contenders: Vec<Contender>,
+    /// Switch only these regions (the others keep the config's own deformer); all when empty.
+    pub regions: Vec<String>,
+    /// The contender the others are measured against, an index into `contenders`.
+    pub reference: usize,
+    /// Size of each picture of the contact sheet, in pixels.
+    pub sheet_size: u32,
+    /// The report folder.
+    pub output: PathBuf,
+    /// Replace a report that is there.
+    pub force: bool,
+    /// The command line, recorded in the summary.
+    pub command: Vec<String>,
+}
+
+/// What a comparison wrote.
+#[derive(Clone, Debug)]
+pub struct Report {
+    /// The summary (also in `summary.json`).
+    pub summary: Summary,
+    /// The summary as a text table.
+    pub table: String,
+    /// Rows of `metrics.csv`, as read back.
+    pub rows: usize,
+    /// Why there are no plots, or `None` when they were drawn.
+    pub no_plots: Option<String>,
+    /// Why there is no contact sheet, or `None` when it was drawn.
+    pub no_sheet: Option<String>,
+    /// Notices from the animation.
+    pub notices: Vec<String>,
+}
+
+/// Contenders from deformer names and `NAME:(RON params)` specs for some of them; each name
+/// once.
+pub fn contenders(names: &[String], params: &[String]) -> Result<Vec<Contender>, CompareError> {
+    let mut given = BTreeMap::new();
+    for spec in params {
+        let (name, text) = split_choice(spec);
+        let Some(text) = text else {
+            return Err(CompareError::Params {
+                spec: spec.clone(),
+                reason: "expected NAME:RON, e.g. rbf:(support: 1.5)".to_owned(),
+            });
+        };
+        if !names.iter().any(|d| d == name) {
+            return Err(CompareError::Params {
+                spec: spec.clone(),
+                reason: format!("`{name}` is not one of the deformers compared"),
+            });
+        }
+        let choice = DeformerChoice::new(name, Some(text)).map_err(|e| CompareError::Params {
+            spec: spec.clone(),
+            reason: e.to_string(),
+        })?;
+        given.insert(name.to_owned(), choice);
+    }
+    let mut seen = BTreeSet::new();
+    names
+        .iter()
+        .map(|name| {
+            if !seen.insert(name.clone()) {
+                return Err(CompareError::Twice(name.clone()));
+            }
+            let choice = given.remove(name).unwrap_or_else(|| DeformerChoice {
+                name: name.clone(),
+                params: None,
+            });
+            Ok(Contender {
+                label: choice.label(),
+                choice,
+            })
+        })
+        .collect()
+}
+
+/// The contender named `name`, as an index.
+pub fn reference_index(contenders: &[Contender], name: &str) -> Result<usize, CompareError> {
+    contenders
+        .iter()
+        .position(|c| c.choice.name == name)
+        .ok_or_else(|| CompareError::Reference(name.to_owned()))
+}
+
+impl Study {
+    /// Runs the comparison and writes its report; `progress(done, total)` is called as frames
+    /// are measured (from several threads).
+    pub fn run(
+        &self,
+        registry: &Registry,
+        progress: &(dyn Fn(u64, u64) + Sync),
+    ) -> Result<Report, CompareError> {
+        let out = &self.output;
+        if out.join("summary.json").exists() && !self.force {
+            return Err(CompareError::ReportExists(out.clone()));
+        }
+        std::fs::create_dir_all(out).map_err(|e| io_error(out, &e))?;
+        let file = ConfigFile::read_or_builtin(self.face.as_deref())?;
+        let context = context_of(&file.config);
+        let mut opened = self
+            .animation
+            .open(&context, registry, &out.join("speech"))?;
+        let fps = opened.sampler.timing().fps();
+        let states = opened.sampler.states()?;
+        let mut notices = opened.notices;
+        notices.extend(opened.sampler.notices());
+        let regions = (!self.regions.is_empty()).then_some(self.regions.as_slice());
+        let loaded = load_contenders(&file, registry, &self.contenders, regions)?;
+        let total = (states.len() * loaded.len()) as u64;
+        let done = AtomicU64::new(0);
+        let tick = || {
+            let n = done.fetch_add(1, Ordering::Relaxed) + 1;
+            if n.is_multiple_of(16) || n == total {
+                progress(n, total);
+            }
+        };
+        let results = compare(loaded, registry, &states, fps, self.reference, &tick);
+        let summary = summarise(
+            &results,
+            self.inputs(registry)?,
+            self.command.clone(),
+            fps,
+            &self.regions,
+            self.reference,
+        );
+        let text = table(&summary);
+        let csv = out.join("metrics.csv");
+        write_csv(&csv, &results).map_err(|e| io_error(&csv, &e))?;
+        let json = serde_json::to_string_pretty(&summary)
+            .map_err(|e| io_error(&out.join("summary.json"), &e))?;
+        let summary_path = out.join("summary.json");
+        std::fs::write(&summary_path, json).map_err(|e| io_error(&summary_path, &e))?;
+        let no_plots = match write_plots(out, &results) {
+            Ok(files) if files.is_empty() => Some("no plot was drawn".to_owned()),
+            Ok(_) => None,
+            Err(reason) => Some(reason),
+        };
+        let faces: Vec<&Face> = results.iter().map(|r| &r.face).collect();
+        let sheet_path = out.join("contact-sheet.png");
+        let no_sheet = contact_sheet(
+            &faces,
+            &states,
+            self.reference,
+            self.sheet_size,
+            &sheet_path,
+        )
+        .err()
+        .map(|e| e.to_string());
+        let sheet = no_sheet.is_none().then_some("contact-sheet.png");
+        let html = out.join("index.html");
+        write_html(out, &summary, &text, no_plots.is_none(), sheet)
+            .map_err(|e| io_error(&html, &e))?;
+        // The CSV is what a paper's figures come from: make sure it reads back whole.
+        let rows = read_csv(&csv).map_err(CompareError::Readback)?.len();
+        Ok(Report {
+            summary,
+            table: text,
+            rows,
+            no_plots,
+            no_sheet,
+            notices,
+        })
+    }
+
+    /// The files the run reads, hashed: the face, the animation's files, the text spoken, the
+    /// plugin libraries of the contenders.
+    fn inputs(&self, registry: &Registry) -> Result<Vec<InputFile>, CompareError> {
+        let hash =
+            |role: &str, path: &Path| InputFile::of(role, path).map_err(|e| io_error(path, &e));
+        let mut inputs = vec![match &self.face {
+            Some(path) => hash("face", path)?,
+            None => InputFile::of_bytes(
+                "face",
+                &format!("built-in ({})", crate::builtin::HEAD_CONFIG_NAME),
+                crate::builtin::HEAD_CONFIG.as_bytes(),
+            ),
+        }];
+        for (role, path) in self.animation.inputs.files() {
+            inputs.push(hash(role, path)?);
+        }
+        match &self.animation.spoken {
+            Spoken::Say(text) => inputs.push(InputFile::of_bytes("say", text, text.as_bytes())),
+            Spoken::Smil(path) => inputs.push(hash("smil", path)?),
+            Spoken::Nothing => {}
+        }
+        for contender in &self.contenders {
+            if let Ok(entry) = registry.deformer(&contender.choice.name)
+                && let Origin::Library(path) = &entry.origin
+            {
+                inputs.push(hash("plugin", path)?);
+            }
+        }
+        Ok(inputs)
+    }
+}
+
+fn io_error(path: &Path, error: &dyn std::fmt::Display) -> CompareError {
+    CompareError::Io {
+        path: path.to_owned(),
+        reason: error.to_string(),
+    }
+}

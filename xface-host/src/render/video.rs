@@ -1,0 +1,374 @@
+//! A playback written out, headless: one PNG, PNG frames (and the WAV beside them), a GIF, or a
+//! video through ffmpeg with the audio muxed in.
+//!
+//! **API boundary:** [`write`] takes a [`Playback`], a [`View`] and where to write; progress
+//! and notices go to a [`Progress`] the caller gives (a progress bar, a log, nothing).
+//! **Invariant:** no existing file is replaced unless asked; without ffmpeg a video becomes
+//! PNG frames and the WAV, said through [`Progress::notice`].
+
+use std::fmt;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+
+use xface_plugin_api::SourceError;
+
+use super::{Offscreen, RenderError, View};
+use crate::animation::playback::Playback;
+pub use crate::animation::playback::Progress;
+use crate::files::{WriteError, refuse_existing};
+
+/// What a path asks to be written, by its extension.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum VideoOutput {
+    /// `.png`: one frame.
+    Png(PathBuf),
+    /// No known extension: a folder of PNG frames (and the WAV).
+    Frames(PathBuf),
+    /// `.mp4`, `.mov`, `.mkv`, `.avi`: a video through ffmpeg, with the audio.
+    Video(PathBuf),
+    /// `.gif`: a quick look, without audio.
+    Gif(PathBuf),
+}
+
+impl VideoOutput {
+    /// What `path` asks for.
+    pub fn of(path: &Path) -> VideoOutput {
+        let extension = path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase);
+        match extension.as_deref() {
+            Some("png") => VideoOutput::Png(path.to_owned()),
+            Some("mp4" | "mov" | "mkv" | "avi") => VideoOutput::Video(path.to_owned()),
+            Some("gif") => VideoOutput::Gif(path.to_owned()),
+            _ => VideoOutput::Frames(path.to_owned()),
+        }
+    }
+
+    /// The file written, unless this is a folder of frames.
+    pub fn file(&self) -> Option<&Path> {
+        match self {
+            VideoOutput::Png(path) | VideoOutput::Gif(path) | VideoOutput::Video(path) => {
+                Some(path)
+            }
+            VideoOutput::Frames(_) => None,
+        }
+    }
+}
+
+/// Choices of a write beyond the view.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct VideoOptions {
+    /// Replace files that exist (by default nothing is replaced).
+    pub force: bool,
+    /// The time of a [`VideoOutput::Png`] frame, in seconds.
+    pub time: f64,
+}
+
+/// Why a playback could not be written.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum VideoError {
+    /// The renderer failed.
+    #[error(transparent)]
+    Render(#[from] RenderError),
+    /// The animation could not be sampled.
+    #[error(transparent)]
+    Source(#[from] SourceError),
+    /// A file exists, or could not be written.
+    #[error(transparent)]
+    Write(#[from] WriteError),
+    /// A file or folder could not be written.
+    #[error("cannot write {}: {reason}", .path.display())]
+    Io {
+        /// The file or folder.
+        path: PathBuf,
+        /// Why.
+        reason: String,
+    },
+    /// ffmpeg could not run or failed.
+    #[error("ffmpeg failed: {0}")]
+    Ffmpeg(String),
+}
+
+/// What was written.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Written {
+    /// Where, and what.
+    pub output: WrittenKind,
+    /// Frames written.
+    pub frames: u32,
+    /// Their rate.
+    pub fps: f64,
+    /// Their size in pixels.
+    pub size: (u32, u32),
+    /// The graphics adapter that drew them.
+    pub adapter: String,
+    /// The soundtrack written or muxed in.
+    pub audio: Option<PathBuf>,
+}
+
+/// Where a write went.
+#[derive(Clone, Debug, PartialEq)]
+pub enum WrittenKind {
+    /// One PNG, of the frame at this time.
+    Png(PathBuf, f64),
+    /// PNG frames in a folder.
+    Frames(PathBuf),
+    /// PNG frames in a folder, for want of ffmpeg, instead of a video.
+    FramesInstead(PathBuf),
+    /// A GIF.
+    Gif(PathBuf),
+    /// A video.
+    Video(PathBuf),
+}
+
+impl fmt::Display for Written {
+    /// One line saying what was written, e.g. `wrote joy.mp4 (108 frames at 25 fps, …)`.
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let (width, height) = self.size;
+        let (frames, fps, adapter) = (self.frames, self.fps, &self.adapter);
+        match &self.output {
+            WrittenKind::Png(path, time) => write!(
+                f,
+                "wrote {} ({width}x{height}, {time:.3} s, {adapter})",
+                path.display()
+            ),
+            WrittenKind::Frames(folder) => write!(
+                f,
+                "wrote {frames} frames into {} ({width}x{height}, {fps} fps, {adapter})",
+                folder.display()
+            ),
+            WrittenKind::FramesInstead(folder) => {
+                write!(f, "wrote {frames} frames into {}", folder.display())
+            }
+            WrittenKind::Gif(path) => {
+                write!(f, "wrote {} ({frames} frames, {adapter})", path.display())
+            }
+            WrittenKind::Video(path) => {
+                write!(
+                    f,
+                    "wrote {} ({frames} frames at {fps} fps, {width}x{height}",
+                    path.display()
+                )?;
+                if let Some(wav) = &self.audio {
+                    write!(f, ", audio {}", wav.display())?;
+                }
+                write!(f, ", {adapter})")
+            }
+        }
+    }
+}
+
+/// Renders `playback` as `output` asks, drawn as `view` says.
+pub fn write(
+    playback: &mut Playback,
+    view: View,
+    output: &VideoOutput,
+    options: VideoOptions,
+    progress: &mut dyn Progress,
+) -> Result<Written, VideoError> {
+    if let Some(path) = output.file() {
+        refuse_existing(path, options.force)?;
+    }
+    let mut offscreen = Offscreen::new(playback.face(), view)?;
+    let timing = playback.timing();
+    let mut written = Written {
+        output: WrittenKind::Frames(PathBuf::new()),
+        frames: timing.frame_count(),
+        fps: timing.fps(),
+        size: offscreen.size(),
+        adapter: offscreen.gpu.adapter_name(),
+        audio: playback.audio().map(Path::to_owned),
+    };
+    written.output = match output {
+        VideoOutput::Png(path) => {
+            let size = offscreen.size();
+            let pixels = offscreen.render(playback.pose_at(options.time)?)?;
+            save_png(path, size, pixels)?;
+            written.frames = 1;
+            WrittenKind::Png(path.clone(), options.time)
+        }
+        VideoOutput::Frames(folder) => {
+            write_frames(playback, &mut offscreen, folder, options.force, progress)?;
+            WrittenKind::Frames(folder.clone())
+        }
+        VideoOutput::Gif(path) => {
+            write_gif(playback, &mut offscreen, path, progress)?;
+            written.audio = None;
+            WrittenKind::Gif(path.clone())
+        }
+        VideoOutput::Video(path) if !has_ffmpeg() => {
+            let folder = path.with_extension("frames");
+            progress.notice(&format!(
+                "ffmpeg is not installed (sudo apt-get install ffmpeg): writing the PNG frames and the WAV into {} instead",
+                folder.display()
+            ));
+            write_frames(playback, &mut offscreen, &folder, options.force, progress)?;
+            WrittenKind::FramesInstead(folder)
+        }
+        VideoOutput::Video(path) => {
+            write_video(playback, &mut offscreen, path, progress)?;
+            WrittenKind::Video(path.clone())
+        }
+    };
+    Ok(written)
+}
+
+/// Writes RGBA8 rows as a PNG.
+pub fn save_png(path: &Path, (width, height): (u32, u32), pixels: &[u8]) -> Result<(), VideoError> {
+    image::save_buffer(path, pixels, width, height, image::ExtendedColorType::Rgba8).map_err(|e| {
+        VideoError::Io {
+            path: path.to_owned(),
+            reason: e.to_string(),
+        }
+    })
+}
+
+/// Whether ffmpeg runs here.
+pub fn has_ffmpeg() -> bool {
+    Command::new("ffmpeg").arg("-version").output().is_ok()
+}
+
+/// The name of frame `index` in a folder of frames.
+pub fn frame_file(index: u32) -> String {
+    format!("frame_{index:05}.png")
+}
+
+/// Copies the soundtrack into `folder` (beside frames), unless it is there already.
+pub fn copy_audio(wav: &Path, folder: &Path, force: bool) -> Result<(), VideoError> {
+    let copy = folder.join(wav.file_name().unwrap_or("audio.wav".as_ref()));
+    if copy == wav {
+        return Ok(());
+    }
+    refuse_existing(&copy, force)?;
+    std::fs::copy(wav, &copy).map_err(|e| VideoError::Io {
+        path: copy.clone(),
+        reason: format!("cannot copy {}: {e}", wav.display()),
+    })?;
+    Ok(())
+}
+
+fn write_frames(
+    playback: &mut Playback,
+    offscreen: &mut Offscreen,
+    folder: &Path,
+    force: bool,
+    progress: &mut dyn Progress,
+) -> Result<(), VideoError> {
+    std::fs::create_dir_all(folder).map_err(|e| VideoError::Io {
+        path: folder.to_owned(),
+        reason: e.to_string(),
+    })?;
+    let timing = playback.timing();
+    let size = offscreen.size();
+    progress.start(timing.frame_count());
+    for index in timing.frames() {
+        let path = folder.join(frame_file(index));
+        refuse_existing(&path, force)?;
+        let pixels = offscreen.render(playback.frame(index)?.pose)?;
+        save_png(&path, size, pixels)?;
+        progress.tick();
+    }
+    progress.finish();
+    if let Some(wav) = playback.audio() {
+        copy_audio(wav, folder, force)?;
+    }
+    Ok(())
+}
+
+fn write_gif(
+    playback: &mut Playback,
+    offscreen: &mut Offscreen,
+    path: &Path,
+    progress: &mut dyn Progress,
+) -> Result<(), VideoError> {
+    let encoding = |e: image::ImageError| VideoError::Io {
+        path: path.to_owned(),
+        reason: e.to_string(),
+    };
+    let file = std::fs::File::create(path).map_err(|e| VideoError::Io {
+        path: path.to_owned(),
+        reason: e.to_string(),
+    })?;
+    let mut encoder = image::codecs::gif::GifEncoder::new_with_speed(file, 20);
+    encoder
+        .set_repeat(image::codecs::gif::Repeat::Infinite)
+        .map_err(encoding)?;
+    let (width, height) = offscreen.size();
+    let timing = playback.timing();
+    let delay = image::Delay::from_numer_denom_ms((1000.0 / timing.fps() * 1000.0) as u32, 1000);
+    progress.start(timing.frame_count());
+    for index in timing.frames() {
+        let pixels = offscreen.render(playback.frame(index)?.pose)?;
+        let buffer =
+            image::RgbaImage::from_raw(width, height, pixels.to_vec()).ok_or_else(|| {
+                VideoError::Io {
+                    path: path.to_owned(),
+                    reason: "frame size mismatch".to_owned(),
+                }
+            })?;
+        encoder
+            .encode_frame(image::Frame::from_parts(buffer, 0, 0, delay))
+            .map_err(encoding)?;
+        progress.tick();
+    }
+    progress.finish();
+    Ok(())
+}
+
+fn write_video(
+    playback: &mut Playback,
+    offscreen: &mut Offscreen,
+    path: &Path,
+    progress: &mut dyn Progress,
+) -> Result<(), VideoError> {
+    let (width, height) = offscreen.size();
+    let timing = playback.timing();
+    let mut command = Command::new("ffmpeg");
+    command
+        .args(["-hide_banner", "-loglevel", "error", "-y"])
+        .args(["-f", "rawvideo", "-pix_fmt", "rgba"])
+        .args(["-s", &format!("{width}x{height}")])
+        .args(["-r", &timing.fps().to_string()])
+        .args(["-i", "-"]);
+    if let Some(wav) = playback.audio() {
+        command
+            .arg("-i")
+            .arg(wav)
+            .args(["-c:a", "aac", "-b:a", "128k"]);
+    }
+    command
+        .args(["-c:v", "libx264", "-pix_fmt", "yuv420p"])
+        .args(["-preset", "veryfast", "-crf", "20"])
+        .arg(path)
+        .stdin(Stdio::piped())
+        .stderr(Stdio::piped());
+    let mut child = command
+        .spawn()
+        .map_err(|e| VideoError::Ffmpeg(format!("cannot run it: {e}")))?;
+    progress.start(timing.frame_count());
+    if let Some(mut stdin) = child.stdin.take() {
+        for index in timing.frames() {
+            let pixels = offscreen.render(playback.frame(index)?.pose)?;
+            if stdin.write_all(pixels).is_err() {
+                // ffmpeg stopped reading: its own message follows from its exit.
+                break;
+            }
+            progress.tick();
+        }
+    }
+    progress.finish();
+    let output = child
+        .wait_with_output()
+        .map_err(|e| VideoError::Ffmpeg(format!("it did not finish: {e}")))?;
+    if !output.status.success() {
+        return Err(VideoError::Ffmpeg(format!(
+            "{}: {}",
+            output.status,
+            String::from_utf8_lossy(&output.stderr).trim()
+        )));
+    }
+    Ok(())
+}
