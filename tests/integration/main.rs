@@ -8,6 +8,7 @@ mod cli;
 mod compare;
 mod deformers;
 mod editor;
+mod embedded_server;
 mod face_config;
 mod fap_files;
 mod fdp_import;
