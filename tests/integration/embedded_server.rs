@@ -60,9 +60,7 @@ fn hello() -> Outgoing {
 /// Runs a task to its end, returning its statuses.
 fn statuses(connection: &mut Connection, task: &Outgoing) -> (bool, Vec<Status>) {
     let mut seen = Vec::new();
-    let finished = connection
-        .run(task, &mut |n| seen.push(n.status))
-        .unwrap();
+    let finished = connection.run(task, &mut |n| seen.push(n.status)).unwrap();
     (finished, seen)
 }
 
@@ -77,7 +75,13 @@ fn an_embedded_server_plays_an_upload_and_reports_typed_events() {
     let play = Outgoing::plain(TaskName::ResumePlayback, vec![]);
     assert!(statuses(&mut client, &play).0);
     let events = events_until(&server, |e| {
-        matches!(e, ServerEvent::TaskFinished { task: TaskName::ResumePlayback, .. })
+        matches!(
+            e,
+            ServerEvent::TaskFinished {
+                task: TaskName::ResumePlayback,
+                ..
+            }
+        )
     });
     let owner = client.owner();
     assert_eq!(
@@ -185,8 +189,16 @@ fn an_embedded_server_renders_each_playback_into_its_folder() {
     });
     let mut client = connect(&server);
     assert!(statuses(&mut client, &hello()).0);
-    assert!(statuses(&mut client, &Outgoing::plain(TaskName::ResumePlayback, vec![])).0);
-    let events = events_until(&server, |e| matches!(e, ServerEvent::PlaybackWritten { .. }));
+    assert!(
+        statuses(
+            &mut client,
+            &Outgoing::plain(TaskName::ResumePlayback, vec![])
+        )
+        .0
+    );
+    let events = events_until(&server, |e| {
+        matches!(e, ServerEvent::PlaybackWritten { .. })
+    });
     let Some(ServerEvent::PlaybackWritten { folder, what, .. }) = events.last() else {
         unreachable!()
     };
@@ -197,5 +209,9 @@ fn an_embedded_server_renders_each_playback_into_its_folder() {
         &xface_tests::workspace().join("configs/examples/hello.fap"),
     )
     .unwrap();
-    assert_eq!(frames, sequence.frames.len(), "one PNG per frame of the file");
+    assert_eq!(
+        frames,
+        sequence.frames.len(),
+        "one PNG per frame of the file"
+    );
 }

@@ -1,23 +1,71 @@
-//! The Xface-rs host runtime.
+//! The Xface-rs host runtime: MPEG-4 talking heads as a library.
 //!
 //! It reads what a researcher brings — a face mesh (OBJ), its RON face config, the original
-//! Xface's `.fap`, `.fdp` and `.pho` files — into one model of an MPEG-4 face, and reports
-//! every problem with the file, line and column where it is.
+//! Xface's `.fap`, `.fdp` and `.pho` files — into one model of an MPEG-4 face, deforms it with a
+//! deformer per region (built-in or a plugin's), and plays animation on it frame by frame;
+//! every problem is reported with the file, line and column where it is. Everything the `xface`
+//! command does is here, behind cargo features (all on by default):
 //!
-//! Code map:
-//! - [`animation`]: animation sources (FAP streams, keyframes, lip sync, TTS, ARKit, layers).
-//! - [`builtin`]: the built-in head, generated.
-//! - [`compare`]: several deformers on one animation, measured (`xface compare`).
+//! | feature   | adds                                                            |
+//! |-----------|-----------------------------------------------------------------|
+//! | (core)    | tables, formats, configs, meshes, faces, animation, plugins     |
+//! | `render`  | [`render`]: offscreen wgpu rendering, video output              |
+//! | `window`  | [`render::window`]: `xface play`, `xface serve --window`        |
+//! | `editor`  | [`edit::ui`]: the face editor                                   |
+//! | `compare` | [`compare`]: deformers measured against each other, the report  |
+//! | `net`     | [`net`]: Xface's TCP/XML protocol, the server and the client    |
+//! | `cli`     | the `xface` binary                                              |
+//!
+//! `default-features = false` gives the core alone, without wgpu, winit, eframe, plotters,
+//! clap or indicatif.
+//!
+//! # Example
+//!
+//! The built-in head plays the project's own FAP file; the jaw opens at frame 40:
+//!
+//! ```
+//! use xface_host::animation::fap_stream::{Sampling, open_fap};
+//! use xface_host::animation::playback::{Playback, Sampler};
+//! use xface_host::face::{LoadOptions, open_face};
+//! use xface_host::plugins::Registry;
+//!
+//! # fn main() -> Result<(), Box<dyn std::error::Error>> {
+//! let registry = Registry::with_builtins();
+//! let face = open_face(None, &registry, &LoadOptions::default())?.face;
+//! let fap = concat!(env!("CARGO_MANIFEST_DIR"), "/../configs/examples/hello.fap");
+//! let sampler = Sampler::of(open_fap(fap, Sampling::Hold)?, None, None)?;
+//! let mut playback = Playback::new(face, sampler);
+//! assert_eq!(playback.timing().frame_count(), 100);
+//!
+//! let rest = playback.face().rest_positions().to_vec();
+//! let frame = playback.frame(40)?;
+//! let moved = frame
+//!     .pose
+//!     .positions
+//!     .iter()
+//!     .zip(&rest)
+//!     .filter(|(p, r)| p != r)
+//!     .count();
+//! assert!(moved > 100, "{moved} vertices moved at {} s", frame.time);
+//! # Ok(())
+//! # }
+//! ```
+//!
+//! Code map (ARCHITECTURE.md at the repository's root has the invariants of each):
 //! - [`mpeg4`]: the standard's tables (FAPs, feature points, FAPU).
 //! - [`formats`]: readers and writers of the Xface file formats and of phoneme timings.
 //! - [`mesh`]: OBJ meshes, with vertices numbered in file order.
 //! - [`config`]: the RON face config (schema v1), its validation, and `.fdp` import/export.
-//! - [`plugins`]: the deformer registry, built-in and dynamic.
-//! - [`placement`]: feature points placed on a mesh by rules (from its blendshapes).
+//! - [`plugins`]: the registry of deformers and animation sources, built-in and dynamic.
 //! - [`face`]: a loaded face and its per-frame pipeline (controls, deformers, rigid parts,
-//!   normals).
-//! - [`render`]: wgpu rendering, offscreen and windowed.
+//!   normals); OBJ export, timing.
+//! - [`animation`]: animation sources, the inputs a user names, the playback loop, the clock.
+//! - [`builtin`]: the built-in head, generated, and the demo's performance.
+//! - [`placement`]: feature points placed on a mesh by rules (from its blendshapes).
 //! - [`edit`]: editing a face config (`xface edit`, `xface fdp auto-zones|fapu|mirror`).
+//! - [`render`]: wgpu rendering, offscreen, to video and in a window.
+//! - [`compare`]: several deformers on one animation, measured (`xface compare`).
+//! - [`net`]: remote control over Xface's protocol (`xface serve`, `xface client`).
 //! - [`files`]: atomic writes that never replace a file unasked.
 //! - [`diag`]: located errors shared by every reader.
 

@@ -1,8 +1,8 @@
 //! The `abi_stable` mirror of the deformer and source traits, for plugins in dynamic libraries.
 //!
 //! **API boundary:** a dynamic plugin and the host exchange only the types here. A plugin crate
-//! writes an ordinary [`Deformer`] or [`SourceFactory`] and exports it with [`export_plugin!`]
-//! (or [`export_deformers!`]); the host loads the library's [`PluginLibraryRef`] root module and
+//! writes an ordinary [`Deformer`] or [`SourceFactory`] and exports it with [`export_plugin!`](crate::export_plugin)
+//! (or [`export_deformers!`](crate::export_deformers)); the host loads the library's [`PluginLibraryRef`] root module and
 //! wraps each [`FfiDeformerBox`] in [`DynamicDeformer`] and each [`FfiSourceFactoryBox`] in
 //! [`DynamicSourceFactory`], which are a [`Deformer`] and a [`SourceFactory`] again. So a
 //! dynamic plugin looks exactly like a static one on both sides.
@@ -409,7 +409,7 @@ impl FfiBound for NativeBound {
     }
 }
 
-/// Wraps a native deformer for export from a plugin library (used by [`export_deformers!`]).
+/// Wraps a native deformer for export from a plugin library (used by [`export_deformers!`](crate::export_deformers)).
 pub fn to_ffi<D: Deformer + 'static>(deformer: D) -> FfiDeformerBox {
     FfiDeformer_TO::from_value(NativeDeformer(deformer), TD_Opaque)
 }
@@ -721,7 +721,7 @@ impl FfiSource for NativeSource {
     }
 }
 
-/// Wraps a native source factory for export from a plugin library (used by [`export_plugin!`]).
+/// Wraps a native source factory for export from a plugin library (used by [`export_plugin!`](crate::export_plugin)).
 pub fn source_to_ffi<F: SourceFactory + 'static>(factory: F) -> FfiSourceFactoryBox {
     FfiSourceFactory_TO::from_value(NativeSourceFactory(factory), TD_Opaque)
 }
@@ -849,7 +849,7 @@ macro_rules! export_plugin {
 }
 
 /// Exports deformers from a plugin library (a `cdylib` crate that also depends on
-/// `abi_stable`): [`export_plugin!`] with no sources.
+/// `abi_stable`): [`export_plugin!`](crate::export_plugin) with no sources.
 ///
 /// ```ignore
 /// xface_plugin_api::export_deformers!(MyDeformer::default());

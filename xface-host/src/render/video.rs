@@ -1,7 +1,7 @@
 //! A playback written out, headless: one PNG, PNG frames (and the WAV beside them), a GIF, or a
 //! video through ffmpeg with the audio muxed in.
 //!
-//! **API boundary:** [`write`] takes a [`Playback`], a [`View`] and where to write; progress
+//! **API boundary:** [`write()`] takes a [`Playback`], a [`View`] and where to write; progress
 //! and notices go to a [`Progress`] the caller gives (a progress bar, a log, nothing).
 //! **Invariant:** no existing file is replaced unless asked; without ffmpeg a video becomes
 //! PNG frames and the WAV, said through [`Progress::notice`].

@@ -1,7 +1,7 @@
 //! The desktop editor, `xface edit`: egui (through eframe on wgpu), with the face drawn by the
 //! project's own renderer.
 //!
-//! Everything it changes goes through [`EditSession`] and the [`ops`](super::ops) functions,
+//! Everything it changes goes through [`EditSession`] and the [`super::ops`] functions,
 //! so the headless `xface fdp` commands and the tests see the same behaviour. The UI keeps no
 //! state of the config of its own: each frame shows the session's config, and a widget's edit
 //! becomes one session step.
