@@ -4,6 +4,7 @@ use std::process::ExitCode;
 
 use clap::Subcommand;
 use xface_host::builtin::{HeadShape, generate};
+use xface_host::config::{FeaturePointConfig, Pivots, to_ron_line};
 use xface_host::mesh::to_obj;
 
 use super::Output;
@@ -48,10 +49,12 @@ pub fn run(command: BuiltinCommand) -> anyhow::Result<ExitCode> {
             let built = generate(&name, &HeadShape { width, seed })?;
             println!("    feature_points: [");
             for p in &built.feature_points {
-                println!(
-                    "        FeaturePoint(point: \"{}\", part: \"{}\", vertex: {}),",
-                    p.point, p.part, p.vertex
-                );
+                let point = FeaturePointConfig {
+                    point: p.point.to_string(),
+                    part: p.part.to_owned(),
+                    vertex: p.vertex,
+                };
+                println!("        {},", to_ron_line(&point));
             }
             println!("    ],");
             for (point, lid) in ["3.1", "3.2"].iter().zip(&built.upper_lids) {
@@ -59,12 +62,13 @@ pub fn run(command: BuiltinCommand) -> anyhow::Result<ExitCode> {
                 println!("    // zone of {point}: Indices([{}])", list.join(", "));
             }
             let [left, right] = built.eye_centres;
-            println!(
-                "    pivots: Pivots(left_eye: Some({}), right_eye: Some({}), head: Some({})),",
-                ron_vec(left),
-                ron_vec(right),
-                ron_vec(built.head_pivot)
-            );
+            let pivots = Pivots {
+                left_eye: Some(left),
+                right_eye: Some(right),
+                jaw: None,
+                head: Some(built.head_pivot),
+            };
+            println!("    pivots: {},", to_ron_line(&pivots));
             return Ok(ExitCode::SUCCESS);
         }
     };
@@ -86,9 +90,4 @@ pub fn run(command: BuiltinCommand) -> anyhow::Result<ExitCode> {
         summary.join(", ")
     );
     Ok(ExitCode::SUCCESS)
-}
-
-/// A point as a RON tuple, `(x, y, z)`.
-fn ron_vec(p: [f32; 3]) -> String {
-    format!("({}, {}, {})", p[0], p[1], p[2])
 }

@@ -6,7 +6,8 @@ use std::process::ExitCode;
 use clap::Subcommand;
 
 use xface_host::config::{
-    ConfigError, ConfigFile, FaceCheck, FapuConfig, MeshStatus, MorphCategory, config_name,
+    ConfigError, ConfigFile, FaceCheck, FapuConfig, MeshStatus, MorphCategory, Pivots, config_name,
+    to_ron_line,
 };
 use xface_host::face::{Face, load_face};
 use xface_host::placement::place_from_file;
@@ -68,22 +69,20 @@ pub fn run(command: FaceCommand, registry: &Registry) -> anyhow::Result<ExitCode
 
 fn place(rules: &Path) -> anyhow::Result<ExitCode> {
     let placement = place_from_file(rules)?;
-    let f = placement.fapu;
     println!("    // Placed by `xface face place {}`.", rules.display());
-    println!(
-        "    fapu: Explicit((es0: {}, irisd0: {}, ens0: {}, mns0: {}, mw0: {})),",
-        f.es0, f.irisd0, f.ens0, f.mns0, f.mw0
-    );
+    let fapu = FapuConfig::Explicit(placement.fapu);
+    println!("    fapu: {},", to_ron_line(&fapu));
     println!("    feature_points: [");
     for point in placement.feature_points() {
-        println!(
-            "        FeaturePoint(point: {:?}, part: {:?}, vertex: {}),",
-            point.point, point.part, point.vertex
-        );
+        println!("        {},", to_ron_line(&point));
     }
     println!("    ],");
-    if let Some([x, y, z]) = placement.head_pivot {
-        println!("    pivots: Pivots(head: Some(({x}, {y}, {z}))),");
+    if let Some(head) = placement.head_pivot {
+        let pivots = Pivots {
+            head: Some(head),
+            ..Pivots::default()
+        };
+        println!("    pivots: {},", to_ron_line(&pivots));
     }
     Ok(ExitCode::SUCCESS)
 }

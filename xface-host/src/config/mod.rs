@@ -300,6 +300,45 @@ fn path_text(path: &[Step]) -> String {
 pub const CONFIG_HEADER: &str =
     "// Xface-rs face config, schema v1. Paths are relative to this file.";
 
+/// A config value as one line of RON with its struct names, e.g.
+/// `FeaturePoint(point: "2.1", part: "skin", vertex: 5)`: what a command prints for a user to
+/// paste into a config.
+pub fn to_ron_line<T: serde::Serialize>(value: &T) -> String {
+    let line = ron::ser::PrettyConfig::new()
+        .struct_names(true)
+        .compact_structs(true)
+        .compact_arrays(true)
+        .compact_maps(true);
+    // Serializing plain data into a String cannot fail.
+    ron::ser::to_string_pretty(value, line).unwrap_or_default()
+}
+
+#[cfg(test)]
+mod line_tests {
+    use super::*;
+
+    #[test]
+    fn a_value_is_one_line_with_its_struct_names() {
+        let point = FeaturePointConfig {
+            point: "2.1".into(),
+            part: "skin".into(),
+            vertex: 5,
+        };
+        assert_eq!(
+            to_ron_line(&point),
+            r#"FeaturePoint(point: "2.1", part: "skin", vertex: 5)"#
+        );
+        let pivots = Pivots {
+            head: Some([0.0, 1.5, -2.0]),
+            ..Pivots::default()
+        };
+        assert_eq!(
+            to_ron_line(&pivots),
+            "Pivots(left_eye: None, right_eye: None, jaw: None, head: Some((0.0, 1.5, -2.0)))"
+        );
+    }
+}
+
 /// A config as RON: struct names spelled out, one field per line, short lists on one line.
 pub fn to_ron(config: &FaceConfig) -> String {
     let pretty = ron::ser::PrettyConfig::new()
