@@ -3,6 +3,7 @@
 
 use std::io::BufReader;
 use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
 
 use xface_plugin_api::{AnimationSource, SourceContext, SourceError};
 
@@ -94,4 +95,63 @@ fn speaking(lips: LipSync) -> Timeline {
         speech: vec![(0.0, lips)],
         ..Timeline::default()
     }
+}
+
+/// Installs lavapipe, ffmpeg and Festival with apt-get when they are missing and this runs
+/// as root on a system with apt-get; says so to `report`, and goes on when it cannot.
+pub fn install_missing(report: &mut dyn FnMut(&str)) {
+    let lavapipe = Path::new("/usr/share/vulkan/icd.d")
+        .read_dir()
+        .is_ok_and(|d| {
+            d.filter_map(Result::ok)
+                .any(|e| e.file_name().to_string_lossy().starts_with("lvp_icd"))
+        });
+    let wanted: Vec<&str> = [
+        ("mesa-vulkan-drivers", lavapipe),
+        ("ffmpeg", found("ffmpeg")),
+        ("festival", found("festival")),
+    ]
+    .into_iter()
+    .filter(|(_, present)| !present)
+    .map(|(package, _)| package)
+    .collect();
+    if wanted.is_empty() || !found("apt-get") || !is_root() {
+        return;
+    }
+    report(&format!(
+        "installing {} with apt-get (pass --no-install to skip)",
+        wanted.join(", ")
+    ));
+    let apt = |args: &[&str]| {
+        Command::new("apt-get")
+            .args(args)
+            .env("DEBIAN_FRONTEND", "noninteractive")
+            .stdout(Stdio::null())
+            .status()
+            .is_ok_and(|s| s.success())
+    };
+    let installed =
+        apt(&["update", "-qq"]) && apt(&[&["install", "-y", "-qq"], wanted.as_slice()].concat());
+    if !installed {
+        report(&format!(
+            "notice: apt-get could not install {}; going on without",
+            wanted.join(", ")
+        ));
+    }
+}
+
+fn found(program: &str) -> bool {
+    Command::new("sh")
+        .arg("-c")
+        .arg(format!("command -v {program}"))
+        .stdout(Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success())
+}
+
+fn is_root() -> bool {
+    Command::new("id")
+        .arg("-u")
+        .output()
+        .is_ok_and(|o| String::from_utf8_lossy(&o.stdout).trim() == "0")
 }

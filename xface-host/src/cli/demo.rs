@@ -7,14 +7,13 @@
 //! blinks; without it, it plays the project's own FAP sequence (`configs/examples/hello.fap`:
 //! a smile, a blink, an "ah", a glance). Without ffmpeg the frames are written as PNGs.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, ExitCode, Stdio};
+use std::path::PathBuf;
+use std::process::ExitCode;
 use std::time::Instant;
 
-use anyhow::Context;
 use xface_host::animation::context_of;
 use xface_host::animation::playback::{Playback, Sampler};
-use xface_host::builtin::demo::{SENTENCE, performance};
+use xface_host::builtin::demo::{SENTENCE, install_missing, performance};
 use xface_host::files::refuse_existing;
 use xface_host::plugins::Registry;
 use xface_host::render::video::{self, VideoOptions, VideoOutput};
@@ -45,7 +44,7 @@ const FALLBACK_SECONDS: f64 = 4.0;
 pub fn run(args: DemoArgs, registry: &Registry) -> anyhow::Result<ExitCode> {
     let started = Instant::now();
     if !args.no_install {
-        install_missing();
+        install_missing(&mut |message| eprintln!("{message}"));
     }
     let loaded = open(None, registry, &Default::default())?;
     let context = context_of(&loaded.file.config);
@@ -88,64 +87,4 @@ pub fn run(args: DemoArgs, registry: &Registry) -> anyhow::Result<ExitCode> {
         args.output.display()
     );
     Ok(ExitCode::SUCCESS)
-}
-
-/// Installs lavapipe, ffmpeg and Festival with apt-get when they are missing and this runs
-/// as root; reports and goes on when it cannot.
-fn install_missing() {
-    let lavapipe = Path::new("/usr/share/vulkan/icd.d")
-        .read_dir()
-        .is_ok_and(|d| {
-            d.filter_map(Result::ok)
-                .any(|e| e.file_name().to_string_lossy().starts_with("lvp_icd"))
-        });
-    let wanted: Vec<&str> = [
-        ("mesa-vulkan-drivers", lavapipe),
-        ("ffmpeg", found("ffmpeg")),
-        ("festival", found("festival")),
-    ]
-    .into_iter()
-    .filter(|(_, present)| !present)
-    .map(|(package, _)| package)
-    .collect();
-    if wanted.is_empty() || !found("apt-get") || !is_root() {
-        return;
-    }
-    eprintln!(
-        "installing {} with apt-get (pass --no-install to skip)",
-        wanted.join(", ")
-    );
-    let apt = |args: &[&str]| {
-        Command::new("apt-get")
-            .args(args)
-            .env("DEBIAN_FRONTEND", "noninteractive")
-            .stdout(Stdio::null())
-            .status()
-            .is_ok_and(|s| s.success())
-    };
-    let installed =
-        apt(&["update", "-qq"]) && apt(&[&["install", "-y", "-qq"], wanted.as_slice()].concat());
-    if !installed {
-        eprintln!(
-            "notice: apt-get could not install {}; going on without",
-            wanted.join(", ")
-        );
-    }
-}
-
-fn found(program: &str) -> bool {
-    Command::new("sh")
-        .arg("-c")
-        .arg(format!("command -v {program}"))
-        .stdout(Stdio::null())
-        .status()
-        .is_ok_and(|s| s.success())
-}
-
-fn is_root() -> bool {
-    Command::new("id")
-        .arg("-u")
-        .output()
-        .context("id -u")
-        .is_ok_and(|o| String::from_utf8_lossy(&o.stdout).trim() == "0")
 }

@@ -1,10 +1,7 @@
 //! `xface serve`: the player remote-controlled over Xface's TCP/XML protocol.
 //!
-//! One thread accepts; each client has a reader thread (framing, parsing, the `Queued` echo,
-//! `UPLOAD_WAV`'s raw bytes) and a writer thread (its notifications, in order). One player
-//! thread owns the face and runs the tasks: each client's tasks in its own queue, in the order
-//! sent, the queues served in turn. A client that misbehaves gets `ERROR` or a closed socket;
-//! the others carry on.
+//! The server is [`xface_host::net::server`]; here its flags become a `ServerConfig`, its
+//! events are logged, and `--window` shows its stage.
 
 use std::io::Write;
 use std::net::{IpAddr, SocketAddr};
