@@ -313,6 +313,21 @@ pub fn to_ron_line<T: serde::Serialize>(value: &T) -> String {
     ron::ser::to_string_pretty(value, line).unwrap_or_default()
 }
 
+
+/// A config as RON: struct names spelled out, one field per line, short lists on one line.
+pub fn to_ron(config: &FaceConfig) -> String {
+    let pretty = ron::ser::PrettyConfig::new()
+        .struct_names(true)
+        .depth_limit(6)
+        .indentor("    ".to_owned())
+        .separate_tuple_members(false);
+    let mut text = format!("{CONFIG_HEADER}\n");
+    // Serializing plain data into a String cannot fail.
+    text.push_str(&ron::ser::to_string_pretty(config, pretty).unwrap_or_default());
+    text.push('\n');
+    text
+}
+
 #[cfg(test)]
 mod line_tests {
     use super::*;
@@ -337,18 +352,4 @@ mod line_tests {
             "Pivots(left_eye: None, right_eye: None, jaw: None, head: Some((0.0, 1.5, -2.0)))"
         );
     }
-}
-
-/// A config as RON: struct names spelled out, one field per line, short lists on one line.
-pub fn to_ron(config: &FaceConfig) -> String {
-    let pretty = ron::ser::PrettyConfig::new()
-        .struct_names(true)
-        .depth_limit(6)
-        .indentor("    ".to_owned())
-        .separate_tuple_members(false);
-    let mut text = format!("{CONFIG_HEADER}\n");
-    // Serializing plain data into a String cannot fail.
-    text.push_str(&ron::ser::to_string_pretty(config, pretty).unwrap_or_default());
-    text.push('\n');
-    text
 }
