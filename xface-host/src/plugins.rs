@@ -213,15 +213,7 @@ impl Registry {
 
     /// The deformer with this name.
     pub fn deformer(&self, name: &str) -> Result<&DeformerEntry, UnknownName> {
-        let names: Vec<&str> = self
-            .deformers
-            .iter()
-            .map(|e| e.info.name.as_str())
-            .collect();
-        let index = names.iter().position(|n| *n == name);
-        index
-            .map(|i| &self.deformers[i])
-            .ok_or_else(|| unknown("deformer", name, &names))
+        find(&self.deformers, "deformer", name)
     }
 
     /// Adds a deformer (e.g. a static plugin of one's own). Fails if the name is taken.
@@ -247,11 +239,7 @@ impl Registry {
 
     /// The animation source with this name.
     pub fn source(&self, name: &str) -> Result<&SourceEntry, UnknownName> {
-        let names: Vec<&str> = self.sources.iter().map(|e| e.info.name.as_str()).collect();
-        let index = names.iter().position(|n| *n == name);
-        index
-            .map(|i| &self.sources[i])
-            .ok_or_else(|| unknown("source", name, &names))
+        find(&self.sources, "source", name)
     }
 
     /// Adds an animation source (e.g. a static plugin of one's own). Fails if the name is
@@ -278,14 +266,12 @@ impl Registry {
         origin: &Origin,
         pending: &[DeformerEntry],
     ) -> Result<(), PluginError> {
-        let existing = self.deformers.iter().chain(pending);
-        match existing
-            .map(|e| (&e.info.name, &e.origin))
-            .find(|(n, _)| *n == name)
-        {
-            Some((_, first)) => Err(duplicate("deformer", name, origin, first)),
-            None => Ok(()),
-        }
+        unique(
+            self.deformers.iter().chain(pending),
+            "deformer",
+            name,
+            origin,
+        )
     }
 
     /// Fails when a source of this name is registered, or among `pending`.
@@ -295,14 +281,7 @@ impl Registry {
         origin: &Origin,
         pending: &[SourceEntry],
     ) -> Result<(), PluginError> {
-        let existing = self.sources.iter().chain(pending);
-        match existing
-            .map(|e| (&e.info.name, &e.origin))
-            .find(|(n, _)| *n == name)
-        {
-            Some((_, first)) => Err(duplicate("source", name, origin, first)),
-            None => Ok(()),
-        }
+        unique(self.sources.iter().chain(pending), "source", name, origin)
     }
 
     /// Loads a plugin library and registers its deformers and sources; returns their names.
@@ -392,6 +371,60 @@ impl Registry {
             );
         }
         errors
+    }
+}
+
+/// What the registry keeps of a deformer or a source alike.
+trait Registered {
+    fn info(&self) -> &PluginInfo;
+    fn origin(&self) -> &Origin;
+}
+
+impl Registered for DeformerEntry {
+    fn info(&self) -> &PluginInfo {
+        &self.info
+    }
+
+    fn origin(&self) -> &Origin {
+        &self.origin
+    }
+}
+
+impl Registered for SourceEntry {
+    fn info(&self) -> &PluginInfo {
+        &self.info
+    }
+
+    fn origin(&self) -> &Origin {
+        &self.origin
+    }
+}
+
+/// The entry named `name`, or the error listing the known ones.
+fn find<'a, E: Registered>(
+    entries: &'a [E],
+    kind: &'static str,
+    name: &str,
+) -> Result<&'a E, UnknownName> {
+    entries
+        .iter()
+        .find(|e| e.info().name == name)
+        .ok_or_else(|| {
+            let names: Vec<&str> = entries.iter().map(|e| e.info().name.as_str()).collect();
+            unknown(kind, name, &names)
+        })
+}
+
+/// Fails when `name` is among `existing`.
+fn unique<'a, E: Registered + 'a>(
+    mut existing: impl Iterator<Item = &'a E>,
+    kind: &'static str,
+    name: &str,
+    origin: &Origin,
+) -> Result<(), PluginError> {
+    match existing.find(|e| e.info().name == name) {
+        Some(first) => Err(duplicate(kind, name, origin, first.origin())),
+        None => Ok(()),
     }
 }
 

@@ -313,7 +313,6 @@ pub fn to_ron_line<T: serde::Serialize>(value: &T) -> String {
     ron::ser::to_string_pretty(value, line).unwrap_or_default()
 }
 
-
 /// A config as RON: struct names spelled out, one field per line, short lists on one line.
 pub fn to_ron(config: &FaceConfig) -> String {
     let pretty = ron::ser::PrettyConfig::new()

@@ -210,6 +210,25 @@ impl Screen {
     }
 }
 
+/// What every window does with an event: closes, or follows its new size. Returns whether
+/// the event was one of those.
+fn closed_or_resized(
+    screen: Option<&mut Screen>,
+    event_loop: &ActiveEventLoop,
+    event: &WindowEvent,
+) -> bool {
+    match event {
+        WindowEvent::CloseRequested => event_loop.exit(),
+        WindowEvent::Resized(size) => {
+            if let Some(screen) = screen {
+                screen.resize(size.width, size.height);
+            }
+        }
+        _ => return false,
+    }
+    true
+}
+
 /// How [`play`] plays.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PlayOptions {
@@ -488,13 +507,10 @@ impl ApplicationHandler for Player<'_> {
     }
 
     fn window_event(&mut self, event_loop: &ActiveEventLoop, _: WindowId, event: WindowEvent) {
+        if closed_or_resized(self.screen.as_mut(), event_loop, &event) {
+            return;
+        }
         match event {
-            WindowEvent::CloseRequested => event_loop.exit(),
-            WindowEvent::Resized(size) => {
-                if let Some(screen) = self.screen.as_mut() {
-                    screen.resize(size.width, size.height);
-                }
-            }
             WindowEvent::KeyboardInput {
                 event:
                     KeyEvent {
@@ -626,15 +642,11 @@ impl ApplicationHandler for StageWindow<'_> {
     }
 
     fn window_event(&mut self, event_loop: &ActiveEventLoop, _: WindowId, event: WindowEvent) {
-        match event {
-            WindowEvent::CloseRequested => event_loop.exit(),
-            WindowEvent::Resized(size) => {
-                if let Some(screen) = self.screen.as_mut() {
-                    screen.resize(size.width, size.height);
-                }
-            }
-            WindowEvent::RedrawRequested => self.draw(),
-            _ => {}
+        if closed_or_resized(self.screen.as_mut(), event_loop, &event) {
+            return;
+        }
+        if let WindowEvent::RedrawRequested = event {
+            self.draw();
         }
     }
 
