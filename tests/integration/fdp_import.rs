@@ -2,7 +2,7 @@
 
 use xface_host::config::fdp::{export_fdp, import_fdp};
 use xface_host::config::{
-    ConfigFile, Falloff, FapuConfig, MorphCategory, PathRebase, check_face, to_ron,
+    ConfigFile, Falloff, FapConventions, FapuConfig, MorphCategory, PathRebase, check_face, to_ron,
 };
 use xface_host::formats::fdp::{read_fdp, read_fdp_file, write_fdp};
 use xface_host::mpeg4::Fapu;
@@ -11,7 +11,13 @@ use xface_tests::shared_file;
 fn alice() -> Option<ConfigFile> {
     let path = shared_file("data/xface/alice.fdp")?;
     let fdp = read_fdp_file(&path).unwrap();
-    let config = import_fdp(&fdp, "alice", &PathRebase::identity()).unwrap();
+    let config = import_fdp(
+        &fdp,
+        "alice",
+        &PathRebase::identity(),
+        FapConventions::Xface,
+    )
+    .unwrap();
     // As if written next to the .fdp, so mesh paths resolve where the .fdp's do.
     Some(ConfigFile::from_config(
         config,
@@ -147,6 +153,7 @@ fn import_export_import_gives_the_same_config() {
         &read_fdp(&text, "exported.fdp").unwrap(),
         "alice",
         &PathRebase::identity(),
+        FapConventions::Xface,
     )
     .unwrap();
     assert_eq!(again.feature_points, file.config.feature_points);

@@ -20,3 +20,4 @@ mod plugins;
 mod quality;
 mod render;
 mod sources;
+mod xface_exact;

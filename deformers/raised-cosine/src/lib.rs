@@ -15,7 +15,7 @@
 //! non-zero influences of a vertex in file order and drop the rest); a zone whose `d_max` is 0
 //! is an error naming the feature point, where Xface computes NaN.
 
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 use xface_plugin_api::{
     BoundDeformer, Deformer, DeformerError, Falloff, LinearDeformer, PluginInfo, Region,
     SparseWeights, parse_params,
@@ -26,11 +26,21 @@ use xface_plugin_api::{
 pub struct RaisedCosine;
 
 /// Parameters of [`RaisedCosine`].
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct RaisedCosineParams {
     /// Keep at most this many non-zero influences per vertex (Xface: 8). `None`: no cap.
     pub max_influences_per_vertex: Option<u32>,
+}
+
+/// The influences Xface keeps per vertex (`MAXWEIGHT`, xface-reference §3.2).
+pub const XFACE_SLOTS: u32 = 8;
+
+impl RaisedCosineParams {
+    /// Xface's own: eight slots per vertex.
+    pub const XFACE: RaisedCosineParams = RaisedCosineParams {
+        max_influences_per_vertex: Some(XFACE_SLOTS),
+    };
 }
 
 impl Deformer for RaisedCosine {

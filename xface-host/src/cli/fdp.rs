@@ -7,7 +7,7 @@ use anyhow::{Context, bail};
 use clap::Subcommand;
 
 use xface_host::config::fdp::{export_fdp, import_fdp};
-use xface_host::config::{ConfigFile, FapuConfig, PathRebase, Zone, to_ron};
+use xface_host::config::{ConfigFile, FapConventions, FapuConfig, PathRebase, Zone, to_ron};
 use xface_host::edit::{EditSession, ops};
 use xface_host::formats::fdp::{read_fdp_file, write_fdp};
 use xface_host::mpeg4::FeaturePointId;
@@ -25,6 +25,11 @@ pub enum FdpCommand {
         /// Name of the face (default: the file name without extension).
         #[arg(long)]
         name: Option<String>,
+        /// How the face plays FAPs: `xface` reproduces the original engine (its units and
+        /// directions, 8 influences per vertex, inner/outer lip FAPs copied), `mpeg4` follows
+        /// the standard.
+        #[arg(long, value_enum, default_value = "xface")]
+        conventions: ConventionsArg,
     },
     /// Convert a face config back to an Xface .fdp.
     Export {
@@ -85,11 +90,20 @@ pub enum FdpCommand {
 
 pub fn run(command: FdpCommand) -> anyhow::Result<ExitCode> {
     match command {
-        FdpCommand::Import { file, output, name } => {
+        FdpCommand::Import {
+            file,
+            output,
+            name,
+            conventions,
+        } => {
             let fdp = read_fdp_file(&file)?;
             let name = name.unwrap_or_else(|| stem(&file));
             let paths = rebase(&file, &output.output)?;
-            let config = import_fdp(&fdp, &name, &paths)
+            let conventions = match conventions {
+                ConventionsArg::Xface => FapConventions::Xface,
+                ConventionsArg::Mpeg4 => FapConventions::Mpeg4,
+            };
+            let config = import_fdp(&fdp, &name, &paths, conventions)
                 .with_context(|| format!("cannot import {}", file.display()))?;
             output.write(&to_ron(&config))?;
             let zones: usize = config.regions.iter().map(|r| r.points.len()).sum();
@@ -107,6 +121,7 @@ pub fn run(command: FdpCommand) -> anyhow::Result<ExitCode> {
                 influences,
                 config.morph_targets.len()
             );
+            println!("{}", conventions_summary(conventions));
             Ok(ExitCode::SUCCESS)
         }
         FdpCommand::Export { config, output } => {
@@ -205,6 +220,25 @@ pub fn run(command: FdpCommand) -> anyhow::Result<ExitCode> {
                 report.zones
             );
             Ok(ExitCode::SUCCESS)
+        }
+    }
+}
+
+/// How an `.fdp` import may play FAPs.
+#[derive(clap::ValueEnum, Clone, Copy, Debug)]
+pub enum ConventionsArg {
+    Xface,
+    Mpeg4,
+}
+
+/// What the import chose, in a line.
+fn conventions_summary(conventions: FapConventions) -> &'static str {
+    match conventions {
+        FapConventions::Xface => {
+            "conventions: Xface (the original engine's FAP units and directions, 8 influences per vertex, inner/outer lip FAPs copied; --conventions mpeg4 for the standard's)"
+        }
+        FapConventions::Mpeg4 => {
+            "conventions: MPEG-4 (the standard's FAP units and directions, every influence, no lip FAP copies)"
         }
     }
 }

@@ -7,7 +7,7 @@ use xface_plugin_api::FapId;
 
 use super::located_ron::{Step, nearest};
 use super::{ConfigFile, FapuConfig, MeshSource, MorphSource, PartRole, Problem, Zone};
-use crate::mesh::{Mesh, ObjFile, load_obj};
+use crate::mesh::{Mesh, ObjFile, load_obj, same_part};
 use crate::mpeg4::{Fapu, FeaturePointId, fap_info};
 
 /// What checking a config found: the meshes and parts, the FAPU, and every problem.
@@ -99,7 +99,7 @@ impl FaceCheck {
 
     /// A loaded part by name, with its mesh and the mesh's index in the config.
     pub fn part_mesh(&self, part_name: &str) -> Option<(usize, &Mesh, &crate::mesh::Part)> {
-        let summary = self.parts.iter().find(|p| p.name == part_name)?;
+        let summary = self.parts.iter().find(|p| same_part(&p.name, part_name))?;
         let mesh = self.meshes.get(summary.mesh)?.mesh()?;
         Some((summary.mesh, mesh, mesh.part(part_name)?))
     }
@@ -320,7 +320,10 @@ impl Checker<'_> {
                 });
             }
             for part in loaded.iter().flat_map(|mesh| &mesh.parts) {
-                if !parts.iter().any(|known| known.name == part.name) {
+                if !parts
+                    .iter()
+                    .any(|known| known.mesh == m && part.answers_to(&known.name))
+                {
                     let (vertices, triangles) =
                         (Some(part.vertices.len()), Some(part.triangles.len()));
                     parts.push(PartSummary {
@@ -343,7 +346,7 @@ impl Checker<'_> {
         name: &str,
         path: &[Step],
     ) -> Option<&'p PartSummary> {
-        let found = parts.iter().find(|p| p.name == name);
+        let found = parts.iter().find(|p| same_part(&p.name, name));
         if found.is_none() {
             let names: Vec<&str> = parts.iter().map(|p| p.name.as_str()).collect();
             let message = format!(
@@ -397,7 +400,7 @@ impl Checker<'_> {
     /// moved point, or a config written for another shape, whose vertices differ).
     fn builtin_placement(&mut self, meshes: &[MeshStatus], parts: &[PartSummary], placed: &Placed) {
         for (i, fp) in self.file.config.feature_points.iter().enumerate() {
-            let Some(part) = parts.iter().find(|p| p.name == fp.part) else {
+            let Some(part) = parts.iter().find(|p| same_part(&p.name, &fp.part)) else {
                 continue;
             };
             let (Some(MeshStatus::Generated { name, built }), Ok(id)) =
@@ -482,7 +485,10 @@ impl Checker<'_> {
             .feature_points
             .iter()
             .filter(|fp| fp.point.parse::<FeaturePointId>().ok() == Some(id))
-            .filter_map(|fp| Some((parts.iter().find(|p| p.name == fp.part)?, fp.vertex)))
+            .filter_map(|fp| {
+                let part = parts.iter().find(|p| same_part(&p.name, &fp.part))?;
+                Some((part, fp.vertex))
+            })
             .collect();
         candidates.sort_by_key(|(part, _)| part.role != PartRole::Skin);
         candidates.into_iter().find_map(|(part, vertex)| {
@@ -535,7 +541,10 @@ impl Checker<'_> {
                         ),
                     );
                 }
-                if part.is_some() && !placed.contains_key(&(id, region.part.clone())) {
+                if part
+                    .as_ref()
+                    .is_some_and(|part| !placed.contains_key(&(id, part.name.clone())))
+                {
                     let message = format!(
                         "feature point {id} is not placed on part `{}`: add it to `feature_points`",
                         region.part

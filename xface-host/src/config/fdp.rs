@@ -25,7 +25,10 @@ use crate::formats::fdp::{
     BindItem, FdpBind, FdpCategory, FdpEntity, FdpFapu, FdpFile, FdpInfluence, FdpItem, FdpMesh,
     FdpRotation, InfluenceKind,
 };
+use crate::mesh::{UNNAMED_PART, XFACE_UNNAMED_PART};
 use crate::mpeg4::{Fapu, FeaturePointId};
+use xface_plugin_api::parse_params;
+use xface_raised_cosine::{RaisedCosineParams, XFACE_SLOTS};
 
 /// Xface's eye pivots when a bind gives none (`FDP.h`).
 const DEFAULT_LEFT_PIVOT: [f32; 3] = [-33.8, -33.2, -28.8];
@@ -51,13 +54,44 @@ pub enum ConversionError {
     Invalid(Vec<String>),
 }
 
+/// The part name a config uses for a submesh an `.fdp` names: Xface's `base_mesh` (the one mesh
+/// of an OBJ without `o`/`g` lines) is our unnamed part.
+fn part_of_submesh(submesh: &str) -> String {
+    if submesh == XFACE_UNNAMED_PART {
+        UNNAMED_PART.to_owned()
+    } else {
+        submesh.to_owned()
+    }
+}
+
+/// The submesh name an `.fdp` uses for a config's part: the reverse of [`part_of_submesh`].
+fn submesh_of_part(part: &str) -> String {
+    if part == UNNAMED_PART {
+        XFACE_UNNAMED_PART.to_owned()
+    } else {
+        part.to_owned()
+    }
+}
+
 /// Builds a face config from an `.fdp`. `name` names the face; `paths` takes mesh paths from
-/// the `.fdp`'s folder to the config's.
+/// the `.fdp`'s folder to the config's; `conventions` says how the face plays FAPs:
+/// [`FapConventions::Xface`] reproduces the original engine (its units and directions, its
+/// eight influence slots per vertex, its inner/outer lip FAP copies), [`FapConventions::Mpeg4`]
+/// follows the standard.
 pub fn import_fdp(
     fdp: &FdpFile,
     name: &str,
     paths: &PathRebase,
+    conventions: FapConventions,
 ) -> Result<FaceConfig, ConversionError> {
+    let items: Vec<FdpItem> = fdp
+        .items
+        .iter()
+        .map(|item| FdpItem {
+            affects: part_of_submesh(&item.affects),
+            ..item.clone()
+        })
+        .collect();
     let rest = fdp
         .entities
         .iter()
@@ -70,13 +104,13 @@ pub fn import_fdp(
             mesh.file
         ))
     };
-    for item in &fdp.items {
+    for item in &items {
         item.name
             .parse::<FeaturePointId>()
             .map_err(|_| ConversionError::UnknownFeaturePoint(item.name.clone()))?;
     }
 
-    let parts = import_parts(fdp, rest);
+    let parts = import_parts(&items, rest);
     let mut meshes: Vec<MeshConfig> = rest
         .meshes
         .iter()
@@ -101,7 +135,7 @@ pub fn import_fdp(
     // Grouped by part, in the order the parts first appear, like the regions (and so like an
     // exported `.fdp`, which makes import after export the identity).
     let mut feature_points: Vec<FeaturePointConfig> = Vec::new();
-    for item in items_by_part(&fdp.items) {
+    for item in items_by_part(&items) {
         let placed = feature_points
             .iter()
             .any(|f| f.point == item.name && f.part == item.affects);
@@ -118,7 +152,7 @@ pub fn import_fdp(
         .iter()
         .flat_map(|m| m.parts.iter().map(|p| (p.name.clone(), p.role)))
         .collect();
-    let regions = import_regions(&fdp.items, &roles);
+    let regions = import_regions(&items, &roles, conventions);
 
     let eye = |item: BindItem, default: [f32; 3]| {
         rest.binds.iter().find(|b| b.item == item).map(|b| {
@@ -164,8 +198,7 @@ pub fn import_fdp(
         name: name.to_owned(),
         meshes,
         fapu: FapuConfig::Explicit(import_fapu(&fdp.fapu)?),
-        // alice's weights were tuned with Xface's units and directions.
-        fap_conventions: FapConventions::Xface,
+        fap_conventions: conventions,
         every_region: None,
         presets: Default::default(),
         feature_points,
@@ -220,15 +253,16 @@ fn import_fapu(fapu: &FdpFapu) -> Result<Fapu, ConversionError> {
 }
 
 /// Every submesh the `.fdp` names, with its role, in natural name order.
-fn import_parts(fdp: &FdpFile, rest: &FdpEntity) -> Vec<(String, PartRole)> {
+fn import_parts(items: &[FdpItem], rest: &FdpEntity) -> Vec<(String, PartRole)> {
     let mut parts: Vec<(String, PartRole)> = Vec::new();
     for bind in &rest.binds {
         // Xface keeps the first bind of a submesh (std::map::insert).
-        if !parts.iter().any(|(name, _)| *name == bind.submesh) {
-            parts.push((bind.submesh.clone(), role_of(bind.item)));
+        let part = part_of_submesh(&bind.submesh);
+        if !parts.iter().any(|(name, _)| *name == part) {
+            parts.push((part, role_of(bind.item)));
         }
     }
-    for item in &fdp.items {
+    for item in items {
         if !parts.iter().any(|(name, _)| *name == item.affects) {
             parts.push((item.affects.clone(), PartRole::Skin));
         }
@@ -280,8 +314,17 @@ fn region_name(role: PartRole) -> String {
     name
 }
 
-/// One raised-cosine region per deformed submesh, in order of first appearance.
-fn import_regions(items: &[FdpItem], roles: &[(String, PartRole)]) -> Vec<RegionConfig> {
+/// One raised-cosine region per deformed submesh, in order of first appearance; under Xface's
+/// conventions with Xface's eight influence slots per vertex.
+fn import_regions(
+    items: &[FdpItem],
+    roles: &[(String, PartRole)],
+    conventions: FapConventions,
+) -> Vec<RegionConfig> {
+    let params = match conventions {
+        FapConventions::Xface => ron::value::RawValue::from_rust(&RaisedCosineParams::XFACE).ok(),
+        FapConventions::Mpeg4 => None,
+    };
     let mut regions: Vec<RegionConfig> = Vec::new();
     for item in items {
         let index = match regions.iter().position(|r| r.part == item.affects) {
@@ -301,7 +344,7 @@ fn import_regions(items: &[FdpItem], roles: &[(String, PartRole)]) -> Vec<Region
                     name,
                     part: item.affects.clone(),
                     deformer: XFACE_DEFORMER.to_owned(),
-                    params: None,
+                    params: params.clone(),
                     points: Vec::new(),
                 });
                 regions.len() - 1
@@ -328,6 +371,15 @@ fn import_regions(items: &[FdpItem], roles: &[(String, PartRole)]) -> Vec<Region
         });
     }
     regions
+}
+
+/// Whether a raised-cosine region keeps Xface's slots, as an `.fdp` implies.
+fn has_xface_slots(region: &RegionConfig) -> bool {
+    let params: Option<RaisedCosineParams> = region
+        .params
+        .as_ref()
+        .and_then(|p| parse_params(Some(p.get_ron())).ok());
+    region.deformer != XFACE_DEFORMER || params == Some(RaisedCosineParams::XFACE)
 }
 
 /// An `.fdp` made from a config, and what it had to leave out.
@@ -477,7 +529,7 @@ fn export_binds(config: &FaceConfig) -> Vec<FdpBind> {
                 _ => None,
             };
             Some(FdpBind {
-                submesh: part.name.clone(),
+                submesh: submesh_of_part(&part.name),
                 item,
                 pivot,
             })
@@ -499,9 +551,9 @@ fn export_items(
                 region.name, region.deformer
             ));
         }
-        if region.params.is_some() {
+        if !has_xface_slots(region) {
             warnings.push(format!(
-                "region `{}`: deformer params have no place in an .fdp; left out",
+                "region `{}`: an .fdp has no deformer params; Xface keeps {XFACE_SLOTS} influences per vertex",
                 region.name
             ));
         }
@@ -547,7 +599,7 @@ fn export_items(
             items.push(FdpItem {
                 name: point.point.clone(),
                 index: vertex,
-                affects: region.part.clone(),
+                affects: submesh_of_part(&region.part),
                 indices,
                 influences,
             });

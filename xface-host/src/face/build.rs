@@ -13,7 +13,7 @@ use crate::config::{
     ConfigError, ConfigFile, DeformerChoice, FaceCheck, MeshStatus, PartRole, Problem,
     RegionConfig, Step, check_face,
 };
-use crate::mesh::{Mesh, Part};
+use crate::mesh::{Mesh, Part, same_part};
 use crate::mpeg4::FeaturePointId;
 use crate::plugins::Registry;
 
@@ -338,6 +338,7 @@ impl<'a> Builder<'a> {
             controls,
             control_vertices,
             fapu: self.check.fapu?,
+            conventions: self.file.config.fap_conventions,
             fused,
             nonlinear,
             moving,
@@ -358,7 +359,7 @@ impl<'a> Builder<'a> {
             let Some(mesh) = meshes.get(summary.mesh).copied() else {
                 continue;
             };
-            if let Some(part) = mesh.parts.iter().find(|p| p.name == summary.name) {
+            if let Some(part) = mesh.part(&summary.name) {
                 parts.push(PartRef {
                     mesh,
                     mesh_index: summary.mesh,
@@ -438,7 +439,9 @@ impl<'a> Builder<'a> {
             .config
             .feature_points
             .iter()
-            .find(|f| f.part == part && f.point.parse::<FeaturePointId>().ok() == Some(point))
+            .find(|f| {
+                same_part(&f.part, part) && f.point.parse::<FeaturePointId>().ok() == Some(point)
+            })
             .map(|f| f.vertex)
     }
 
@@ -640,7 +643,7 @@ impl<'a> Builder<'a> {
 }
 
 fn find<'m>(parts: &[PartRef<'m>], name: &str) -> Option<PartRef<'m>> {
-    parts.iter().find(|p| p.part.name == name).copied()
+    parts.iter().find(|p| p.part.answers_to(name)).copied()
 }
 
 fn centroid(part: PartRef<'_>) -> Vec3 {

@@ -26,6 +26,7 @@ use std::collections::{BTreeMap, HashMap};
 use std::ops::Range;
 use std::path::PathBuf;
 
+use crate::config::FapConventions;
 use glam::Mat3;
 use xface_plugin_api::{BoundDeformer, DeformerError, FaceState, FapFrame, Vec3};
 
@@ -55,6 +56,8 @@ pub struct Face {
     control_vertices: Vec<u32>,
     /// The face's FAPU.
     pub fapu: crate::mpeg4::Fapu,
+    /// How it plays FAPs (under Xface's, every frame gets Xface's lip FAP copies first).
+    pub conventions: FapConventions,
     fused: FusedWeights,
     /// Indices into `regions` of the regions without linear weights.
     nonlinear: Vec<usize>,
@@ -318,6 +321,16 @@ impl Face {
         if pose.positions.len() != self.rest.len() || pose.controls.len() != self.controls.len() {
             *pose = self.rest_pose();
         }
+        let adjusted;
+        let frame = match self.conventions {
+            FapConventions::Xface => {
+                let mut copy = frame.clone();
+                crate::mpeg4::xface_lip_copies(&mut copy);
+                adjusted = copy;
+                &adjusted
+            }
+            FapConventions::Mpeg4 => frame,
+        };
         for (control, out) in self.controls.iter().zip(pose.controls.iter_mut()) {
             *out = control.displacement(frame);
         }

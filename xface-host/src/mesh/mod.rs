@@ -29,7 +29,7 @@ pub struct Mesh {
 /// A named part of a mesh: some triangles and the vertices they use.
 #[derive(Clone, PartialEq, Debug, Default)]
 pub struct Part {
-    /// The OBJ object or group name (`default` for faces before any `o`/`g` line).
+    /// The OBJ object or group name ([`UNNAMED_PART`] for faces before any `o`/`g` line).
     pub name: String,
     /// The mesh vertices the part uses, as indices into [`Mesh::positions`], ascending: entry
     /// `i` is the part's local vertex `i`.
@@ -64,14 +64,33 @@ pub struct Material {
     pub diffuse_texture: Option<PathBuf>,
 }
 
+/// The name of an OBJ's faces before any `o`/`g` line.
+pub const UNNAMED_PART: &str = "default";
+/// What the original Xface calls [`UNNAMED_PART`] (its OBJ loader's name, which its `.fdp`
+/// files use): accepted for it wherever a config names a part.
+pub const XFACE_UNNAMED_PART: &str = "base_mesh";
+
+/// Whether two part names name the same part: equal, or one the unnamed part and the other
+/// Xface's name for it.
+pub fn same_part(a: &str, b: &str) -> bool {
+    let unnamed = |n: &str| n == UNNAMED_PART || n == XFACE_UNNAMED_PART;
+    a == b || (unnamed(a) && unnamed(b))
+}
+
 impl Mesh {
-    /// The part with this name.
+    /// The part with this name (`base_mesh` is the unnamed part, as Xface names it).
     pub fn part(&self, name: &str) -> Option<&Part> {
-        self.parts.iter().find(|p| p.name == name)
+        self.parts.iter().find(|p| p.answers_to(name))
     }
 }
 
 impl Part {
+    /// Whether a config naming `name` means this part: its own name, or Xface's name of the
+    /// unnamed part.
+    pub fn answers_to(&self, name: &str) -> bool {
+        same_part(&self.name, name)
+    }
+
     /// Rest position of local vertex `local` in `mesh`.
     pub fn position(&self, mesh: &Mesh, local: u32) -> Option<[f32; 3]> {
         let global = *self.vertices.get(local as usize)?;

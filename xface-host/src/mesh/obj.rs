@@ -332,7 +332,7 @@ fn build_parts(models: &[tobj::Model]) -> Vec<Part> {
     let mut builders: Vec<Builder> = Vec::new();
     for model in models {
         let name = match model.name.as_str() {
-            "unnamed_object" => "default",
+            "unnamed_object" => super::UNNAMED_PART,
             name => name,
         };
         let slot = match builders.iter().position(|b| b.name == name) {

@@ -6,7 +6,7 @@
 //! `DeformableGeometry.cpp` and `FapFile.cpp`; see `docs/xface-reference.md` §1 and §10).
 //! Columns are compared with both sources by the tests at the bottom of this file.
 
-use xface_plugin_api::FapId;
+use xface_plugin_api::{FapFrame, FapId};
 
 use super::fapu::FapUnit;
 use super::feature_points::FeaturePointId;
@@ -127,6 +127,44 @@ pub fn fap_twin(fap: FapId) -> FapId {
         name.replacen("_r_", "_l_", 1)
     };
     fap_by_name(&swapped).map_or(fap, FapInfo::id)
+}
+
+/// Xface's copies between the inner- and outer-lip FAPs (`adjustFAPs`, xface-reference §1), in
+/// its order: `(from, to)` copies `from` into `to` when `to` is 0 (or absent) and `from` is not.
+/// Both ways for each pair but 12 → 59 and 13 → 60, one way only.
+pub const XFACE_LIP_COPIES: [(u8, u8); 18] = [
+    (52, 5),
+    (5, 52),
+    (58, 11),
+    (11, 58),
+    (57, 10),
+    (10, 57),
+    (51, 4),
+    (4, 51),
+    (56, 9),
+    (9, 56),
+    (55, 8),
+    (8, 55),
+    (6, 53),
+    (53, 6),
+    (7, 54),
+    (54, 7),
+    (12, 59),
+    (13, 60),
+];
+
+/// Applies [`XFACE_LIP_COPIES`] to a frame, as the original engine does to every frame it
+/// plays: a stream that sets only the outer lip moves the inner lip too, and the other way.
+pub fn xface_lip_copies(frame: &mut FapFrame) {
+    for (from, to) in XFACE_LIP_COPIES {
+        let (Some(from), Some(to)) = (FapId::new(from.into()), FapId::new(to.into())) else {
+            continue;
+        };
+        let value = frame.value_or_zero(from);
+        if value != 0.0 && frame.value_or_zero(to) == 0.0 {
+            frame.set(to, value);
+        }
+    }
 }
 
 /// The FAP with this standard name (case-insensitive), e.g. `"open_jaw"`.
@@ -866,6 +904,37 @@ pub static EXPRESSIONS: [&str; 7] = [
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn xface_copies_lip_faps_in_its_order_and_one_way_for_12_and_13() {
+        let fap = |n| FapId::new(n).unwrap();
+        let mut frame = FapFrame::new();
+        frame.set(fap(54), 1000.0);
+        frame.set(fap(5), 300.0);
+        frame.set(fap(52), 0.0);
+        frame.set(fap(59), 200.0);
+        frame.set(fap(12), 0.0);
+        frame.set(fap(13), 400.0);
+        xface_lip_copies(&mut frame);
+        assert_eq!(
+            frame.get(fap(7)),
+            Some(1000.0),
+            "54 -> 7: the inner corner follows"
+        );
+        assert_eq!(frame.get(fap(52)), Some(300.0), "5 -> 52 where 52 is 0");
+        assert_eq!(frame.get(fap(5)), Some(300.0), "kept");
+        assert_eq!(
+            frame.get(fap(12)),
+            Some(0.0),
+            "59 is not copied back into 12"
+        );
+        assert_eq!(frame.get(fap(60)), Some(400.0), "13 -> 60");
+        assert_eq!(
+            frame.get(fap(4)),
+            None,
+            "nothing to copy: absent stays absent"
+        );
+    }
 
     #[test]
     fn rows_are_numbered_in_order() {

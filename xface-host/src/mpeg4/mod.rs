@@ -9,7 +9,7 @@ mod feature_points;
 
 pub use faps::{
     Directionality, EXPRESSIONS, FAP_TABLE, FapInfo, FapMotion, PositiveMotion, VISEMES,
-    fap_by_name, fap_info, fap_twin,
+    XFACE_LIP_COPIES, fap_by_name, fap_info, fap_twin, xface_lip_copies,
 };
 pub use fapu::{ANGLE_UNIT, FapUnit, Fapu, FapuEstimate, MissingFeaturePoints};
 pub use feature_points::{

@@ -5,7 +5,8 @@ use std::path::{Path, PathBuf};
 use eframe::egui;
 
 use crate::config::{
-    ConfigFile, FapuConfig, InfluenceConfig, MorphCategory, MorphSource, PartRole, PathRebase, Zone,
+    ConfigFile, FapConventions, FapuConfig, InfluenceConfig, MorphCategory, MorphSource, PartRole,
+    PathRebase, Zone,
 };
 use crate::mpeg4::{FAP_TABLE, FEATURE_POINTS, FapMotion, FeaturePointId, fap_info};
 use crate::plugin_api::{Falloff, FapId};
@@ -792,7 +793,8 @@ impl EditorApp {
             .and_then(|fdp| {
                 let paths =
                     PathRebase::between_files(path, &config_path).map_err(|e| e.to_string())?;
-                crate::config::fdp::import_fdp(&fdp, &stem, &paths).map_err(|e| e.to_string())
+                crate::config::fdp::import_fdp(&fdp, &stem, &paths, FapConventions::Xface)
+                    .map_err(|e| e.to_string())
             });
         match imported {
             Ok(config) => {
