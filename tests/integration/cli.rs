@@ -342,3 +342,91 @@ fn deform_by_a_morph_target_and_by_a_preset() {
         missing.stdout
     );
 }
+
+/// Every command of `xface`, as `--help` lists them.
+const COMMANDS: [&str; 19] = [
+    "fap",
+    "fdp",
+    "face",
+    "pho",
+    "plugins",
+    "deform",
+    "bench",
+    "bake",
+    "demo",
+    "compare",
+    "render",
+    "play",
+    "say",
+    "serve",
+    "client",
+    "edit",
+    "builtin",
+    "completions",
+    "man",
+];
+
+#[test]
+fn the_version_names_the_plugin_abi() {
+    let output = run(&["--version"]);
+    assert!(output.status.success());
+    let version = env!("CARGO_PKG_VERSION");
+    assert_eq!(
+        output.stdout,
+        format!("xface {version} (plugin ABI {version})\n")
+    );
+}
+
+#[test]
+fn completions_for_every_shell_name_every_command() {
+    for shell in ["bash", "zsh", "fish"] {
+        let output = run(&["completions", shell]);
+        assert!(output.status.success(), "{shell}: {}", output.stderr);
+        for command in COMMANDS.iter().chain(&["auto-zones", "upload-wav", "info"]) {
+            assert!(
+                output.stdout.contains(command),
+                "{shell} completion lacks `{command}`"
+            );
+        }
+    }
+    let unknown = run(&["completions", "tcsh"]);
+    assert_eq!(unknown.status.code(), Some(2));
+    assert!(
+        unknown.stderr.contains("invalid value 'tcsh'"),
+        "{}",
+        unknown.stderr
+    );
+}
+
+#[test]
+fn the_manual_has_a_page_per_command_and_subcommand() {
+    let page = run(&["man"]);
+    assert!(page.status.success(), "{}", page.stderr);
+    assert!(page.stdout.starts_with(".ie \\n(.g .ds Aq"), "roff");
+    for command in COMMANDS {
+        assert!(page.stdout.contains(command), "the page lacks `{command}`");
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let output = run(&["man", "--dir", dir.path().to_str().unwrap()]);
+    assert!(output.status.success(), "{}", output.stderr);
+    for command in COMMANDS {
+        let file = dir.path().join(format!("xface-{command}.1"));
+        assert!(file.is_file(), "no {}", file.display());
+    }
+    for nested in [
+        "fap-info",
+        "fdp-auto-zones",
+        "client-upload-wav",
+        "plugins-list",
+    ] {
+        assert!(
+            dir.path().join(format!("xface-{nested}.1")).is_file(),
+            "{nested}"
+        );
+    }
+    let pages = fs::read_dir(dir.path()).unwrap().count();
+    assert_eq!(
+        output.stdout,
+        format!("wrote {pages} manual pages into {}\n", dir.path().display())
+    );
+}

@@ -235,10 +235,11 @@ fn plugins_list_shows_where_each_deformer_comes_from() {
         String::from_utf8_lossy(&output.stderr)
     );
     let text = String::from_utf8_lossy(&output.stdout);
+    let version = env!("CARGO_PKG_VERSION");
     for line in [
-        "raised-cosine 0.1.0 (built-in)",
-        "rbf 0.1.0 (built-in)",
-        "ffd 0.1.0 (built-in)",
+        &format!("raised-cosine {version} (built-in)"),
+        &format!("rbf {version} (built-in)"),
+        &format!("ffd {version} (built-in)"),
         &format!("gaussian 0.1.0 ({})", gaussian.display()),
         "  - sigma = 0.4: width of the bell as a fraction of the zone's radius",
     ] {

@@ -567,7 +567,10 @@ fn plugins_list_shows_the_built_in_and_dynamic_sources() {
     assert!(stdout.contains("\n5 animation sources\n"), "{stdout}");
     for builtin in ["fap", "anim", "phonemes", "arkit"] {
         assert!(
-            stdout.contains(&format!("\n{builtin} 0.1.0 (built-in)\n")),
+            stdout.contains(&format!(
+                "\n{builtin} {} (built-in)\n",
+                env!("CARGO_PKG_VERSION")
+            )),
             "{stdout}"
         );
     }

@@ -861,10 +861,65 @@ macro_rules! export_deformers {
     };
 }
 
+/// A fingerprint of the plugin ABI's layout: every type the root module reaches, with their
+/// names, fields, sizes and alignments, but not what differs from build to build of the same
+/// layout — source lines, crate versions (the version check covers those), the compiler's
+/// type ids, addresses in this process. FNV-1a, 64 bits, hex.
+pub fn layout_fingerprint() -> String {
+    let layout = format!("{:#?}", <PluginLibraryRef as StableAbi>::LAYOUT);
+    let mut hash: u64 = 0xcbf2_9ce4_8422_2325;
+    // The indentation of a `type_id: UTypeId {` block being skipped.
+    let mut in_type_id: Option<usize> = None;
+    let kept = layout.lines().filter(|line| {
+        let text = line.trim_start();
+        let indent = line.len() - text.len();
+        if let Some(open) = in_type_id {
+            if indent == open && text.starts_with('}') {
+                in_type_id = None;
+            }
+            return false;
+        }
+        if text.starts_with("type_id:") {
+            in_type_id = text.ends_with('{').then_some(indent);
+            return false;
+        }
+        !(text.starts_with("line:")
+            || text.starts_with("package_and_version:")
+            || text.starts_with("0x"))
+    });
+    for line in kept.map(str::trim_start) {
+        for byte in line.bytes().chain([b'\n']) {
+            hash ^= u64::from(byte);
+            hash = hash.wrapping_mul(0x0100_0000_01b3);
+        }
+    }
+    format!("{hash:016x}")
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::deformer::{Falloff, LinearDeformer};
+
+    /// `plugins/api/abi-layout`: `<0.y> <fingerprint>`, the last layout released and its ABI
+    /// version.
+    const RECORDED: &str = include_str!("../abi-layout");
+
+    #[test]
+    fn the_abi_version_changes_when_the_layout_does() {
+        let mut recorded = RECORDED.split_whitespace();
+        let (version, fingerprint) = (recorded.next().unwrap(), recorded.next().unwrap());
+        let ours = PLUGIN_ABI_VERSION
+            .rsplit_once('.')
+            .map_or("", |(major, _)| major);
+        let layout = layout_fingerprint();
+        assert!(
+            layout == fingerprint || ours != version,
+            "the plugin ABI's layout changed (fingerprint {layout}, recorded {fingerprint} for \
+             {version}) but its version did not: bump xface-plugin-api's minor version (0.y) and \
+             write `<0.y> {layout}` into plugins/api/abi-layout"
+        );
+    }
 
     /// Moves every vertex by the sum of the control displacements.
     struct Everything;

@@ -24,14 +24,14 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use anyhow::Context;
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory, Parser, Subcommand};
 use xface_host::config::DeformerChoice;
 use xface_host::face::{LoadOptions, LoadedFace, open_face};
 use xface_host::plugins::Registry;
 
 /// Xface-rs: MPEG-4 talking heads — faces, FAP streams, deformers.
 #[derive(Parser, Debug)]
-#[command(name = "xface", version, about, propagate_version = true)]
+#[command(name = "xface", version = version(), about, propagate_version = true)]
 pub struct Cli {
     /// Load a plugin library of deformers and/or animation sources (repeatable); the folders
     /// in XFACE_PLUGIN_PATH are searched too.
@@ -87,6 +87,54 @@ enum Command {
     /// The built-in meshes.
     #[command(subcommand)]
     Builtin(builtin::BuiltinCommand),
+    /// Print a shell completion script: `xface completions bash > /etc/bash_completion.d/xface`
+    /// (zsh: into a folder of `$fpath` as `_xface`; fish: `~/.config/fish/completions/xface.fish`).
+    Completions {
+        /// The shell.
+        shell: clap_complete::Shell,
+    },
+    /// Print the manual page (roff): `xface man > xface.1; man ./xface.1`; with `--dir`, write
+    /// a page per command and subcommand there (`xface.1`, `xface-render.1`, `xface-fap-info.1`, …).
+    Man {
+        /// The folder to write every page into.
+        #[arg(long, value_name = "DIR")]
+        dir: Option<PathBuf>,
+    },
+}
+
+/// Writes generated text to standard output; a reader that stops early (`| head`) is no error.
+fn print_bytes(bytes: &[u8]) -> anyhow::Result<ExitCode> {
+    use std::io::Write;
+    match std::io::stdout().write_all(bytes) {
+        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => Err(e.into()),
+        _ => Ok(ExitCode::SUCCESS),
+    }
+}
+
+/// Writes the page of `command` (named `name`, e.g. `xface-fap-info`) and of each of its
+/// subcommands into `dir`; returns how many.
+fn man_pages(command: clap::Command, name: &str, dir: &Path) -> anyhow::Result<usize> {
+    let command = command.name(name.to_owned());
+    let mut page = Vec::new();
+    clap_mangen::Man::new(command.clone()).render(&mut page)?;
+    write_file(&dir.join(format!("{name}.1")), &page, true)?;
+    let mut written = 1;
+    for sub in command.get_subcommands().filter(|s| s.get_name() != "help") {
+        written += man_pages(sub.clone(), &format!("{name}-{}", sub.get_name()), dir)?;
+    }
+    Ok(written)
+}
+
+/// The version line: the program's and the plugin ABI's.
+fn version() -> &'static str {
+    static LINE: std::sync::OnceLock<String> = std::sync::OnceLock::new();
+    LINE.get_or_init(|| {
+        format!(
+            "{} (plugin ABI {})",
+            env!("CARGO_PKG_VERSION"),
+            xface_host::plugin_api::ffi::PLUGIN_ABI_VERSION
+        )
+    })
 }
 
 /// Runs a parsed command line.
@@ -111,6 +159,22 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Client(args) => client::run(args),
         Command::Builtin(command) => builtin::run(command),
         Command::Edit(args) => edit::run(args, registry(&cli.plugins)?),
+        Command::Completions { shell } => {
+            let mut script = Vec::new();
+            clap_complete::generate(shell, &mut Cli::command(), "xface", &mut script);
+            print_bytes(&script)
+        }
+        Command::Man { dir: None } => {
+            let mut page = Vec::new();
+            clap_mangen::Man::new(Cli::command()).render(&mut page)?;
+            print_bytes(&page)
+        }
+        Command::Man { dir: Some(dir) } => {
+            std::fs::create_dir_all(&dir)?;
+            let written = man_pages(Cli::command(), "xface", &dir)?;
+            println!("wrote {written} manual pages into {}", dir.display());
+            Ok(ExitCode::SUCCESS)
+        }
     }
 }
 
