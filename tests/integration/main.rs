@@ -12,6 +12,8 @@ mod embedded_server;
 mod face_config;
 mod fap_files;
 mod fdp_import;
+mod fuzz_regressions;
+mod hostile;
 mod makehuman;
 mod meshes;
 mod mpeg4_tables;

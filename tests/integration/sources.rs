@@ -629,7 +629,7 @@ fn a_malformed_anim_line_stops_the_command_at_its_place() {
     assert_eq!(
         String::from_utf8_lossy(&output.stderr).trim(),
         format!(
-            "error: {}:2:11: expected a blink period in ms, found `often`",
+            "error: {}:2:11: expected a blink period in ms, from 0 to 3600000 (limits::MAX_SCRIPT_SECONDS), found `often`",
             script.display()
         )
     );

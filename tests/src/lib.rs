@@ -2,6 +2,8 @@
 //! something a test needs is not there (a user's fresh clone has no `../shared`), and running
 //! the `xface` binary of this workspace.
 
+pub mod fuzz;
+
 use std::collections::BTreeMap;
 use std::io::Write;
 use std::path::{Path, PathBuf};

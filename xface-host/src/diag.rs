@@ -128,6 +128,36 @@ pub fn quoted(token: &str) -> String {
     }
 }
 
+/// Fails at the first element nested deeper than [`crate::limits::MAX_NESTING`], so the
+/// readers that walk an XML tree recursively never run out of stack.
+pub fn check_xml_depth(
+    document: &roxmltree::Document<'_>,
+    file: &str,
+    text: &str,
+) -> Result<(), SyntaxError> {
+    // Document order visits a parent before its children: each depth is its parent's + 1.
+    let mut depths = vec![0usize; document.descendants().count()];
+    for node in document.descendants() {
+        let depth = node.parent().map_or(0, |p| {
+            depths.get(p.id().get_usize()).copied().unwrap_or(0) + 1
+        });
+        if let Some(slot) = depths.get_mut(node.id().get_usize()) {
+            *slot = depth;
+        }
+        if node.is_element() && depth > crate::limits::MAX_NESTING {
+            return Err(SyntaxError::new(
+                Location::of_offset(file, text, node.range().start),
+                format!(
+                    "elements nested at most {} deep (limits::MAX_NESTING)",
+                    crate::limits::MAX_NESTING
+                ),
+                format!("<{}> at depth {depth}", node.tag_name().name()),
+            ));
+        }
+    }
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -1,8 +1,10 @@
 //! Writing files so that nothing the user had is lost: never replacing a file unasked, and
 //! never leaving one half-written.
 
-use std::io::Write;
+use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
+
+use crate::limits::MAX_INPUT_BYTES;
 
 /// Why a file was not written. The file, if it existed, is untouched.
 #[derive(Debug, thiserror::Error)]
@@ -18,6 +20,62 @@ pub enum WriteError {
         /// The cause.
         source: std::io::Error,
     },
+}
+
+/// Opens a file to read as input: a regular file (or a pipe) of at most
+/// [`MAX_INPUT_BYTES`]; a device (`/dev/zero`) or a folder is refused, so no input can be
+/// endless.
+pub fn open_input(path: &Path) -> std::io::Result<std::io::Take<std::fs::File>> {
+    let file = std::fs::File::open(path)?;
+    let metadata = file.metadata()?;
+    let kind = metadata.file_type();
+    if kind.is_dir() {
+        return Err(invalid("is a folder, not a file"));
+    }
+    if !kind.is_file() && !is_pipe(&kind) {
+        return Err(invalid("is not a regular file (a device?)"));
+    }
+    if metadata.len() > MAX_INPUT_BYTES {
+        return Err(too_large());
+    }
+    Ok(file.take(MAX_INPUT_BYTES + 1))
+}
+
+/// Reads an input file whole ([`open_input`]'s checks).
+pub fn read_input(path: &Path) -> std::io::Result<Vec<u8>> {
+    let mut bytes = Vec::new();
+    open_input(path)?.read_to_end(&mut bytes)?;
+    if bytes.len() as u64 > MAX_INPUT_BYTES {
+        return Err(too_large());
+    }
+    Ok(bytes)
+}
+
+/// Reads an input file whole as UTF-8 text ([`open_input`]'s checks).
+pub fn read_input_text(path: &Path) -> std::io::Result<String> {
+    String::from_utf8(read_input(path)?).map_err(|_| invalid("is not UTF-8 text"))
+}
+
+fn invalid(message: &str) -> std::io::Error {
+    std::io::Error::new(std::io::ErrorKind::InvalidInput, message.to_owned())
+}
+
+fn too_large() -> std::io::Error {
+    invalid(&format!(
+        "is over {} MiB, the most a reader takes (limits::MAX_INPUT_BYTES)",
+        MAX_INPUT_BYTES / (1024 * 1024)
+    ))
+}
+
+#[cfg(unix)]
+fn is_pipe(kind: &std::fs::FileType) -> bool {
+    use std::os::unix::fs::FileTypeExt;
+    kind.is_fifo()
+}
+
+#[cfg(not(unix))]
+fn is_pipe(_: &std::fs::FileType) -> bool {
+    false
 }
 
 /// Fails when `path` exists and replacing it was not asked for: the check a command makes
@@ -76,6 +134,18 @@ mod tests {
     use super::*;
 
     #[cfg(unix)]
+    #[test]
+    fn devices_and_folders_are_no_input() {
+        let err = read_input(Path::new("/dev/zero")).unwrap_err();
+        assert_eq!(err.to_string(), "is not a regular file (a device?)");
+        let dir = tempfile::tempdir().unwrap();
+        let err = read_input(dir.path()).unwrap_err();
+        assert_eq!(err.to_string(), "is a folder, not a file");
+        let text = dir.path().join("a.txt");
+        std::fs::write(&text, "ok").unwrap();
+        assert_eq!(read_input_text(&text).unwrap(), "ok");
+    }
+
     #[test]
     fn written_files_are_readable_and_keep_the_old_permissions() {
         use std::os::unix::fs::PermissionsExt;

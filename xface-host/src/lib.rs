@@ -13,7 +13,7 @@
 //! | `window`  | [`render::window`]: `xface play`, `xface serve --window`        |
 //! | `editor`  | [`edit::ui`]: the face editor                                   |
 //! | `compare` | [`compare`]: deformers measured against each other, the report  |
-//! | `net`     | [`net`]: Xface's TCP/XML protocol, the server and the client    |
+//! | `net`     | [`net::server`]: the player as a server (the protocol and the client are core) |
 //! | `cli`     | the `xface` binary                                              |
 //!
 //! `default-features = false` gives the core alone, without wgpu, winit, eframe, plotters,
@@ -79,9 +79,9 @@ pub mod edit;
 pub mod face;
 pub mod files;
 pub mod formats;
+pub mod limits;
 pub mod mesh;
 pub mod mpeg4;
-#[cfg(feature = "net")]
 pub mod net;
 pub mod placement;
 pub mod plugins;

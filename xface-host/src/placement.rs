@@ -190,22 +190,27 @@ pub enum PlacementError {
 
 /// Reads a placement file and places its points.
 pub fn place_from_file(path: &Path) -> Result<Placement, PlacementError> {
-    let text = std::fs::read_to_string(path)
+    let text = crate::files::read_input_text(path)
         .map_err(|e| PlacementError::Rules(format!("{}: {e}", path.display())))?;
+    let rules = read_rules(&text, path)?;
+    let folder = path.parent().unwrap_or(Path::new("."));
+    place(&rules, folder)
+}
+
+/// Parses placement rules (`path` names them in messages).
+pub fn read_rules(text: &str, path: &Path) -> Result<PlacementRules, PlacementError> {
     let root =
-        located_ron::parse(&text).map_err(|e| PlacementError::Rules(located(path, &text, &e)))?;
-    let (rules, unknown) = located_ron::deserialize::<PlacementRules>(&text, &root);
+        located_ron::parse(text).map_err(|e| PlacementError::Rules(located(path, text, &e)))?;
+    let (rules, unknown) = located_ron::deserialize::<PlacementRules>(text, &root);
     if let Some(field) = unknown.first() {
         let location =
-            crate::diag::Location::of_offset(path.display().to_string(), &text, field.span.start);
+            crate::diag::Location::of_offset(path.display().to_string(), text, field.span.start);
         return Err(PlacementError::Rules(format!(
             "{location}: unknown field `{}`",
             field.name
         )));
     }
-    let rules = rules.map_err(|e| PlacementError::Rules(located(path, &text, &e)))?;
-    let folder = path.parent().unwrap_or(Path::new("."));
-    place(&rules, folder)
+    rules.map_err(|e| PlacementError::Rules(located(path, text, &e)))
 }
 
 fn located(path: &Path, text: &str, error: &located_ron::SpannedError) -> String {

@@ -43,6 +43,13 @@ impl Default for FfdParams {
     }
 }
 
+/// The most movable control points a lattice may have: the anchor solve grows with their cube
+/// (a 9 × 9 × 9 lattice, 512, takes about a second a region).
+pub const MAX_CONTROL_POINTS: usize = 512;
+
+/// The most sweeps of the SVD of the feature points' basis.
+const MAX_SVD_ITERATIONS: usize = 10_000;
+
 /// Relative size below which a singular value counts as zero.
 const RANK_TOLERANCE: f64 = 1e-9;
 
@@ -86,6 +93,15 @@ impl Lattice {
             return Err(DeformerError::param(
                 "lattice",
                 format!("each count of cells must be 2 to 20, found ({l}, {m}, {n})"),
+            ));
+        }
+        let movable = ((l - 1) * (m - 1) * (n - 1)) as usize;
+        if movable > MAX_CONTROL_POINTS {
+            return Err(DeformerError::param(
+                "lattice",
+                format!(
+                    "({l}, {m}, {n}) has {movable} movable control points; at most {MAX_CONTROL_POINTS} (xface_ffd::MAX_CONTROL_POINTS, e.g. (9, 9, 9)): the solve grows with their cube"
+                ),
             ));
         }
         if !(params.padding.is_finite() && params.padding > 0.0) {
@@ -191,7 +207,21 @@ pub fn solve(region: &Region, params: &FfdParams) -> Result<SparseWeights, Defor
         .map(|&p| region.points[p as usize].position)
         .collect();
     let f = basis_matrix(&lattice, &positions);
-    let svd = f.clone().svd(true, true);
+    if f.iter().any(|v| !v.is_finite()) {
+        return Err(DeformerError::Region(format!(
+            "region `{}`: the lattice basis has values that are not finite",
+            region.name
+        )));
+    }
+    let svd = f
+        .clone()
+        .try_svd(true, true, f64::EPSILON, MAX_SVD_ITERATIONS)
+        .ok_or_else(|| {
+            DeformerError::Region(format!(
+                "region `{}`: the lattice solve did not converge",
+                region.name
+            ))
+        })?;
     let largest = svd.singular_values.max();
     let smallest = svd.singular_values.min();
     if smallest <= RANK_TOLERANCE * largest {

@@ -38,6 +38,14 @@ pub struct RbfParams {
 /// stored as f32).
 const MAX_CONDITION: f64 = 1e10;
 
+/// The most centres (feature points and anchors) a region's system may have: its dense solve
+/// grows with their cube (1000 centres take seconds).
+pub const MAX_CENTRES: usize = 1000;
+
+/// The most sweeps of the SVD that checks the conditioning: it converges in a few dozen; a
+/// system that has not by then is not one to trust.
+const MAX_SVD_ITERATIONS: usize = 10_000;
+
 /// Wendland's C2 function, `(1 − r)⁴₊ (4r + 1)`.
 pub fn wendland_c2(r: f64) -> f64 {
     if r >= 1.0 {
@@ -98,6 +106,12 @@ fn support(region: &Region, params: &RbfParams) -> Result<f64, DeformerError> {
                 .map(move |&v| distance(p.position, region.vertices[v as usize]))
         })
         .fold(0.0, f64::max);
+    if !reach.is_finite() {
+        return Err(DeformerError::Region(format!(
+            "region `{}`: a zone vertex is infinitely far from its feature point",
+            region.name
+        )));
+    }
     if reach == 0.0 {
         return Err(DeformerError::Region(format!(
             "region `{}`: its zones are empty or have no extent, so there is no default support radius; set `support`",
@@ -140,9 +154,24 @@ pub fn solve(
     }
 
     let n = centres.len();
+    if n > MAX_CENTRES {
+        return Err(DeformerError::param(
+            "anchors",
+            format!(
+                "region `{}` has {n} centres (feature points and anchors); at most {MAX_CENTRES} (xface_rbf::MAX_CENTRES): anchor fewer vertices",
+                region.name
+            ),
+        ));
+    }
     let phi = DMatrix::from_fn(n, n, |i, j| {
         wendland_c2(distance(centres[i].position, centres[j].position) / s)
     });
+    if phi.iter().any(|v| !v.is_finite()) {
+        return Err(DeformerError::Region(format!(
+            "region `{}`: the RBF system has values that are not finite (a vertex too far away?)",
+            region.name
+        )));
+    }
     check_conditioning(region, &phi, &centres)?;
     // Φ⁻¹ restricted to the feature points' columns: the anchors' targets are always 0.
     let lu = phi.lu();
@@ -191,7 +220,16 @@ fn check_conditioning(
     phi: &DMatrix<f64>,
     centres: &[Centre],
 ) -> Result<(), DeformerError> {
-    let singular_values = phi.clone().svd(false, false).singular_values;
+    let singular_values = phi
+        .clone()
+        .try_svd(false, false, f64::EPSILON, MAX_SVD_ITERATIONS)
+        .ok_or_else(|| {
+            DeformerError::Region(format!(
+                "region `{}`: the RBF system's singular values did not converge",
+                region.name
+            ))
+        })?
+        .singular_values;
     let (largest, smallest) = (singular_values.max(), singular_values.min());
     let condition = if smallest > 0.0 {
         largest / smallest

@@ -415,6 +415,47 @@ impl SparseWeights {
         weights
     }
 
+    /// Checks that this is a well-formed matrix of `rows` × `cols` with finite values: row
+    /// starts from 0, never decreasing, ending at the number of entries; every column below
+    /// `cols`. What a host asks of a plugin's weights before it uses them.
+    pub fn validate(&self, rows: usize, cols: usize) -> Result<(), String> {
+        if self.cols != cols || self.rows() != rows || self.row_starts.len() != rows + 1 {
+            return Err(format!(
+                "a {} × {} matrix ({} row starts), for {rows} vertices and {cols} influences",
+                self.rows(),
+                self.cols,
+                self.row_starts.len()
+            ));
+        }
+        if self.columns.len() != self.values.len() {
+            return Err(format!(
+                "{} columns but {} values",
+                self.columns.len(),
+                self.values.len()
+            ));
+        }
+        if self.row_starts.first() != Some(&0)
+            || self.row_starts.windows(2).any(|w| w[0] > w[1])
+            || self.row_starts.last().map(|&e| e as usize) != Some(self.values.len())
+        {
+            return Err("row starts that are not 0, …, the number of entries in order".to_owned());
+        }
+        if let Some(c) = self.columns.iter().find(|&&c| c as usize >= cols) {
+            return Err(format!("column {c}, past the {cols} influences"));
+        }
+        if let Some(i) = self.values.iter().position(|v| !v.is_finite()) {
+            let row = self
+                .row_starts
+                .partition_point(|&start| start as usize <= i)
+                - 1;
+            return Err(format!(
+                "the weight of vertex {row}, influence {}, is {}",
+                self.columns[i], self.values[i]
+            ));
+        }
+        Ok(())
+    }
+
     /// Number of rows.
     pub fn rows(&self) -> usize {
         self.row_starts.len().saturating_sub(1)
@@ -523,6 +564,31 @@ mod tests {
         let mut out = [[9.0; 3]; 3];
         w.apply(&[[1.0, 2.0, 3.0], [2.0, 0.0, -2.0]], &mut out);
         assert_eq!(out, [[2.0, 2.0, 2.0], [0.0; 3], [4.0, 0.0, -4.0]]);
+    }
+
+    #[test]
+    fn malformed_weights_are_named() {
+        let good = SparseWeights::from_rows(2, [vec![(0, 1.0)], vec![(1, 0.5)]]);
+        assert_eq!(good.validate(2, 2), Ok(()));
+        assert_eq!(
+            good.validate(3, 2).unwrap_err(),
+            "a 2 × 2 matrix (3 row starts), for 3 vertices and 2 influences"
+        );
+        let mut bad = good.clone();
+        bad.columns[1] = 7;
+        assert_eq!(
+            bad.validate(2, 2).unwrap_err(),
+            "column 7, past the 2 influences"
+        );
+        let mut bad = good.clone();
+        bad.row_starts = vec![0, 5, 2];
+        assert!(bad.validate(2, 2).unwrap_err().starts_with("row starts"));
+        let mut bad = good;
+        bad.values[1] = f32::NAN;
+        assert_eq!(
+            bad.validate(2, 2).unwrap_err(),
+            "the weight of vertex 1, influence 1, is NaN"
+        );
     }
 
     #[test]

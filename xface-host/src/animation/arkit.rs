@@ -38,10 +38,21 @@ impl ArkitSource {
         context: &SourceContext,
     ) -> Result<ArkitSource, SourceError> {
         let file = path.display().to_string();
+        let bytes = crate::files::read_input(path)
+            .map_err(|e| SourceError::Input(format!("{file}: {e}")))?;
+        ArkitSource::parse(&bytes, &file, frame_rate, context)
+    }
+
+    /// Parses a CSV take's bytes; `file` names it in messages.
+    pub fn parse(
+        bytes: &[u8],
+        file: &str,
+        frame_rate: f64,
+        context: &SourceContext,
+    ) -> Result<ArkitSource, SourceError> {
         let mut reader = csv::ReaderBuilder::new()
             .trim(csv::Trim::All)
-            .from_path(path)
-            .map_err(|e| SourceError::Input(format!("{file}: {e}")))?;
+            .from_reader(bytes);
         let headers = reader
             .headers()
             .map_err(|e| SourceError::Input(format!("{file}: {e}")))?

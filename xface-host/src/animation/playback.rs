@@ -19,12 +19,7 @@ use crate::face::{Face, Pose};
 
 /// The frame rate when neither the user nor the animation gives one.
 pub const DEFAULT_FPS: f64 = 25.0;
-/// The lowest frame rate played: a frame every 100 s.
-pub const MIN_FPS: f64 = 0.01;
-/// The highest frame rate played.
-pub const MAX_FPS: f64 = 1000.0;
-/// The most frames one playback has (over 46 hours at 60 fps).
-pub const MAX_FRAMES: u32 = 10_000_000;
+pub use crate::limits::{MAX_FPS, MAX_FRAMES, MIN_FPS};
 
 /// Why an animation cannot be played at the rate and length asked.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
@@ -347,8 +342,8 @@ mod tests {
         );
         assert_eq!(Timing::new(25.0, -1.0), Err(TimingError::Duration(-1.0)));
         assert_eq!(
-            Timing::new(1000.0, 1e5).unwrap_err().to_string(),
-            "100000 s at 1000 fps is over 10000000 frames"
+            Timing::new(1000.0, 1e4).unwrap_err().to_string(),
+            "10000 s at 1000 fps is over 1000000 frames"
         );
         assert_eq!(
             Timing::new(-3.0, 1.0).unwrap_err().to_string(),

@@ -18,6 +18,7 @@ use crate::diag::SyntaxError;
 use crate::formats::anim::AnimCommand;
 use crate::formats::phonemes::{Phoneme, PhonemeTimeline};
 use crate::formats::smil::{Animation, Element, Piece, SmilScript, Timing, read_smil};
+use crate::limits::MAX_SCRIPT_SECONDS;
 
 /// Why a script cannot be played.
 #[derive(Debug, Error)]
@@ -50,7 +51,24 @@ pub enum SmilError {
     /// Writing the outputs failed.
     #[error("{0}")]
     Output(String),
+    /// The script runs past a limit.
+    #[error("{file}:{line}: {what}")]
+    TooLong {
+        /// The script.
+        file: String,
+        /// The element's line.
+        line: usize,
+        /// What is over which limit.
+        what: String,
+    },
 }
+
+/// The most speeches a script may have (each is a synthesis).
+pub const MAX_SCRIPT_SPEECHES: usize = 1000;
+/// The highest sample rate of a recorded speech, in Hz.
+const MAX_SAMPLE_RATE: u32 = 192_000;
+/// The most channels of a recorded speech.
+const MAX_CHANNELS: u16 = 8;
 
 /// Speaks `text` in `language` into files at `stem` (`stem.wav` and phonemes).
 pub type Speaker<'a> = dyn FnMut(&str, &str, &Path) -> Result<Speech, String> + 'a;
@@ -201,7 +219,10 @@ impl<'s> Scheduler<'s, '_> {
                 line,
             } => {
                 let begin = begin_of(timing, start);
+                // Checked before speaking, so a script of many long speeches stops at once.
+                self.within_limits(begin, *line)?;
                 let end = self.speak_speech(id, pieces, file.as_deref(), language, begin, *line)?;
+                self.within_limits(end, *line)?;
                 Ok(end)
             }
             Element::Animation {
@@ -222,6 +243,30 @@ impl<'s> Scheduler<'s, '_> {
                 })
             }
         }
+    }
+
+    /// Fails when a speech would start or end past [`MAX_SCRIPT_SECONDS`], or when there
+    /// are more speeches than [`MAX_SCRIPT_SPEECHES`].
+    fn within_limits(&mut self, time: f64, line: usize) -> Result<(), SmilError> {
+        if self.clips.len() >= MAX_SCRIPT_SPEECHES {
+            return Err(SmilError::TooLong {
+                file: self.file.to_owned(),
+                line,
+                what: format!(
+                    "more than {MAX_SCRIPT_SPEECHES} speeches (animation::smil::MAX_SCRIPT_SPEECHES)"
+                ),
+            });
+        }
+        if time > MAX_SCRIPT_SECONDS {
+            return Err(SmilError::TooLong {
+                file: self.file.to_owned(),
+                line,
+                what: format!(
+                    "a speech at {time} s, past {MAX_SCRIPT_SECONDS} s (limits::MAX_SCRIPT_SECONDS)"
+                ),
+            });
+        }
+        Ok(())
     }
 
     /// Gives the animations placed since `first` that have no end the group's end.
@@ -449,6 +494,14 @@ impl<'s> Scheduler<'s, '_> {
             let mut reader = hound::WavReader::open(&clip.wav)
                 .map_err(|e| out(format!("{}: {e}", clip.wav.display())))?;
             let clip_spec = reader.spec();
+            if clip_spec.sample_rate > MAX_SAMPLE_RATE || clip_spec.channels > MAX_CHANNELS {
+                return Err(out(format!(
+                    "{}: {} Hz, {} channels; a speech may have at most {MAX_SAMPLE_RATE} Hz and {MAX_CHANNELS} channels",
+                    clip.wav.display(),
+                    clip_spec.sample_rate,
+                    clip_spec.channels
+                )));
+            }
             let spec = *spec.get_or_insert(clip_spec);
             if clip_spec.sample_rate != spec.sample_rate
                 || clip_spec.channels != spec.channels
@@ -466,8 +519,16 @@ impl<'s> Scheduler<'s, '_> {
             }
             let first = (clip.begin * f64::from(spec.sample_rate)).round() as usize
                 * usize::from(spec.channels);
+            let longest = (MAX_SCRIPT_SECONDS * f64::from(spec.sample_rate)).ceil() as usize
+                * usize::from(spec.channels);
             for (i, sample) in reader.samples::<i16>().enumerate() {
                 let sample = sample.map_err(|e| out(format!("{}: {e}", clip.wav.display())))?;
+                if first + i >= longest {
+                    return Err(out(format!(
+                        "{}: the speech runs past {MAX_SCRIPT_SECONDS} s (limits::MAX_SCRIPT_SECONDS)",
+                        clip.wav.display()
+                    )));
+                }
                 if samples.len() <= first + i {
                     samples.resize(first + i + 1, 0);
                 }
@@ -570,7 +631,7 @@ pub fn speak(
 
 /// [`speak`] for a script file; its recorded WAVs are looked for beside it.
 pub fn speak_file(path: &Path, engine: &TtsEngine, stem: &Path) -> Result<Built, SmilError> {
-    let text = std::fs::read_to_string(path)
+    let text = crate::files::read_input_text(path)
         .map_err(|e| SmilError::Output(format!("cannot read {}: {e}", path.display())))?;
     let folder = path.parent().unwrap_or(Path::new(".")).to_owned();
     let resolve = move |file: &str| -> Result<PathBuf, String> {

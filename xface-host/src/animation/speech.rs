@@ -14,6 +14,7 @@ use super::keyframes::{Channel, Shape, Timeline};
 use super::lipsync::{LipSync, LipSyncOptions};
 use crate::formats::anim::{AnimCommand, read_anim};
 use crate::formats::phonemes::{PhonemeFormat, PhonemeTimeline, detect_format, read_phonemes};
+use crate::limits::MAX_TIMELINE_KEYS;
 
 /// The phoneme table for `language` that suits phonemes in `format`: of the tables of that
 /// language, the one whose phoneme set matches the format (Festival → `festival`, MBROLA →
@@ -106,7 +107,7 @@ pub fn lipsync(
 
 /// Reads a phoneme file, guessing its format.
 pub fn read_phoneme_file(path: &Path) -> Result<(PhonemeTimeline, PhonemeFormat), SourceError> {
-    let text = std::fs::read_to_string(path)
+    let text = crate::files::read_input_text(path)
         .map_err(|e| SourceError::Input(format!("{}: {e}", path.display())))?;
     let format = detect_format(Some(path), &text);
     let timeline = read_phonemes(&text, &path.display().to_string(), format)
@@ -219,13 +220,32 @@ pub fn anim_timeline(
     context: &SourceContext,
     options: LipSyncOptions,
 ) -> Result<Timeline, SourceError> {
-    let text = std::fs::read_to_string(path)
+    anim_timeline_confined(path, context, options, &|file| Ok(file.to_owned()))
+}
+
+/// [`anim_timeline`] where the phoneme files the script names are found by `resolve` (a
+/// server confines them to its folders); its error says why a file may not be read.
+pub fn anim_timeline_confined(
+    path: &Path,
+    context: &SourceContext,
+    options: LipSyncOptions,
+    find_file: &dyn Fn(&Path) -> Result<std::path::PathBuf, String>,
+) -> Result<Timeline, SourceError> {
+    let text = crate::files::read_input_text(path)
         .map_err(|e| SourceError::Input(format!("{}: {e}", path.display())))?;
     let script = read_anim(&text, path).map_err(|e| SourceError::Input(e.to_string()))?;
     let mut timeline = Timeline {
         notices: script.notices,
         ..Timeline::default()
     };
+    // Each command makes at most four keys; blinks are bounded by the script's length.
+    if script.commands.len() > MAX_TIMELINE_KEYS / 4 {
+        return Err(SourceError::Input(format!(
+            "{}: {} commands make over {MAX_TIMELINE_KEYS} keyframes (limits::MAX_TIMELINE_KEYS)",
+            path.display(),
+            script.commands.len()
+        )));
+    }
     let mut resolve = TargetNames::new(context);
     let mut blink_period = None;
     for (line, command) in &script.commands {
@@ -262,7 +282,8 @@ pub fn anim_timeline(
                 end,
                 language,
             } => {
-                let (phonemes, format) = read_phoneme_file(file)?;
+                let file = find_file(file).map_err(|e| SourceError::Input(format!("{at}: {e}")))?;
+                let (phonemes, format) = read_phoneme_file(&file)?;
                 let lips = lipsync(
                     &phonemes,
                     format,

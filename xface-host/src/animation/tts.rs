@@ -10,6 +10,9 @@ use std::process::Command;
 
 use crate::formats::phonemes::{PhonemeFormat, PhonemeTimeline, detect_format, read_phonemes};
 
+/// The most characters one synthesis speaks (some twenty minutes of speech).
+pub const MAX_TEXT_CHARS: usize = 20_000;
+
 /// Which synthesiser.
 #[derive(Clone, PartialEq, Eq, Debug, Default)]
 pub enum TtsEngine {
@@ -26,6 +29,11 @@ pub enum TtsError {
     /// Nothing to say.
     #[error("nothing to say: the text is empty")]
     EmptyText,
+    /// Too much to say at once.
+    #[error(
+        "{0} characters to say; at most {MAX_TEXT_CHARS} at once (animation::tts::MAX_TEXT_CHARS)"
+    )]
+    TooLong(usize),
     /// Festival is not installed.
     #[error(
         "Festival is not installed (no `festival` on PATH): install it with `sudo apt-get install festival` (Debian/Ubuntu), or give another engine with --tts-command"
@@ -89,6 +97,10 @@ pub fn synthesise(text: &str, engine: &TtsEngine, stem: &Path) -> Result<Speech,
     let text = text.trim();
     if text.is_empty() {
         return Err(TtsError::EmptyText);
+    }
+    let length = text.chars().count();
+    if length > MAX_TEXT_CHARS {
+        return Err(TtsError::TooLong(length));
     }
     let scratch =
         tempfile::tempdir().map_err(|e| TtsError::Io(format!("a temporary folder: {e}")))?;

@@ -1,6 +1,5 @@
 //! `xface fap …`
 
-use std::fs::File;
 use std::io::{self, BufRead, BufReader};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -31,7 +30,8 @@ pub fn run(command: FapCommand) -> anyhow::Result<ExitCode> {
                 summarize(io::stdin().lock(), "<stdin>")?
             } else {
                 let name = file.display().to_string();
-                let input = File::open(&file).with_context(|| format!("cannot open {name}"))?;
+                let input = xface_host::files::open_input(&file)
+                    .with_context(|| format!("cannot open {name}"))?;
                 summarize(BufReader::new(input), &name)?
             };
             let label = file.display().to_string();

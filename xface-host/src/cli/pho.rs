@@ -36,7 +36,7 @@ pub enum PhoCommand {
 
 pub fn run(command: PhoCommand) -> anyhow::Result<ExitCode> {
     let PhoCommand::Info { file, format, json } = command;
-    let text = std::fs::read_to_string(&file)
+    let text = xface_host::files::read_input_text(&file)
         .with_context(|| format!("cannot read {}", file.display()))?;
     let format = match format {
         Some(Format::Xface) => PhonemeFormat::Xface,

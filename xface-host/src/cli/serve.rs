@@ -72,6 +72,20 @@ pub struct ServeArgs {
     /// Obey KILL_APP. By default it gets ERROR, so one client cannot stop the player for all.
     #[arg(long)]
     allow_kill: bool,
+    /// The most tasks of one client waiting or running; more get ERROR.
+    #[arg(long, default_value_t = 256)]
+    max_queued_tasks: usize,
+    /// What one client's uploads may take in all, in MiB (each client uploads into a folder
+    /// of its own).
+    #[arg(long, default_value_t = 256)]
+    upload_quota_mib: u64,
+    /// The most files one client may upload.
+    #[arg(long, default_value_t = 256)]
+    max_upload_files: usize,
+    /// Seconds a message may take to arrive once its first byte has; a client that trickles
+    /// slower is closed.
+    #[arg(long, default_value_t = 30)]
+    message_deadline: u64,
 }
 
 pub fn run(args: ServeArgs, registry: Registry) -> anyhow::Result<ExitCode> {
@@ -95,6 +109,10 @@ pub fn run(args: ServeArgs, registry: Registry) -> anyhow::Result<ExitCode> {
         idle_timeout: Duration::from_secs(args.idle_timeout.max(1)),
         max_clients: args.max_clients.max(1),
         allow_kill: args.allow_kill,
+        max_queued_tasks: args.max_queued_tasks.max(1),
+        upload_quota: args.upload_quota_mib * 1024 * 1024,
+        max_upload_files: args.max_upload_files,
+        message_deadline: Duration::from_secs(args.message_deadline.max(1)),
     };
     let server = Server::spawn(config, registry.clone())?;
     println!(

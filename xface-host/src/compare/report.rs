@@ -93,7 +93,7 @@ pub struct InputFile {
 impl InputFile {
     /// Hashes a file.
     pub fn of(role: &str, path: &Path) -> io::Result<InputFile> {
-        let bytes = std::fs::read(path)?;
+        let bytes = crate::files::read_input(path)?;
         Ok(InputFile::of_bytes(
             role,
             &path.display().to_string(),

@@ -462,7 +462,25 @@ impl Checker<'_> {
                 }
                 let position = |id: FeaturePointId| self.feature_point_position(meshes, parts, id);
                 match Fapu::from_feature_points(position) {
-                    Ok(fapu) => Some(fapu),
+                    Ok(fapu) => {
+                        let bad: Vec<String> = fapu
+                            .named()
+                            .into_iter()
+                            .filter(|(_, v)| !(v.is_finite() && *v > 0.0))
+                            .map(|(name, v)| format!("{name} = {v}"))
+                            .collect();
+                        if bad.is_empty() {
+                            return Some(fapu);
+                        }
+                        self.report(
+                            &[Field("fapu")],
+                            format!(
+                                "the FAPU computed from the feature points must be distances above 0, found {} (feature points that coincide?)",
+                                bad.join(", ")
+                            ),
+                        );
+                        None
+                    }
                     Err(e) => {
                         self.report(&[Field("fapu")], e.to_string());
                         None

@@ -140,7 +140,11 @@ impl de::Error for SpannedError {
 
 /// Parses RON text into a [`Node`] tree.
 pub fn parse(text: &str) -> Result<Node, SpannedError> {
-    let mut parser = Parser { text, pos: 0 };
+    let mut parser = Parser {
+        text,
+        pos: 0,
+        depth: 0,
+    };
     parser.skip_trivia()?;
     let node = parser.value()?;
     parser.skip_trivia()?;
@@ -153,6 +157,8 @@ pub fn parse(text: &str) -> Result<Node, SpannedError> {
 struct Parser<'t> {
     text: &'t str,
     pos: usize,
+    /// How many values enclose the one being read.
+    depth: usize,
 }
 
 fn is_ident_start(c: char) -> bool {
@@ -247,6 +253,19 @@ impl<'t> Parser<'t> {
 
     fn value(&mut self) -> Result<Node, SpannedError> {
         self.skip_trivia()?;
+        if self.depth >= crate::limits::MAX_NESTING {
+            return Err(self.unexpected(&format!(
+                "values nested at most {} deep (limits::MAX_NESTING)",
+                crate::limits::MAX_NESTING
+            )));
+        }
+        self.depth += 1;
+        let node = self.value_here();
+        self.depth -= 1;
+        node
+    }
+
+    fn value_here(&mut self) -> Result<Node, SpannedError> {
         let start = self.pos;
         let kind = match self.peek() {
             Some('[') => self.list()?,

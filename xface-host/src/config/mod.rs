@@ -82,7 +82,7 @@ pub struct ConfigFile {
 impl ConfigFile {
     /// Reads and parses a config file.
     pub fn read(path: &Path) -> Result<ConfigFile, ConfigError> {
-        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Io {
+        let text = crate::files::read_input_text(path).map_err(|source| ConfigError::Io {
             file: path.display().to_string(),
             source,
         })?;

@@ -263,10 +263,23 @@ impl<'a> Builder<'a> {
                 .iter()
                 .map(|&l| part.face_vertex(l))
                 .collect();
-            match bound
-                .linear_weights()
-                .filter(|w| w.rows() == vertices.len() && w.cols == region.influences.len())
+            let weights = bound.linear_weights();
+            if let Some(Err(reason)) = weights
+                .as_ref()
+                .map(|w| w.validate(vertices.len(), region.influences.len()))
             {
+                let message = format!(
+                    "region `{}` (deformer `{}`): its weights are malformed: {reason}",
+                    config.name,
+                    self.choice(config).0.name
+                );
+                self.problems
+                    .push(self.file.problem(&[Field("regions"), Index(r)], message));
+                controls.truncate(first_control);
+                control_vertices.truncate(first_control);
+                continue;
+            }
+            match weights {
                 Some(weights) => {
                     for (row, &v) in vertices.iter().enumerate() {
                         for (c, w) in weights.row(row) {

@@ -233,7 +233,7 @@ impl Face {
     /// Mesh `m` as OBJ text at rest: the file it was read from, or a built-in mesh written out.
     pub fn rest_obj(&self, m: usize) -> std::io::Result<String> {
         match &self.mesh_files[m] {
-            Some(path) => std::fs::read_to_string(path),
+            Some(path) => crate::files::read_input_text(path),
             None => {
                 let mesh = &self.meshes[m];
                 let comment = format!("Xface-rs built-in mesh of face `{}`", self.name);
@@ -377,10 +377,23 @@ impl Face {
         pose.region.resize(region.vertices.len(), [0.0; 3]);
         // A failing plugin leaves its region at rest for this frame and says so in
         // `failures`, rather than stopping playback.
-        match region
+        let result = region
             .bound
             .apply(&pose.controls[region.controls.clone()], &mut pose.region)
-        {
+            .and_then(|()| {
+                match pose
+                    .region
+                    .iter()
+                    .position(|d| !d.iter().all(|c| c.is_finite()))
+                {
+                    Some(v) => Err(DeformerError::Failed(format!(
+                        "deformer `{}` moved face vertex {} to {:?}",
+                        region.deformer, region.vertices[v], pose.region[v]
+                    ))),
+                    None => Ok(()),
+                }
+            });
+        match result {
             Ok(()) => {
                 for (&v, d) in region.vertices.iter().zip(&pose.region) {
                     let p = &mut pose.positions[v as usize];

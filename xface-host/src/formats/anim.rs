@@ -19,6 +19,7 @@ use std::path::{Path, PathBuf};
 
 use crate::config::located_ron::nearest;
 use crate::diag::{Location, SyntaxError, Word, quoted, words};
+use crate::limits::MAX_SCRIPT_SECONDS;
 
 /// One command of a script.
 #[derive(Clone, PartialEq, Debug)]
@@ -179,13 +180,15 @@ impl LineReader<'_> {
         }
     }
 
+    /// A time in ms, from 0 to the longest a script may run.
     fn time(&self, i: usize, what: &str) -> Result<f64, SyntaxError> {
         let word = self.field(i, what)?;
+        let longest = MAX_SCRIPT_SECONDS * 1000.0;
         match word.text.parse::<f64>() {
-            Ok(v) if v.is_finite() && v >= 0.0 => Ok(v),
+            Ok(v) if v.is_finite() && (0.0..=longest).contains(&v) => Ok(v),
             _ => Err(SyntaxError::new(
                 self.at(word.column),
-                what,
+                format!("{what}, from 0 to {longest} (limits::MAX_SCRIPT_SECONDS)"),
                 quoted(word.text),
             )),
         }
@@ -354,7 +357,7 @@ mod tests {
         );
         assert_eq!(
             read("\nExpression joy 0 ten 1").unwrap_err(),
-            "dir/x.anim:2:18: expected an end time in ms, found `ten`"
+            "dir/x.anim:2:18: expected an end time in ms, from 0 to 3600000 (limits::MAX_SCRIPT_SECONDS), found `ten`"
         );
         assert_eq!(
             read("Expression joy 500 100 1").unwrap_err(),

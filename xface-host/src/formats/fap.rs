@@ -30,11 +30,12 @@
 //! read from a socket. The writer writes FAP 1 and FAP 2 back as the reader reads them, so
 //! files round-trip (Xface's writer writes a single `1` for them).
 
-use std::io::{self, BufRead, Write};
+use std::io::{self, BufRead, Read, Write};
 
 use xface_plugin_api::{Expression, FAP_COUNT, FapFrame, FapId, Viseme};
 
 use crate::diag::{Location, SyntaxError, quoted, words};
+use crate::limits::{MAX_FAP_FRAMES, MAX_FPS, MAX_LINE_BYTES, MIN_FPS};
 use crate::mpeg4::fap_info;
 
 /// The header line of a FAP file.
@@ -143,8 +144,9 @@ impl<R: BufRead> FapReader<R> {
             };
             self.line.clear();
             self.tokens.clear();
-            let read = self
-                .input
+            let limit = MAX_LINE_BYTES as u64 + 1;
+            let read = (&mut self.input)
+                .take(limit)
                 .read_line(&mut self.line)
                 .map_err(|source| FapError::Io {
                     file: self.file.clone(),
@@ -154,6 +156,14 @@ impl<R: BufRead> FapReader<R> {
                 return Ok(false);
             }
             self.line_number += 1;
+            if read > MAX_LINE_BYTES {
+                return Err(SyntaxError::new(
+                    self.location(1),
+                    format!("a line of at most {MAX_LINE_BYTES} bytes (limits::MAX_LINE_BYTES)"),
+                    "a longer line",
+                )
+                .into());
+            }
             tokenize(&self.line, &mut self.tokens);
             if !self.tokens.is_empty() {
                 return Ok(true);
@@ -218,13 +228,25 @@ impl<R: BufRead> FapReader<R> {
             return Err(self.error_at(version, "a version number such as `2.1`"));
         }
         let fps_value = match self.text(fps).parse::<f64>() {
-            Ok(v) if v.is_finite() && v > 0.0 => v,
-            _ => return Err(self.error_at(fps, "a frame rate above 0 (frames per second)")),
+            Ok(v) if (MIN_FPS..=MAX_FPS).contains(&v) => v,
+            _ => {
+                return Err(self.error_at(
+                    fps,
+                    format!("a frame rate from {MIN_FPS} to {MAX_FPS} frames per second"),
+                ));
+            }
         };
         let frame_count = self
             .text(count)
             .parse::<u32>()
-            .map_err(|_| self.error_at(count, "a frame count (a whole number, 0 or more)"))?;
+            .ok()
+            .filter(|&n| n <= MAX_FAP_FRAMES)
+            .ok_or_else(|| {
+                self.error_at(
+                    count,
+                    format!("a frame count from 0 to {MAX_FAP_FRAMES} (limits::MAX_FAP_FRAMES)"),
+                )
+            })?;
         Ok(FapHeader {
             version: self.text(version).to_owned(),
             name: self.text(name).to_owned(),
@@ -406,6 +428,7 @@ impl FapSequence {
     /// Reads every frame.
     pub fn read<R: BufRead>(reader: FapReader<R>) -> Result<FapSequence, FapError> {
         let header = reader.header().clone();
+        // The header's count is checked against MAX_FAP_FRAMES when it is read.
         let mut frames = vec![FapFrame::new(); header.frame_count as usize];
         for record in reader {
             let record = record?;
@@ -417,7 +440,7 @@ impl FapSequence {
     /// Reads a FAP file.
     pub fn read_file(path: &std::path::Path) -> Result<FapSequence, FapError> {
         let file = path.display().to_string();
-        let input = std::fs::File::open(path).map_err(|source| FapError::Io {
+        let input = crate::files::open_input(path).map_err(|source| FapError::Io {
             file: file.clone(),
             source,
         })?;
@@ -814,11 +837,11 @@ mod tests {
         );
         assert_eq!(
             error("2.1 x 0 3\n"),
-            "t.fap:1:7: expected a frame rate above 0 (frames per second), found `0`"
+            "t.fap:1:7: expected a frame rate from 0.01 to 1000 frames per second, found `0`"
         );
         assert_eq!(
             error("2.1 x 25 3.5\n"),
-            "t.fap:1:10: expected a frame count (a whole number, 0 or more), found `3.5`"
+            "t.fap:1:10: expected a frame count from 0 to 1000000 (limits::MAX_FAP_FRAMES), found `3.5`"
         );
         assert_eq!(
             error("v2 x 25 3\n"),

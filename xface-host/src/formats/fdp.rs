@@ -242,7 +242,7 @@ pub enum FdpError {
 /// Reads an `.fdp` file.
 pub fn read_fdp_file(path: &Path) -> Result<FdpFile, FdpError> {
     let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|source| FdpError::Io {
+    let text = crate::files::read_input_text(path).map_err(|source| FdpError::Io {
         file: file.clone(),
         source,
     })?;
@@ -251,6 +251,16 @@ pub fn read_fdp_file(path: &Path) -> Result<FdpFile, FdpError> {
 
 /// Reads `.fdp` text; `file` names it in messages.
 pub fn read_fdp(text: &str, file: &str) -> Result<FdpFile, FdpError> {
+    // A DOCTYPE (Xerces validated against one when given) is allowed; entity declarations,
+    // which no XfaceEd file has and which can expand without bound, are not.
+    if let Some(offset) = text.find("<!ENTITY") {
+        return Err(SyntaxError::new(
+            Location::of_offset(file, text, offset),
+            "no entity declarations (an .fdp needs none)",
+            "<!ENTITY",
+        )
+        .into());
+    }
     let options = roxmltree::ParsingOptions {
         allow_dtd: true,
         ..Default::default()
@@ -268,6 +278,7 @@ pub fn read_fdp(text: &str, file: &str) -> Result<FdpFile, FdpError> {
             message,
         }
     })?;
+    crate::diag::check_xml_depth(&doc, file, text)?;
     let reader = Reader { text, file };
     reader.document(doc.root_element())
 }

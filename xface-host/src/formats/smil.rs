@@ -9,6 +9,7 @@
 //! `2s`, `1.5min`, `0.5h`, a bare number is seconds, `mm:ss(.f)` and `hh:mm:ss(.f)`.
 
 use crate::diag::{Location, SyntaxError, quoted};
+use crate::limits::MAX_SCRIPT_SECONDS;
 
 /// `begin`, `end` and `dur` of an element, in seconds.
 #[derive(Clone, Copy, PartialEq, Debug, Default)]
@@ -112,6 +113,7 @@ pub fn read_smil(text: &str, file: &str) -> Result<SmilScript, SyntaxError> {
             e.to_string(),
         )
     })?;
+    crate::diag::check_xml_depth(&document, file, text)?;
     let mut reader = Reader {
         file,
         text,
@@ -137,36 +139,43 @@ pub fn read_smil(text: &str, file: &str) -> Result<SmilScript, SyntaxError> {
     })
 }
 
-/// Reads a SMIL clock value into seconds.
+/// What a SMIL clock value must be, said in errors.
+const CLOCK: &str = "a time such as 2s, 500ms, 1.5min or 00:01.5";
+
+/// Reads a SMIL clock value into seconds; the error says what was expected.
 pub fn parse_clock(text: &str) -> Result<f64, String> {
     let t = text.trim();
-    let bad = || {
-        format!(
-            "expected a time such as 2s, 500ms, 1.5min or 00:01.5, found {}",
-            quoted(text)
-        )
-    };
+    let bad = || CLOCK.to_owned();
     let number = |s: &str| {
         s.parse::<f64>()
             .ok()
             .filter(|v| v.is_finite() && *v >= 0.0)
             .ok_or_else(bad)
     };
-    if t.contains(':') {
+    let seconds = if t.contains(':') {
         let parts: Vec<&str> = t.split(':').collect();
         if parts.len() > 3 {
             return Err(bad());
         }
-        return parts
+        parts.iter().try_fold(0.0, |total, part| {
+            Ok::<f64, String>(total * 60.0 + number(part)?)
+        })?
+    } else {
+        let units = [("ms", 0.001), ("min", 60.0), ("h", 3600.0), ("s", 1.0)];
+        match units
             .iter()
-            .try_fold(0.0, |total, part| Ok(total * 60.0 + number(part)?));
-    }
-    for (unit, scale) in [("ms", 0.001), ("min", 60.0), ("h", 3600.0), ("s", 1.0)] {
-        if let Some(value) = t.strip_suffix(unit) {
-            return Ok(number(value)? * scale);
+            .find_map(|(unit, scale)| Some((t.strip_suffix(unit)?, scale)))
+        {
+            Some((value, scale)) => number(value)? * scale,
+            None => number(t)?,
         }
+    };
+    if seconds > MAX_SCRIPT_SECONDS {
+        return Err(format!(
+            "a time of at most {MAX_SCRIPT_SECONDS} s (limits::MAX_SCRIPT_SECONDS)"
+        ));
     }
-    number(t)
+    Ok(seconds)
 }
 
 struct Inherited {
@@ -196,12 +205,8 @@ impl Reader<'_> {
     fn time(&self, node: roxmltree::Node, attribute: &str) -> Result<Option<f64>, SyntaxError> {
         node.attribute(attribute)
             .map(|text| {
-                parse_clock(text).map_err(|_| {
-                    self.error(
-                        node,
-                        &format!("in `{attribute}` a time such as 2s, 500ms, 1.5min or 00:01.5"),
-                        quoted(text),
-                    )
+                parse_clock(text).map_err(|expected| {
+                    self.error(node, &format!("in `{attribute}` {expected}"), quoted(text))
                 })
             })
             .transpose()
@@ -375,13 +380,15 @@ mod tests {
             ("1.5min", 90.0),
             ("0.5h", 1800.0),
             ("01:02.5", 62.5),
-            ("1:00:01", 3601.0),
+            ("0:59:59", 3599.0),
         ];
         for (text, seconds) in cases {
             let got = parse_clock(text).unwrap();
             assert!((got - seconds).abs() < 1e-12, "{text}: {got}");
         }
-        for bad in ["", "abc", "-1s", "5 ms x", "1:2:3:4", "NaNs"] {
+        for bad in [
+            "", "abc", "-1s", "5 ms x", "1:2:3:4", "NaNs", "1:00:01", "2h",
+        ] {
             assert!(parse_clock(bad).is_err(), "{bad:?}");
         }
     }

@@ -7,13 +7,13 @@
 //! `v` and `f` line, so a malformed line is reported with its line and column — `tobj` itself
 //! only says which kind of line failed.
 
-use std::fs;
 use std::io;
 use std::path::Path;
 
 use xface_plugin_api::Vec3;
 
 use crate::diag::{Location, SyntaxError, Word, quoted, words};
+use crate::limits::MAX_COORDINATE;
 
 use super::{Material, Mesh, Part, Surface};
 
@@ -53,7 +53,7 @@ pub struct ObjFile {
 /// Loads an OBJ file; material libraries and textures resolve against its folder.
 pub fn load_obj(path: &Path) -> Result<ObjFile, MeshError> {
     let file = path.display().to_string();
-    let text = fs::read_to_string(path).map_err(|source| MeshError::Io {
+    let text = crate::files::read_input_text(path).map_err(|source| MeshError::Io {
         file: file.clone(),
         source,
     })?;
@@ -69,8 +69,12 @@ pub fn parse_obj(text: &str, file: &str, folder: &Path) -> Result<ObjFile, MeshE
         ignore_points: true,
         ignore_lines: true,
     };
+    // Material libraries are inputs too: read with the same bounds (no device, no endless file).
     let (models, materials) = tobj::load_obj_buf(&mut prepared.text.as_bytes(), &options, |mtl| {
-        tobj::load_mtl(folder.join(mtl))
+        match crate::files::read_input_text(&folder.join(mtl)) {
+            Ok(text) => tobj::load_mtl_buf(&mut text.as_bytes()),
+            Err(_) => Err(tobj::LoadError::OpenFileFailed),
+        }
     })
     .map_err(|e| MeshError::Obj {
         file: file.to_owned(),
@@ -253,9 +257,11 @@ fn vertex(
                 ));
             }
             position.iter_mut().for_each(|c| *c /= w);
+            check_position(position, at(&fields[4]), &fields[1..5])?;
             Ok((position, None))
         }
         7 => {
+            check_position(position, at(&fields[1]), &fields[1..4])?;
             let color = [
                 number(&fields[4], "red")?,
                 number(&fields[5], "green")?,
@@ -263,8 +269,36 @@ fn vertex(
             ];
             Ok((position, Some(color)))
         }
-        _ => Ok((position, None)),
+        _ => {
+            check_position(position, at(&fields[1]), &fields[1..4])?;
+            Ok((position, None))
+        }
     }
+}
+
+/// Fails when a vertex lies farther than [`MAX_COORDINATE`] from the origin on any axis (or is
+/// not finite, which dividing by a tiny `w` can make it).
+fn check_position(position: [f32; 3], at: Location, fields: &[Word]) -> Result<(), SyntaxError> {
+    if position
+        .iter()
+        .all(|c| c.is_finite() && c.abs() <= MAX_COORDINATE)
+    {
+        return Ok(());
+    }
+    let written: Vec<&str> = fields.iter().map(|w| w.text).collect();
+    Err(SyntaxError::new(
+        at,
+        format!(
+            "a vertex within {MAX_COORDINATE:e} of the origin on every axis (limits::MAX_COORDINATE)"
+        ),
+        format!(
+            "{} = ({}, {}, {})",
+            written.join(" "),
+            position[0],
+            position[1],
+            position[2]
+        ),
+    ))
 }
 
 /// Checks that every corner of a face refers to a vertex, texture coordinate and normal that

@@ -134,7 +134,7 @@ impl Outgoing {
             path: file.to_owned(),
             reason,
         };
-        let bytes = std::fs::read(file).map_err(|e| read_error(e.to_string()))?;
+        let bytes = crate::files::read_input(file).map_err(|e| read_error(e.to_string()))?;
         if name == TaskName::UploadWav {
             let save_as = extra.first().cloned().unwrap_or_else(|| file_name(file));
             return Ok(Outgoing {
@@ -433,12 +433,17 @@ pub enum PipelineEvent {
 impl Pipeline {
     /// Reads a pipeline file.
     pub fn read(path: &Path) -> Result<Pipeline, ClientError> {
-        let source = std::fs::read_to_string(path).map_err(|e| ClientError::Read {
+        let source = crate::files::read_input_text(path).map_err(|e| ClientError::Read {
             path: path.to_owned(),
             reason: e.to_string(),
         })?;
-        ron::from_str(&source).map_err(|e| ClientError::PipelineSyntax {
-            file: path.display().to_string(),
+        Pipeline::parse(&source, &path.display().to_string())
+    }
+
+    /// Parses a pipeline's text (`file` names it in messages).
+    pub fn parse(source: &str, file: &str) -> Result<Pipeline, ClientError> {
+        ron::from_str(source).map_err(|e| ClientError::PipelineSyntax {
+            file: file.to_owned(),
             line: e.span.start.line,
             column: e.span.start.col,
             message: e.code.to_string(),

@@ -442,10 +442,15 @@ pub enum Frame {
     TooLong(usize),
 }
 
-/// Splits a byte stream into NUL-terminated messages, with a size limit.
+/// Splits a byte stream into NUL-terminated messages, with a size limit. Linear in the bytes
+/// pushed, however they are split: what was scanned for a NUL once is not scanned again.
 #[derive(Debug)]
 pub struct Framer {
     buffer: Vec<u8>,
+    /// Where the bytes not yet taken begin.
+    start: usize,
+    /// Bytes before this (from `start`) hold no NUL.
+    scanned: usize,
     limit: usize,
     /// Bytes of an over-long message are being dropped up to its NUL.
     skipping: bool,
@@ -456,6 +461,8 @@ impl Framer {
     pub fn new(limit: usize) -> Framer {
         Framer {
             buffer: Vec::new(),
+            start: 0,
+            scanned: 0,
             limit,
             skipping: false,
         }
@@ -463,31 +470,41 @@ impl Framer {
 
     /// Adds bytes read from the stream.
     pub fn push(&mut self, bytes: &[u8]) {
+        // Taken bytes are dropped once they are half the buffer: amortised linear.
+        if self.start > 0 && self.start * 2 >= self.buffer.len() {
+            self.buffer.drain(..self.start);
+            self.scanned -= self.start;
+            self.start = 0;
+        }
         self.buffer.extend_from_slice(bytes);
     }
 
     /// The next complete message, skipping empty and blank frames.
     pub fn next_frame(&mut self) -> Option<Frame> {
         loop {
-            let Some(end) = self.buffer.iter().position(|&b| b == 0) else {
-                if self.buffer.len() > self.limit {
-                    let dropped = self.buffer.len();
+            let found = self.buffer[self.scanned..].iter().position(|&b| b == 0);
+            let Some(offset) = found else {
+                self.scanned = self.buffer.len();
+                let pending = self.buffer.len() - self.start;
+                if pending > self.limit {
                     self.buffer.clear();
+                    (self.start, self.scanned) = (0, 0);
                     let first = !self.skipping;
                     self.skipping = true;
-                    return first.then_some(Frame::TooLong(dropped));
+                    return first.then_some(Frame::TooLong(pending));
                 }
                 return None;
             };
-            let frame: Vec<u8> = self.buffer.drain(..=end).collect();
+            let end = self.scanned + offset;
+            let body = self.start..end;
+            (self.start, self.scanned) = (end + 1, end + 1);
             if std::mem::take(&mut self.skipping) {
                 continue;
             }
-            let body = &frame[..end];
             if body.len() > self.limit {
                 return Some(Frame::TooLong(body.len()));
             }
-            let text = String::from_utf8_lossy(body);
+            let text = String::from_utf8_lossy(&self.buffer[body]);
             if !text.trim().is_empty() {
                 return Some(Frame::Message(text.into_owned()));
             }
@@ -496,13 +513,16 @@ impl Framer {
 
     /// Takes up to `count` raw bytes already buffered (an upload's payload).
     pub fn take_raw(&mut self, count: usize) -> Vec<u8> {
-        let count = count.min(self.buffer.len());
-        self.buffer.drain(..count).collect()
+        let count = count.min(self.buffered());
+        let taken = self.buffer[self.start..self.start + count].to_vec();
+        self.start += count;
+        self.scanned = self.scanned.max(self.start);
+        taken
     }
 
     /// Bytes buffered and not yet taken.
     pub fn buffered(&self) -> usize {
-        self.buffer.len()
+        self.buffer.len() - self.start
     }
 }
 

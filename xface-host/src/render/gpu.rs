@@ -452,12 +452,22 @@ fn white_texture(gpu: &Gpu) -> wgpu::TextureView {
 }
 
 fn load_texture(gpu: &Gpu, path: &Path) -> Result<wgpu::TextureView, RenderError> {
-    let image = image::open(path)
-        .map_err(|e| RenderError::Texture {
-            path: path.display().to_string(),
-            reason: e.to_string(),
-        })?
+    let failed = |reason: String| RenderError::Texture {
+        path: path.display().to_string(),
+        reason,
+    };
+    let bytes = crate::files::read_input(path).map_err(|e| failed(e.to_string()))?;
+    let image = image::load_from_memory(&bytes)
+        .map_err(|e| failed(e.to_string()))?
         .to_rgba8();
+    let largest = gpu.device.limits().max_texture_dimension_2d;
+    if image.width() > largest || image.height() > largest {
+        return Err(failed(format!(
+            "{} × {} pixels; this adapter takes at most {largest} a side",
+            image.width(),
+            image.height()
+        )));
+    }
     Ok(texture_from_rgba(
         gpu,
         image.width(),

@@ -4,7 +4,7 @@ use std::io::{ErrorKind, Read, Write};
 use std::net::{Shutdown, TcpStream};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::mpsc::{self, Sender};
+use std::sync::mpsc::{self, Sender, SyncSender};
 use std::time::{Duration, Instant};
 
 use super::player::Request;
@@ -19,11 +19,14 @@ const TICK: Duration = Duration::from_secs(1);
 const WRITE_TIMEOUT: Duration = Duration::from_secs(10);
 
 /// Where a client's notifications go: its writer thread.
-pub type Outbox = Sender<Vec<u8>>;
+pub type Outbox = SyncSender<Vec<u8>>;
 
-/// Sends a notification; a client gone already is not an error.
+/// Notifications waiting for a client; one that reads none of them gets no more.
+const OUTBOX_CAPACITY: usize = 1024;
+
+/// Sends a notification; a client gone already, or that reads nothing, is not an error.
 pub fn notify(outbox: &Outbox, notification: &Notification) {
-    let _ = outbox.send(notification.to_wire());
+    let _ = outbox.try_send(notification.to_wire());
 }
 
 /// Takes a new connection: refuses it when too many clients are connected, else greets it
@@ -71,12 +74,12 @@ pub fn accept(stream: TcpStream, settings: Arc<Settings>, to_player: Sender<Requ
 
 /// Closes the socket once what was sent before has been written.
 pub fn close(outbox: &Outbox) {
-    let _ = outbox.send(Vec::new());
+    let _ = outbox.try_send(Vec::new());
 }
 
 /// Starts the writer thread of a socket; an empty message closes it.
 fn writer(mut stream: TcpStream) -> Outbox {
-    let (outbox, messages) = mpsc::channel::<Vec<u8>>();
+    let (outbox, messages) = mpsc::sync_channel::<Vec<u8>>(OUTBOX_CAPACITY);
     let _ = stream.set_write_timeout(Some(WRITE_TIMEOUT));
     std::thread::spawn(move || {
         for message in messages {
@@ -107,10 +110,22 @@ fn serve(
     stream.set_read_timeout(Some(TICK))?;
     let max_message = settings.config.max_message.max(1);
     let idle_timeout = settings.config.idle_timeout.max(TICK);
+    let deadline = settings.config.message_deadline.max(TICK);
     let mut framer = Framer::new(max_message);
     let mut buffer = vec![0u8; 64 * 1024];
     let mut idle_since = Instant::now();
+    // When the message being received began: it must end within the deadline, so a client
+    // that trickles bytes cannot hold its slot.
+    let mut message_since: Option<Instant> = None;
     loop {
+        if message_since.is_some_and(|since| since.elapsed() > deadline) {
+            notify(&outbox, &Notification::invalid_message());
+            close(&outbox);
+            return Err(std::io::Error::other(format!(
+                "a message not finished within {} s; closed",
+                deadline.as_secs()
+            )));
+        }
         match stream.read(&mut buffer) {
             Ok(0) => return Ok(()),
             Ok(n) => {
@@ -151,6 +166,11 @@ fn serve(
                 }
             }
         }
+        message_since = match (framer.buffered(), message_since) {
+            (0, _) => None,
+            (_, None) => Some(Instant::now()),
+            (_, since) => since,
+        };
     }
 }
 
@@ -180,16 +200,39 @@ impl Reader<'_> {
                 return Ok(());
             }
         };
+        let queued = self.pending.load(Ordering::SeqCst);
+        let limit = self.settings.config.max_queued_tasks.max(1);
+        if queued >= limit {
+            self.refuse(
+                &task,
+                format!("{queued} tasks wait already (the limit is {limit})"),
+            );
+            return Ok(());
+        }
         notify(self.outbox, &Notification::of(&task, Status::Queued));
         if task.name == TaskName::UploadWav {
             return self.upload_wav(&task, framer, stream);
         }
         self.pending.fetch_add(1, Ordering::SeqCst);
-        let _ = self.to_player.send(Request::Task {
+        let request = Request::Task {
             client: self.client,
             task,
-        });
+        };
+        if let Err(mpsc::SendError(Request::Task { task, .. })) = self.to_player.send(request) {
+            self.pending.fetch_sub(1, Ordering::SeqCst);
+            self.refuse(&task, "the player has stopped".to_owned());
+        }
         Ok(())
+    }
+
+    /// Answers a task `Error` without running it.
+    fn refuse(&self, task: &Task, why: String) {
+        notify(self.outbox, &Notification::of(task, Status::Error));
+        self.settings.events.send(ServerEvent::TaskFailed {
+            client: self.client,
+            task: task.name,
+            error: why,
+        });
     }
 
     /// `UPLOAD_WAV name size`: exactly `size` raw bytes follow the task. They are checked to
@@ -209,13 +252,10 @@ impl Reader<'_> {
             notify(self.outbox, &Notification::of(task, Status::Error));
         };
         let max_upload = self.settings.config.max_upload;
-        let path = match upload_path(&self.settings.uploads, task.param(0).trim()) {
-            Ok(path) => path,
-            Err(e) => {
-                fail(e.to_string());
-                return Ok(());
-            }
-        };
+        if let Err(e) = upload_path(&self.settings.uploads, task.param(0).trim()) {
+            fail(e.to_string());
+            return Ok(());
+        }
         let size = match task.param(1).trim().parse::<u64>() {
             Ok(size) if size <= max_upload => size as usize,
             Ok(size) => {
@@ -229,6 +269,17 @@ impl Reader<'_> {
                     task.param(1)
                 ));
                 return Ok(());
+            }
+        };
+        let path = match self
+            .settings
+            .client_upload(self.client, task.param(0).trim(), size as u64)
+        {
+            Ok(path) => path,
+            Err(why) => {
+                fail(why);
+                close(self.outbox);
+                return Err(std::io::Error::other("an upload over the quota; closed"));
             }
         };
         let patience = self.settings.config.idle_timeout.max(TICK);

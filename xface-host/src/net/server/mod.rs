@@ -42,7 +42,7 @@ use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::Duration;
 
-use super::confine::Confinement;
+use super::confine::{Confinement, upload_path};
 use super::protocol::{DEFAULT_PORT, TaskName};
 use crate::face::{FaceLoadError, LoadOptions};
 use crate::plugins::Registry;
@@ -88,6 +88,15 @@ pub struct ServerConfig {
     /// Obey `KILL_APP` (as a [`ServerEvent::KillRequested`]); by default it gets `ERROR`, so
     /// one client cannot stop the player for all.
     pub allow_kill: bool,
+    /// The most tasks of one client waiting or running; more get `Error`.
+    pub max_queued_tasks: usize,
+    /// The bytes one client's uploads may take in all.
+    pub upload_quota: u64,
+    /// The most files one client may upload.
+    pub max_upload_files: usize,
+    /// How long a message may take to arrive once its first byte has: a client that trickles
+    /// bytes is closed after it.
+    pub message_deadline: Duration,
 }
 
 impl Default for ServerConfig {
@@ -107,6 +116,10 @@ impl Default for ServerConfig {
             idle_timeout: Duration::from_secs(300),
             max_clients: 64,
             allow_kill: false,
+            max_queued_tasks: 256,
+            upload_quota: 256 * 1024 * 1024,
+            max_upload_files: 256,
+            message_deadline: Duration::from_secs(30),
         }
     }
 }
@@ -322,6 +335,36 @@ impl Settings {
     /// Ids clients are given, from 1.
     fn next_client(&self) -> u64 {
         self.last_client.fetch_add(1, Ordering::Relaxed) + 1
+    }
+
+    /// Where client `client`'s upload `name` of `size` bytes goes: a folder of the client's
+    /// own in the uploads (so no client replaces another's file), within its quota.
+    fn client_upload(&self, client: u64, name: &str, size: u64) -> Result<PathBuf, String> {
+        let folder = self.uploads.join(format!("client-{client}"));
+        let path = upload_path(&folder, name).map_err(|e| e.to_string())?;
+        std::fs::create_dir_all(&folder)
+            .map_err(|e| format!("cannot create {}: {e}", folder.display()))?;
+        let others: Vec<u64> = std::fs::read_dir(&folder)
+            .map_err(|e| format!("cannot read {}: {e}", folder.display()))?
+            .filter_map(|entry| entry.ok())
+            .filter(|entry| entry.path() != path)
+            .filter_map(|entry| entry.metadata().ok().map(|m| m.len()))
+            .collect();
+        let (quota, files) = (self.config.upload_quota, self.config.max_upload_files);
+        let used: u64 = others.iter().sum();
+        if used.saturating_add(size) > quota {
+            return Err(format!(
+                "the client's uploads would take {} bytes; its quota is {quota} (--upload-quota-mib)",
+                used.saturating_add(size)
+            ));
+        }
+        if others.len() >= files {
+            return Err(format!(
+                "the client has {} uploads already; at most {files}",
+                others.len()
+            ));
+        }
+        Ok(path)
     }
 }
 

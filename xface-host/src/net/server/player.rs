@@ -26,7 +26,7 @@ use crate::animation::layers::Layered;
 use crate::animation::lipsync::LipSyncOptions;
 use crate::animation::playback::{DEFAULT_FPS, Playback, Sampler, Timing, TimingError};
 use crate::animation::smil::{self, SmilError};
-use crate::animation::speech::{anim_timeline, phoneme_file_timeline};
+use crate::animation::speech::{anim_timeline, anim_timeline_confined, phoneme_file_timeline};
 use crate::animation::tts::{TtsEngine, TtsError, synthesise};
 use crate::config::{ConfigError, ConfigFile, DeformerChoice, ParamsSyntaxError};
 use crate::face::{FaceLoadError, LoadOptions, load_checked};
@@ -222,7 +222,7 @@ impl Player {
                 break;
             }
             if let Some((client, work)) = self.next_work() {
-                self.execute(client, work, inbox);
+                self.execute_guarded(client, work, inbox);
                 self.task_done(client);
             }
         }
@@ -310,6 +310,35 @@ impl Player {
 
     fn event(&self, event: ServerEvent) {
         self.settings.events.send(event);
+    }
+
+    /// Runs one piece of work; a panic in it is the task's failure, and the player goes on
+    /// with the next (its face and what is loaded as the task left them).
+    fn execute_guarded(&mut self, client: u64, work: Queued, inbox: &Receiver<Request>) {
+        let task = match &work {
+            Queued::Task(task) => Some(task.clone()),
+            Queued::UploadedWav(_) => None,
+        };
+        let run = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            self.execute(client, work, inbox);
+        }));
+        if let Err(panic) = run {
+            let reason = panic
+                .downcast_ref::<&str>()
+                .map(|s| (*s).to_owned())
+                .or_else(|| panic.downcast_ref::<String>().cloned())
+                .unwrap_or_else(|| "an unknown cause".to_owned());
+            let name = task.as_ref().map_or(TaskName::UploadWav, |t| t.name);
+            if let Some(task) = &task {
+                self.send(client, task, Status::Error);
+            }
+            self.audio = None;
+            self.event(ServerEvent::TaskFailed {
+                client,
+                task: name,
+                error: format!("the player failed ({reason}); it goes on with the next task"),
+            });
+        }
     }
 
     /// Runs one piece of work.
@@ -414,7 +443,7 @@ impl Player {
                     "" => format!("upload-{}.pho", self.next_number()),
                     name => name.to_owned(),
                 };
-                let path = self.upload(&name, task.param(0))?;
+                let path = self.upload(client, &name, task.param(0))?;
                 self.set_phonemes(&path, task.param(1))
             }
             TaskName::LoadAnim => {
@@ -423,7 +452,7 @@ impl Player {
             }
             TaskName::UploadAnim => {
                 let name = format!("upload-{}.anim", self.next_number());
-                let path = self.upload(&name, task.param(0))?;
+                let path = self.upload(client, &name, task.param(0))?;
                 self.set_anim(&path)
             }
             TaskName::LoadWav => {
@@ -450,9 +479,13 @@ impl Player {
         Ok(self.settings.confinement.resolve(path.trim())?)
     }
 
-    /// Saves uploaded text as `name` in the upload folder (replacing an upload of that name).
-    fn upload(&self, name: &str, text: &str) -> Result<PathBuf, TaskError> {
-        let path = upload_path(&self.settings.uploads, name)?;
+    /// Saves uploaded text as `name` in the client's upload folder (replacing its own upload
+    /// of that name), within its quota.
+    fn upload(&self, client: u64, name: &str, text: &str) -> Result<PathBuf, TaskError> {
+        let path = self
+            .settings
+            .client_upload(client, name, text.len() as u64)
+            .map_err(TaskError::Refused)?;
         write_atomic(&path, text.as_bytes(), true)?;
         Ok(path)
     }
@@ -486,8 +519,16 @@ impl Player {
         self.set_source(Box::new(timeline), path.display().to_string())
     }
 
+    /// An `.anim` script; the phoneme files it names must be inside the allowed folders too.
     fn set_anim(&mut self, path: &Path) -> TaskResult {
-        let timeline = anim_timeline(path, &self.context, LipSyncOptions::default())?;
+        let confinement = &self.settings.confinement;
+        let confined = |file: &Path| {
+            confinement
+                .resolve(&file.display().to_string())
+                .map_err(|e| e.to_string())
+        };
+        let timeline =
+            anim_timeline_confined(path, &self.context, LipSyncOptions::default(), &confined)?;
         self.set_source(Box::new(timeline), path.display().to_string())
     }
 

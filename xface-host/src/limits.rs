@@ -1,0 +1,47 @@
+//! Every bound the host puts on what it reads and does, in one place: no input can make it
+//! allocate, recurse or loop without end. Each limit's error names it; README's "Limits"
+//! section lists them for users, with the flags or config fields that raise those a user may
+//! raise.
+//!
+//! Limits of the network server (message and upload sizes, clients, queues, quotas, deadlines)
+//! are fields of [`crate::net::server::ServerConfig`] with these defaults; the deformers bound
+//! their own solves (`ffd`: at most [`xface_ffd::MAX_CONTROL_POINTS`] movable control points;
+//! `rbf`: at most [`xface_rbf::MAX_CENTRES`] centres).
+
+/// The largest file any reader reads whole (a FAP file, a config, a mesh, a script), in bytes.
+pub const MAX_INPUT_BYTES: u64 = 256 * 1024 * 1024;
+
+/// The longest line of a line-based format (FAP files and streams, phoneme files, `.anim`
+/// scripts), in bytes.
+pub const MAX_LINE_BYTES: usize = 1024 * 1024;
+
+/// The most frames a FAP file may announce: over 11 hours at 25 fps.
+pub const MAX_FAP_FRAMES: u32 = 1_000_000;
+
+/// The lowest frame rate played or read: a frame every 100 s.
+pub const MIN_FPS: f64 = 0.01;
+
+/// The highest frame rate played or read.
+pub const MAX_FPS: f64 = 1000.0;
+
+/// The most frames one playback has ([`crate::animation::playback::Timing`]): over 11 hours
+/// at 25 fps, 4.6 at 60.
+pub const MAX_FRAMES: u32 = 1_000_000;
+
+/// The longest a script (`.anim`, SMIL-Agent) may run, in seconds: what its times, its
+/// keyframes and its joined speech may reach.
+pub const MAX_SCRIPT_SECONDS: f64 = 3600.0;
+
+/// The most keys one keyframe timeline holds (a blink every few seconds for an hour is about
+/// a thousand).
+pub const MAX_TIMELINE_KEYS: usize = 100_000;
+
+/// The deepest nesting of a RON config, a SMIL-Agent script or an XML file.
+pub const MAX_NESTING: usize = 128;
+
+/// The largest coordinate a mesh may have, in mesh units (a kilometre in millimetres).
+pub const MAX_COORDINATE: f32 = 1e6;
+
+/// The memory a comparison may hold for the positions of every contender on every frame,
+/// in bytes (frames × vertices × contenders × 12).
+pub const MAX_COMPARE_BYTES: u64 = 4 * 1024 * 1024 * 1024;
