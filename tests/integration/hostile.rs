@@ -3,7 +3,6 @@
 //! is served right after.
 
 use std::io::{Read, Write};
-use std::net::TcpStream;
 use std::path::Path;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -16,14 +15,16 @@ use xface_host::formats::fap::{FapReader, FapSequence};
 use xface_host::formats::fdp::read_fdp;
 use xface_host::formats::smil::read_smil;
 use xface_host::mesh::parse_obj;
-use xface_host::net::client::{Connection, Outgoing};
+use xface_host::net::client::Outgoing;
 use xface_host::net::protocol::{Frame, Framer, Status, TaskName};
-use xface_host::net::server::{Server, ServerConfig, ServerEvent, ServerHandle};
+use xface_host::net::server::ServerEvent;
 use xface_host::plugins::{Origin, Registry};
 use xface_plugin_api::{
     BoundDeformer, Deformer, DeformerError, PluginInfo, Region, SourceContext, Vec3,
 };
 use xface_tests::{workspace, xface};
+
+use crate::server_support::{connect, hello, raw, run, served, spawn, task_text, wait_for};
 
 fn fap_header(count: &str) -> String {
     let mask: Vec<&str> = (0..68).map(|i| if i == 2 { "1" } else { "0" }).collect();
@@ -287,78 +288,6 @@ fn bind_cost_is_bounded() {
 
 // The server.
 
-fn spawn(dir: &Path, registry: Registry, tweak: impl FnOnce(&mut ServerConfig)) -> ServerHandle {
-    let mut config = ServerConfig {
-        address: "127.0.0.1:0".parse().unwrap(),
-        fast: true,
-        allow: vec![dir.to_owned()],
-        upload_dir: Some(dir.join("uploads")),
-        ..ServerConfig::default()
-    };
-    tweak(&mut config);
-    Server::spawn(config, registry).unwrap()
-}
-
-fn connect(server: &ServerHandle) -> Connection {
-    let port = server.local_addr().port();
-    Connection::open("127.0.0.1", port, Some(Duration::from_secs(60)))
-        .unwrap()
-        .0
-}
-
-/// The statuses of one task, run to its end.
-fn run(connection: &mut Connection, task: &Outgoing) -> Vec<Status> {
-    let mut seen = Vec::new();
-    connection.run(task, &mut |n| seen.push(n.status)).unwrap();
-    seen
-}
-
-fn hello() -> Outgoing {
-    let fap = workspace().join("configs/examples/hello.fap");
-    Outgoing::upload(TaskName::UploadFap, &fap, &[]).unwrap()
-}
-
-/// A well-formed client is served: upload and play to the end.
-fn served(server: &ServerHandle) {
-    let mut client = connect(server);
-    assert_eq!(run(&mut client, &hello()).last(), Some(&Status::Finished));
-    let play = Outgoing::plain(TaskName::ResumePlayback, vec![]);
-    assert_eq!(run(&mut client, &play).last(), Some(&Status::Finished));
-}
-
-/// Waits (at most 30 s) for an event that `wanted` accepts; panics with those seen.
-fn wait_for(server: &ServerHandle, wanted: impl Fn(&ServerEvent) -> bool) {
-    let deadline = Instant::now() + Duration::from_secs(30);
-    let mut seen = Vec::new();
-    while Instant::now() < deadline {
-        if let Ok(event) = server.events().recv_timeout(Duration::from_millis(200)) {
-            if wanted(&event) {
-                return;
-            }
-            seen.push(event);
-        }
-    }
-    panic!("no such event among {seen:?}");
-}
-
-/// Writes raw bytes to a fresh socket.
-fn raw(server: &ServerHandle) -> TcpStream {
-    let stream = TcpStream::connect(server.local_addr()).unwrap();
-    stream
-        .set_read_timeout(Some(Duration::from_secs(30)))
-        .unwrap();
-    stream
-}
-
-fn task_text(name: &str, owner: u64, id: u64, params: &[&str]) -> Vec<u8> {
-    let mut text = format!("<task name=\"{name}\" ownerId=\"{owner}\" taskId=\"{id}\">");
-    for p in params {
-        text.push_str(&format!("<param>{p}</param>"));
-    }
-    text.push_str("</task>\0");
-    text.into_bytes()
-}
-
 #[test]
 fn a_panicking_deformer_fails_its_task_and_the_player_goes_on() {
     let dir = tempfile::tempdir().unwrap();
@@ -556,5 +485,43 @@ fn a_costly_deformer_is_refused_before_it_blocks_the_player() {
     );
     assert_eq!(run(&mut client, &set).last(), Some(&Status::Error));
     assert!(started.elapsed() < Duration::from_secs(10));
+    served(&server);
+}
+
+#[test]
+fn a_client_that_leaves_takes_its_uploads_but_the_wav_the_player_holds_stays() {
+    let dir = tempfile::tempdir().unwrap();
+    let server = spawn(dir.path(), Registry::with_builtins(), |_| {});
+    let wav = dir.path().join("tone.wav");
+    let spec = hound::WavSpec {
+        channels: 1,
+        sample_rate: 16000,
+        bits_per_sample: 16,
+        sample_format: hound::SampleFormat::Int,
+    };
+    let mut writer = hound::WavWriter::create(&wav, spec).unwrap();
+    (0..1600).for_each(|i| writer.write_sample((i % 100) as i16).unwrap());
+    writer.finalize().unwrap();
+
+    let mut leaver = connect(&server);
+    let pho = Outgoing::plain(
+        TaskName::UploadPho,
+        vec!["_ 0.5\n".into(), "english".into(), "mine.pho".into()],
+    );
+    assert_eq!(run(&mut leaver, &pho).last(), Some(&Status::Finished));
+    let upload = Outgoing::upload(TaskName::UploadWav, &wav, &[]).unwrap();
+    assert_eq!(run(&mut leaver, &upload).last(), Some(&Status::Finished));
+    let uploads = dir.path().join("uploads");
+    let folder = uploads.join(format!("client-{}", leaver.owner()));
+    assert!(folder.join("mine.pho").exists() && folder.join("tone.wav").exists());
+    drop(leaver);
+
+    let deadline = Instant::now() + Duration::from_secs(30);
+    while folder.exists() && Instant::now() < deadline {
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    assert!(!folder.exists(), "{} is still there", folder.display());
+    let kept = hound::WavReader::open(uploads.join("soundtrack.wav")).unwrap();
+    assert_eq!(kept.duration(), 1600);
     served(&server);
 }

@@ -21,5 +21,7 @@ mod network;
 mod plugins;
 mod quality;
 mod render;
+mod round_trips;
+mod server_support;
 mod sources;
 mod xface_exact;

@@ -11,7 +11,7 @@ use std::time::{Duration, Instant};
 
 use xface_host::formats::fap::FapSequence;
 use xface_host::formats::smil::read_smil;
-use xface_tests::{shared_file, skip, xface, xface_binary};
+use xface_tests::{Noise, shared_file, skip, xface, xface_binary};
 
 /// A server process, killed when dropped.
 struct Server {
@@ -321,23 +321,6 @@ fn uploaded_wav_and_fap_play_headless_to_exactly_the_files_frames() {
         wav,
         "the uploaded WAV beside the frames, byte for byte"
     );
-}
-
-/// A deterministic byte generator for the abuse test (SplitMix64).
-struct Noise(u64);
-
-impl Noise {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-
-    fn bytes(&mut self, count: usize) -> Vec<u8> {
-        (0..count).map(|_| (self.next() & 0xFF) as u8).collect()
-    }
 }
 
 /// One well-formed session: upload a FAP, play it; returns the statuses seen.

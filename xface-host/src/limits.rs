@@ -41,7 +41,3 @@ pub const MAX_NESTING: usize = 128;
 
 /// The largest coordinate a mesh may have, in mesh units (a kilometre in millimetres).
 pub const MAX_COORDINATE: f32 = 1e6;
-
-/// The memory a comparison may hold for the positions of every contender on every frame,
-/// in bytes (frames × vertices × contenders × 12).
-pub const MAX_COMPARE_BYTES: u64 = 4 * 1024 * 1024 * 1024;

@@ -3,8 +3,9 @@
 //!
 //! Every contender is a face loaded with one deformer for every chosen region (the others keep
 //! the config's own). All play exactly the same [`FaceState`] sequence, sampled once. The
-//! metrics of each frame ([`metrics::FrameMetrics`]) are computed in parallel (rayon), one
-//! contender per task; the cost columns come from a second, sequential pass, so contenders do
+//! contenders play in step, frame by frame, so memory does not grow with the animation's
+//! length; the metrics of each frame ([`metrics::FrameMetrics`]) are computed in parallel
+//! (rayon), one contender per task; the cost columns come from a second, sequential pass, so contenders do
 //! not slow each other down. Everything but the cost columns is deterministic.
 
 pub mod metrics;
@@ -18,7 +19,7 @@ use rayon::prelude::*;
 use xface_plugin_api::FaceState;
 
 use crate::config::{ConfigFile, DeformerChoice};
-use crate::face::{Face, LoadOptions, load_face};
+use crate::face::{Face, LoadOptions, Pose, load_face};
 use crate::plugins::Registry;
 use metrics::{FrameMetrics, RestGeometry};
 
@@ -46,9 +47,6 @@ pub struct Result {
     /// Its face.
     pub face: Face,
 }
-
-/// A contender's positions on every frame, and its per-frame metrics so far.
-type Played = (Vec<Vec<[f32; 3]>>, Vec<FrameMetrics>);
 
 /// A contender loaded: it, its face, and the time the face took to load (ms).
 pub type Loaded = (Contender, Face, f64);
@@ -144,6 +142,9 @@ pub fn load_contenders(
 
 /// Plays `states` (one per frame, at `fps`) on every contender and measures them against the
 /// contender at `reference`; `progress` is called once per contender and frame measured.
+///
+/// The contenders play in step, frame by frame, so a comparison holds one pose per contender
+/// however long the animation is.
 pub fn compare(
     loaded: Vec<Loaded>,
     registry: &Registry,
@@ -152,32 +153,41 @@ pub fn compare(
     reference: usize,
     progress: &(dyn Fn() + Sync),
 ) -> Vec<Result> {
-    let played: Vec<Played> = loaded
+    let reference = reference.min(loaded.len().saturating_sub(1));
+    let geometries: Vec<RestGeometry> = loaded
         .par_iter()
-        .map(|(_, face, _)| play(face, states, fps, progress))
+        .map(|(_, face, _)| RestGeometry::new(face))
         .collect();
-    let reference_positions = &played[reference.min(played.len() - 1)].0;
-    let reference_face = &loaded[reference.min(loaded.len() - 1)].1;
-    let results: Vec<Vec<FrameMetrics>> = loaded
-        .par_iter()
-        .zip(&played)
-        .map(|((_, face, _), (positions, frames))| {
-            let geometry = RestGeometry::new(face);
-            let mut moving: Vec<u32> = face.moving().to_vec();
-            moving.extend_from_slice(reference_face.moving());
-            moving.sort_unstable();
-            moving.dedup();
-            let mut frames = frames.clone();
-            for ((row, own), reference) in frames.iter_mut().zip(positions).zip(reference_positions)
-            {
-                geometry.compare(own, reference, &moving, row);
-            }
-            frames
-        })
+    let moving: Vec<Vec<u32>> = loaded
+        .iter()
+        .map(|(_, face, _)| moving_in_either(face, &loaded[reference].1))
         .collect();
+    let mut poses: Vec<Pose> = loaded.iter().map(|(_, face, _)| face.rest_pose()).collect();
+    let mut frames: Vec<Vec<FrameMetrics>> = vec![Vec::with_capacity(states.len()); loaded.len()];
+    for (index, state) in states.iter().enumerate() {
+        let mut rows: Vec<FrameMetrics> = loaded
+            .par_iter()
+            .zip(&mut poses)
+            .zip(&geometries)
+            .map(|(((_, face, _), pose), geometry)| {
+                let row = measure_frame(face, geometry, state, pose, index, fps);
+                progress();
+                row
+            })
+            .collect();
+        let reference_positions = &poses[reference].positions;
+        rows.par_iter_mut()
+            .zip(&poses)
+            .zip(&geometries)
+            .zip(&moving)
+            .for_each(|(((row, pose), geometry), moving)| {
+                geometry.compare(&pose.positions, reference_positions, moving, row);
+            });
+        frames.iter_mut().zip(rows).for_each(|(f, row)| f.push(row));
+    }
     loaded
         .into_iter()
-        .zip(results)
+        .zip(frames)
         .map(|((contender, face, bind_ms), mut frames)| {
             time_frames(&face, states, &mut frames);
             let entry = registry.deformer(&contender.choice.name).ok();
@@ -193,26 +203,33 @@ pub fn compare(
         .collect()
 }
 
-/// Deforms every frame: the positions and the single-deformer metrics.
-fn play(face: &Face, states: &[FaceState], fps: f64, progress: &(dyn Fn() + Sync)) -> Played {
-    let geometry = RestGeometry::new(face);
-    let mut pose = face.rest_pose();
-    let mut positions = Vec::with_capacity(states.len());
-    let mut frames = Vec::with_capacity(states.len());
-    for (index, state) in states.iter().enumerate() {
-        face.deform_state(state, &mut pose);
-        let mut row = FrameMetrics {
-            frame: index as u32,
-            time: index as f64 / fps,
-            ..FrameMetrics::default()
-        };
-        let errors = face.feature_point_errors(&pose);
-        geometry.measure(&pose.positions, &errors, &mut row);
-        positions.push(pose.positions.clone());
-        frames.push(row);
-        progress();
-    }
-    (positions, frames)
+/// The vertices either face moves: where a contender and the reference may differ.
+fn moving_in_either(face: &Face, reference: &Face) -> Vec<u32> {
+    let mut moving: Vec<u32> = face.moving().to_vec();
+    moving.extend_from_slice(reference.moving());
+    moving.sort_unstable();
+    moving.dedup();
+    moving
+}
+
+/// Deforms one frame into `pose` and measures what needs only this deformer.
+fn measure_frame(
+    face: &Face,
+    geometry: &RestGeometry,
+    state: &FaceState,
+    pose: &mut Pose,
+    index: usize,
+    fps: f64,
+) -> FrameMetrics {
+    face.deform_state(state, pose);
+    let mut row = FrameMetrics {
+        frame: index as u32,
+        time: index as f64 / fps,
+        ..FrameMetrics::default()
+    };
+    let errors = face.feature_point_errors(pose);
+    geometry.measure(&pose.positions, &errors, &mut row);
+    row
 }
 
 /// The cost of each frame, measured alone: the median of five runs, microseconds.

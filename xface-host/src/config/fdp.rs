@@ -154,11 +154,17 @@ pub fn import_fdp(
         .collect();
     let regions = import_regions(&items, &roles, conventions);
 
+    // Only a submesh's first bind counts, for its pivot as for its role.
+    let first_of_its_submesh =
+        |b: &FdpBind| rest.binds.iter().find(|o| o.submesh == b.submesh) == Some(b);
     let eye = |item: BindItem, default: [f32; 3]| {
-        rest.binds.iter().find(|b| b.item == item).map(|b| {
-            let pivot = b.pivot.unwrap_or(default);
-            [-pivot[0], -pivot[1], -pivot[2]]
-        })
+        let mut binds = rest.binds.iter();
+        binds
+            .find(|b| b.item == item && first_of_its_submesh(b))
+            .map(|b| {
+                let pivot = b.pivot.unwrap_or(default);
+                [-pivot[0], -pivot[1], -pivot[2]]
+            })
     };
     let pivots = Pivots {
         left_eye: eye(BindItem::LeftEye, DEFAULT_LEFT_PIVOT),
@@ -298,7 +304,10 @@ fn bind_item_of(role: PartRole) -> Option<BindItem> {
         PartRole::LowerTeeth => Some(BindItem::LowerTeeth),
         PartRole::UpperTeeth => Some(BindItem::UpperTeeth),
         PartRole::Tongue => Some(BindItem::Tongue),
-        PartRole::Skin | PartRole::Other => None,
+        // `None` binds are how an `.fdp` lists a submesh that nothing moves.
+        PartRole::Other => Some(BindItem::None),
+        // The skin is what `<fdp>` items deform; an `.fdp` has no bind for it.
+        PartRole::Skin => None,
     }
 }
 

@@ -178,6 +178,8 @@ impl Connection {
         };
         let stream = TcpStream::connect((host, port)).map_err(connect_error)?;
         stream.set_read_timeout(timeout).map_err(connect_error)?;
+        // Tasks are small messages each awaited: unbatched, they go at once.
+        stream.set_nodelay(true).map_err(connect_error)?;
         let mut connection = Connection {
             stream,
             framer: Framer::new(MAX_NOTIFICATION),

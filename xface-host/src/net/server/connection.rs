@@ -47,6 +47,9 @@ pub fn accept(stream: TcpStream, settings: Arc<Settings>, to_player: Sender<Requ
         let _ = stream.shutdown(Shutdown::Both);
         return;
     }
+    // Notifications are small and a client waits on each: Nagle's algorithm would hold one
+    // back until the client's delayed ACK, 40 ms on Linux, for every task.
+    let _ = stream.set_nodelay(true);
     let client = settings.next_client();
     let events = settings.events.clone();
     settings.events.send(ServerEvent::Connected {

@@ -337,10 +337,15 @@ impl Settings {
         self.last_client.fetch_add(1, Ordering::Relaxed) + 1
     }
 
+    /// The folder of client `client`'s uploads; it goes when the client leaves.
+    fn client_folder(&self, client: u64) -> PathBuf {
+        self.uploads.join(format!("client-{client}"))
+    }
+
     /// Where client `client`'s upload `name` of `size` bytes goes: a folder of the client's
     /// own in the uploads (so no client replaces another's file), within its quota.
     fn client_upload(&self, client: u64, name: &str, size: u64) -> Result<PathBuf, String> {
-        let folder = self.uploads.join(format!("client-{client}"));
+        let folder = self.client_folder(client);
         let path = upload_path(&folder, name).map_err(|e| e.to_string())?;
         std::fs::create_dir_all(&folder)
             .map_err(|e| format!("cannot create {}: {e}", folder.display()))?;
@@ -384,11 +389,11 @@ impl Server {
             ),
         };
         let uploads = match (&config.upload_dir, &temporary) {
-            (Some(dir), _) => {
-                std::fs::create_dir_all(dir)
-                    .map_err(|e| folder_error("the upload folder", dir, &e))?;
-                dir.clone()
-            }
+            // Canonical, as the paths a client loads are once confined: a client's uploads
+            // are then known by their prefix.
+            (Some(dir), _) => std::fs::create_dir_all(dir)
+                .and_then(|()| dir.canonicalize())
+                .map_err(|e| folder_error("the upload folder", dir, &e))?,
             (_, Some(temp)) => temp.path().to_owned(),
             (None, None) => unreachable!("a temporary folder exists when none is given"),
         };

@@ -39,6 +39,9 @@ use crate::render::stage::Stage;
 use crate::render::video::{self, VideoError, VideoOptions, VideoOutput};
 use crate::render::{Camera, DEFAULT_BACKGROUND, Offscreen, RenderError, View, config_camera};
 
+/// The name, in the upload folder, of the WAV the player keeps from a client that left.
+const KEPT_SOUNDTRACK: &str = "soundtrack.wav";
+
 /// What the readers (and the handle) send the player.
 pub enum Request {
     Connect {
@@ -272,8 +275,33 @@ impl Player {
             Request::Gone { client } => {
                 self.clients.remove(&client);
                 self.turns.retain(|c| *c != client);
+                self.remove_uploads(client);
             }
             Request::Shutdown => self.stopping = true,
+        }
+    }
+
+    /// A client that leaves takes its uploads with it, but for the WAV the player holds (what
+    /// a client loads, the next one plays): that becomes the player's own soundtrack file, one
+    /// at a time.
+    fn remove_uploads(&mut self, client: u64) {
+        let folder = self.settings.client_folder(client);
+        if !folder.exists() {
+            return;
+        }
+        let held = self.playback.audio().filter(|wav| wav.starts_with(&folder));
+        if let Some(wav) = held.map(Path::to_owned) {
+            let kept = self.settings.uploads.join(KEPT_SOUNDTRACK);
+            if let Err(e) = std::fs::rename(&wav, &kept) {
+                let error = format!("cannot keep {} as {}: {e}", wav.display(), kept.display());
+                self.event(ServerEvent::Notice(error));
+                return;
+            }
+            self.playback.set_audio(Some(kept));
+        }
+        if let Err(e) = std::fs::remove_dir_all(&folder) {
+            let error = format!("cannot remove {}: {e}", folder.display());
+            self.event(ServerEvent::Notice(error));
         }
     }
 
