@@ -100,6 +100,27 @@ fn time_values_at_the_edges_are_refused_where_they_enter() {
         "{err}"
     );
     assert!(!dir.path().join("frames").exists(), "nothing written");
+    // A still at a time that is not a number, or past the end, was the rest face, exit 0.
+    for time in ["nan", "1e300", "-1"] {
+        let (ok, _, err) = xface(
+            &[
+                "deform",
+                "--fap",
+                hello.to_str().unwrap(),
+                &format!("--time={time}"),
+                "-o",
+                "still.obj",
+            ],
+            dir.path(),
+        )
+        .parts();
+        assert!(!ok, "--time {time}");
+        assert!(
+            err.contains("s is not in the animation: it runs from 0 to 4 s"),
+            "{err}"
+        );
+    }
+    assert!(!dir.path().join("still.obj").exists(), "nothing written");
 }
 
 #[test]
@@ -524,4 +545,34 @@ fn a_client_that_leaves_takes_its_uploads_but_the_wav_the_player_holds_stays() {
     let kept = hound::WavReader::open(uploads.join("soundtrack.wav")).unwrap();
     assert_eq!(kept.duration(), 1600);
     served(&server);
+}
+
+#[test]
+fn weights_and_fap_values_past_the_float_range_are_caught_and_left_at_rest() {
+    let grid = workspace().join("configs/examples/grid.face.ron");
+    let text = std::fs::read_to_string(&grid).unwrap().replacen(
+        "Influence(fap: 3, weight: 0.5)",
+        "Influence(fap: 3, weight: 1e38)",
+        1,
+    );
+    let file = ConfigFile::parse(text, &grid).unwrap();
+    let (check, face) = load_face(&file, &Registry::with_builtins(), &LoadOptions::default());
+    let face = face.unwrap_or_else(|| panic!("{:?}", check.problems));
+    let mut frame = xface_plugin_api::FapFrame::new();
+    frame.set(xface_plugin_api::FapId::new(3).unwrap(), 1000.0);
+    let mut pose = face.rest_pose();
+    face.deform(&frame, &mut pose);
+    let (region, error) = &pose.failures[0];
+    assert_eq!(region, "jaw");
+    let error = error.to_string();
+    assert!(
+        error.starts_with("deformer failed: deformer `raised-cosine` moved face vertex ")
+            && error.ends_with("(FAP values times weights past the range of 32-bit floats)"),
+        "{error}"
+    );
+    assert!(pose.positions.iter().flatten().all(|c| c.is_finite()));
+    // A sane frame after it deforms cleanly.
+    frame.set(xface_plugin_api::FapId::new(3).unwrap(), 0.0);
+    face.deform(&frame, &mut pose);
+    assert!(pose.failures.is_empty());
 }

@@ -42,6 +42,24 @@ pub enum TimingError {
     /// The animation does not end and no length was given.
     #[error("the animation does not end; give it a length in seconds (--duration SECONDS)")]
     Endless,
+    /// A frame past the last.
+    #[error("frame {index} is not in the animation: it has frames 0 to {last} at {fps} fps")]
+    NoSuchFrame {
+        /// The frame asked for.
+        index: u32,
+        /// The last frame.
+        last: u32,
+        /// The frame rate.
+        fps: f64,
+    },
+    /// A time outside the animation, or not a number.
+    #[error("{time:?} s is not in the animation: it runs from 0 to {duration} s")]
+    NoSuchTime {
+        /// The time asked for.
+        time: f64,
+        /// The animation's length.
+        duration: f64,
+    },
 }
 
 /// A frame rate and a length, checked: what a playback's frames are.
@@ -111,6 +129,30 @@ impl Timing {
     /// The time of frame `index`, in seconds.
     pub fn time_of(&self, index: u32) -> f64 {
         f64::from(index) / self.fps
+    }
+
+    /// The time of frame `index`, when the playback has that frame.
+    pub fn frame_time(&self, index: u32) -> Result<f64, TimingError> {
+        let last = self.frame_count() - 1;
+        if index > last {
+            return Err(TimingError::NoSuchFrame {
+                index,
+                last,
+                fps: self.fps,
+            });
+        }
+        Ok(self.time_of(index))
+    }
+
+    /// `time`, when it is within the playback: a number of seconds from 0 to the length.
+    pub fn check_time(&self, time: f64) -> Result<f64, TimingError> {
+        if !(0.0..=self.duration).contains(&time) {
+            return Err(TimingError::NoSuchTime {
+                time,
+                duration: self.duration,
+            });
+        }
+        Ok(time)
     }
 
     /// The frame showing at `time`.
@@ -349,6 +391,24 @@ mod tests {
             Timing::new(-3.0, 1.0).unwrap_err().to_string(),
             "the frame rate must be from 0.01 to 1000 frames per second, found -3"
         );
+    }
+
+    #[test]
+    fn a_still_must_be_a_frame_or_time_of_the_playback() {
+        let timing = Timing::new(25.0, 4.0).unwrap();
+        assert_eq!(timing.frame_time(99), Ok(3.96));
+        assert_eq!(
+            timing.frame_time(100).unwrap_err().to_string(),
+            "frame 100 is not in the animation: it has frames 0 to 99 at 25 fps"
+        );
+        assert_eq!(timing.check_time(4.0), Ok(4.0));
+        assert_eq!(timing.check_time(0.0), Ok(0.0));
+        for (time, shown) in [(f64::NAN, "NaN"), (-1.0, "-1.0"), (1e300, "1e300")] {
+            assert_eq!(
+                timing.check_time(time).unwrap_err().to_string(),
+                format!("{shown} s is not in the animation: it runs from 0 to 4 s")
+            );
+        }
     }
 
     #[test]

@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use anyhow::bail;
+use anyhow::{Context, bail};
 use xface_host::animation::context_of;
 use xface_host::animation::keyframes::Timeline;
 use xface_host::animation::playback::{Playback, Sampler, TimingError};
@@ -86,17 +86,19 @@ pub fn run(args: DeformArgs, registry: &Registry) -> anyhow::Result<ExitCode> {
     let timing = playback.timing();
     let (time, what) = match (args.frame, args.time, &args.target) {
         (_, _, Some(_)) => (0.0, String::new()),
+        // An animation without end has every frame and time from 0 on.
+        (Some(frame), _, None) if !ends => (timing.time_of(frame), format!("frame {frame} of ")),
         (Some(frame), _, None) => {
-            if ends && frame >= timing.frame_count() {
-                bail!(
-                    "frame {frame} is not in {label}: it has frames 0 to {} at {} fps",
-                    timing.frame_count().saturating_sub(1),
-                    timing.fps()
-                );
-            }
-            (timing.time_of(frame), format!("frame {frame} of "))
+            let time = timing.frame_time(frame).context("--frame")?;
+            (time, format!("frame {frame} of "))
         }
-        (None, Some(time), None) => (time, format!("{time} s of ")),
+        (None, Some(time), None) if !ends && time.is_finite() && time >= 0.0 => {
+            (time, format!("{time} s of "))
+        }
+        (None, Some(time), None) => {
+            let time = timing.check_time(time).context("--time")?;
+            (time, format!("{time} s of "))
+        }
         (None, None, None) => bail!("give --frame N or --time T (or --all-frames DIR)"),
     };
     let export = ObjExport::new(playback.face())?;

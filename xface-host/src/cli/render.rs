@@ -5,6 +5,8 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
 
+use anyhow::Context;
+
 use xface_host::animation::context_of;
 use xface_host::animation::inputs::{AnimationSpec, Spoken};
 use xface_host::animation::playback::Playback;
@@ -169,9 +171,10 @@ pub fn run(args: RenderArgs, registry: &Registry) -> anyhow::Result<ExitCode> {
         refuse_existing(path, args.force)?;
     }
     let (mut playback, config) = animation.playback(&stem, registry)?;
+    let timing = playback.timing();
     let time = match (args.frame, args.time) {
-        (Some(frame), _) => playback.timing().time_of(frame),
-        (None, Some(time)) => time,
+        (Some(frame), _) => timing.frame_time(frame).context("--frame")?,
+        (None, Some(time)) => timing.check_time(time).context("--time")?,
         (None, None) => 0.0,
     };
     let options = VideoOptions {

@@ -345,10 +345,36 @@ impl Face {
         for eye in &self.eyes {
             eye.apply(frame, &mut pose.positions);
         }
+        self.refuse_non_finite(pose);
         pose.head = self
             .head
             .as_ref()
             .map(|head| (Head::rotation(frame), head.pivot));
+    }
+
+    /// A moved vertex that is not finite (FAP values times weights past `f32`'s range) goes
+    /// back to rest, and the first such vertex is a failure naming its region and deformer.
+    fn refuse_non_finite(&self, pose: &mut Pose) {
+        let mut first = None;
+        for &v in &self.moving {
+            let p = &mut pose.positions[v as usize];
+            if !p.iter().all(|c| c.is_finite()) {
+                first.get_or_insert((v, *p));
+                *p = self.rest[v as usize];
+            }
+        }
+        let Some((v, moved_to)) = first else { return };
+        let region = self
+            .regions
+            .iter()
+            .find(|r| r.vertices.binary_search(&v).is_ok());
+        let (name, deformer) = region.map_or(("(an eye)", "rigid"), |r| {
+            (r.name.as_str(), r.deformer.as_str())
+        });
+        let error = DeformerError::Failed(format!(
+            "deformer `{deformer}` moved face vertex {v} to {moved_to:?} (FAP values times weights past the range of 32-bit floats)"
+        ));
+        pose.failures.push((name.to_owned(), error));
     }
 
     fn add_fused(&self, pose: &mut Pose) {
