@@ -2,39 +2,16 @@
 //! client, its typed events read, and shut down from the handle.
 
 use std::net::TcpStream;
-use std::path::Path;
 use std::time::Duration;
 
 use xface_host::net::client::{Connection, Outgoing};
 use xface_host::net::protocol::{Status, TaskName};
-use xface_host::net::server::{Server, ServerConfig, ServerEvent, ServerHandle};
+use xface_host::net::server::{ServerEvent, ServerHandle};
 use xface_host::plugins::Registry;
 use xface_tests::skip;
 
 use super::render::has_adapter;
-
-/// A server on a free loopback port, playing as fast as it can, loading from `dir`.
-fn spawn(dir: &Path, tweak: impl FnOnce(&mut ServerConfig)) -> ServerHandle {
-    let mut config = ServerConfig {
-        address: "127.0.0.1:0".parse().unwrap(),
-        fast: true,
-        allow: vec![dir.to_owned()],
-        upload_dir: Some(dir.join("uploads")),
-        ..ServerConfig::default()
-    };
-    tweak(&mut config);
-    Server::spawn(config, Registry::with_builtins()).unwrap()
-}
-
-fn connect(server: &ServerHandle) -> Connection {
-    let address = server.local_addr();
-    let timeout = Some(Duration::from_secs(60));
-    let (connection, greeting) =
-        Connection::open(&address.ip().to_string(), address.port(), timeout).unwrap();
-    assert_eq!(greeting.name, "CONNECTION_OK");
-    assert_eq!(greeting.owner, connection.owner());
-    connection
-}
+use super::server_support::{connect, spawn};
 
 /// Events until `last` matches (at most a minute), in order.
 fn events_until(server: &ServerHandle, last: impl Fn(&ServerEvent) -> bool) -> Vec<ServerEvent> {
@@ -67,7 +44,7 @@ fn statuses(connection: &mut Connection, task: &Outgoing) -> (bool, Vec<Status>)
 #[test]
 fn an_embedded_server_plays_an_upload_and_reports_typed_events() {
     let dir = tempfile::tempdir().unwrap();
-    let server = spawn(dir.path(), |_| {});
+    let server = spawn(dir.path(), Registry::with_builtins(), |_| {});
     let mut client = connect(&server);
     let (finished, seen) = statuses(&mut client, &hello());
     assert!(finished);
@@ -119,7 +96,7 @@ fn an_embedded_server_plays_an_upload_and_reports_typed_events() {
 #[test]
 fn a_failing_task_is_an_event_with_its_reason() {
     let dir = tempfile::tempdir().unwrap();
-    let server = spawn(dir.path(), |_| {});
+    let server = spawn(dir.path(), Registry::with_builtins(), |_| {});
     let mut client = connect(&server);
     let outside = Outgoing::plain(TaskName::LoadFap, vec!["/etc/passwd".into()]);
     let (finished, seen) = statuses(&mut client, &outside);
@@ -147,7 +124,9 @@ fn a_failing_task_is_an_event_with_its_reason() {
 #[test]
 fn kill_app_asks_the_owner_who_shuts_the_server_down() {
     let dir = tempfile::tempdir().unwrap();
-    let server = spawn(dir.path(), |c| c.allow_kill = true);
+    let server = spawn(dir.path(), Registry::with_builtins(), |c| {
+        c.allow_kill = true
+    });
     let address = server.local_addr();
     let mut client = connect(&server);
     let mut other = connect(&server);
@@ -183,7 +162,7 @@ fn an_embedded_server_renders_each_playback_into_its_folder() {
     let dir = tempfile::tempdir().unwrap();
     let renders = dir.path().join("renders");
     let output = renders.clone();
-    let server = spawn(dir.path(), move |c| {
+    let server = spawn(dir.path(), Registry::with_builtins(), move |c| {
         c.output = Some(output);
         c.size = (64, 64);
     });

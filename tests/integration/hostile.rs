@@ -22,7 +22,7 @@ use xface_host::plugins::{Origin, Registry};
 use xface_plugin_api::{
     BoundDeformer, Deformer, DeformerError, PluginInfo, Region, SourceContext, Vec3,
 };
-use xface_tests::{workspace, xface};
+use xface_tests::{workspace, write_wav, xface};
 
 use crate::server_support::{connect, hello, raw, run, served, spawn, task_text, wait_for};
 
@@ -514,15 +514,7 @@ fn a_client_that_leaves_takes_its_uploads_but_the_wav_the_player_holds_stays() {
     let dir = tempfile::tempdir().unwrap();
     let server = spawn(dir.path(), Registry::with_builtins(), |_| {});
     let wav = dir.path().join("tone.wav");
-    let spec = hound::WavSpec {
-        channels: 1,
-        sample_rate: 16000,
-        bits_per_sample: 16,
-        sample_format: hound::SampleFormat::Int,
-    };
-    let mut writer = hound::WavWriter::create(&wav, spec).unwrap();
-    (0..1600).for_each(|i| writer.write_sample((i % 100) as i16).unwrap());
-    writer.finalize().unwrap();
+    write_wav(&wav, 0.1);
 
     let mut leaver = connect(&server);
     let pho = Outgoing::plain(

@@ -11,7 +11,7 @@ use std::time::{Duration, Instant};
 
 use xface_host::formats::fap::FapSequence;
 use xface_host::formats::smil::read_smil;
-use xface_tests::{Noise, shared_file, skip, xface, xface_binary};
+use xface_tests::{Noise, shared_file, skip, write_wav, xface, xface_binary};
 
 /// A server process, killed when dropped.
 struct Server {
@@ -167,23 +167,6 @@ fn notify(name: &str, owner: u64, task: u64, status: u8) -> String {
 
 fn hello_fap() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs/examples/hello.fap")
-}
-
-/// A WAV of `seconds` of a quiet tone.
-fn write_wav(path: &Path, seconds: f64) {
-    let spec = hound::WavSpec {
-        channels: 1,
-        sample_rate: 16000,
-        bits_per_sample: 16,
-        sample_format: hound::SampleFormat::Int,
-    };
-    let mut writer = hound::WavWriter::create(path, spec).unwrap();
-    for i in 0..(seconds * 16000.0) as usize {
-        writer
-            .write_sample(((i as f64 * 0.05).sin() * 1000.0) as i16)
-            .unwrap();
-    }
-    writer.finalize().unwrap();
 }
 
 /// The shared sample.wav, or a made one when ../shared is absent.

@@ -14,7 +14,7 @@ use xface_host::face::Face;
 use xface_host::render::{Offscreen, RenderError, View};
 
 use super::builtin_head::head;
-use xface_tests::{skip, xface, xface_binary};
+use xface_tests::{skip, write_wav, xface, xface_binary};
 
 /// Pixels may differ by this much per channel (out of 255) without counting as different:
 /// room for another LLVM or Mesa version's rounding.
@@ -229,17 +229,9 @@ fn render_to_mp4_matches_the_animation_and_carries_the_audio() {
         return;
     }
     let dir = tempfile::tempdir().unwrap();
-    // A 3.2 s WAV of silence to mux.
+    // A 3.2 s WAV to mux.
     let wav = dir.path().join("quiet.wav");
-    let spec = hound::WavSpec {
-        channels: 1,
-        sample_rate: 16000,
-        bits_per_sample: 16,
-        sample_format: hound::SampleFormat::Int,
-    };
-    let mut writer = hound::WavWriter::create(&wav, spec).unwrap();
-    (0..16000 * 32 / 10).for_each(|_| writer.write_sample(0i16).unwrap());
-    writer.finalize().unwrap();
+    write_wav(&wav, 3.2);
     let (ok, stdout, stderr) = xface(
         &[
             "render",

@@ -30,12 +30,15 @@ pub fn spawn(
     Server::spawn(config, registry).unwrap()
 }
 
-/// A client connected to `server`.
+/// A client connected to `server`, greeted with its own owner id.
 pub fn connect(server: &ServerHandle) -> Connection {
-    let port = server.local_addr().port();
-    Connection::open("127.0.0.1", port, Some(Duration::from_secs(60)))
-        .unwrap()
-        .0
+    let address = server.local_addr();
+    let timeout = Some(Duration::from_secs(60));
+    let (connection, greeting) =
+        Connection::open(&address.ip().to_string(), address.port(), timeout).unwrap();
+    assert_eq!(greeting.name, "CONNECTION_OK");
+    assert_eq!(greeting.owner, connection.owner());
+    connection
 }
 
 /// The statuses of one task, run to its end.

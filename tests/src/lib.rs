@@ -162,3 +162,21 @@ impl Noise {
         (self.next() % bound as u64) as usize
     }
 }
+
+/// Writes a WAV of `seconds` of a quiet tone (16 kHz, mono, 16-bit).
+pub fn write_wav(path: &Path, seconds: f64) {
+    let spec = hound::WavSpec {
+        channels: 1,
+        sample_rate: 16000,
+        bits_per_sample: 16,
+        sample_format: hound::SampleFormat::Int,
+    };
+    let mut writer = hound::WavWriter::create(path, spec).expect("a WAV file can be created");
+    for i in 0..(seconds * 16000.0) as usize {
+        let sample = ((i as f64 * 0.05).sin() * 1000.0) as i16;
+        writer
+            .write_sample(sample)
+            .expect("a WAV sample can be written");
+    }
+    writer.finalize().expect("a WAV file can be finished");
+}

@@ -273,7 +273,14 @@ impl Player {
                 self.enqueue(client, Queued::UploadedWav(path));
             }
             Request::Gone { client } => {
-                self.clients.remove(&client);
+                // A WAV upload was answered Finished when it arrived: it takes effect even when
+                // its client leaves before the upload's turn.
+                let queue = self.clients.remove(&client).map(|c| c.queue);
+                for work in queue.into_iter().flatten() {
+                    if let Queued::UploadedWav(path) = work {
+                        self.load_uploaded_wav(client, &path);
+                    }
+                }
                 self.turns.retain(|c| *c != client);
                 self.remove_uploads(client);
             }
@@ -369,17 +376,23 @@ impl Player {
         }
     }
 
+    /// Makes an uploaded WAV the soundtrack (its client was answered when it arrived, so a
+    /// failure is only an event).
+    fn load_uploaded_wav(&mut self, client: u64, path: &Path) {
+        if let Err(e) = self.load_wav(path) {
+            self.event(ServerEvent::TaskFailed {
+                client,
+                task: TaskName::UploadWav,
+                error: format!("the uploaded WAV: {e}"),
+            });
+        }
+    }
+
     /// Runs one piece of work.
     fn execute(&mut self, client: u64, work: Queued, inbox: &Receiver<Request>) {
         let task = match work {
             Queued::UploadedWav(path) => {
-                if let Err(e) = self.load_wav(&path) {
-                    self.event(ServerEvent::TaskFailed {
-                        client,
-                        task: TaskName::UploadWav,
-                        error: format!("the uploaded WAV: {e}"),
-                    });
-                }
+                self.load_uploaded_wav(client, &path);
                 return;
             }
             Queued::Task(task) => task,
