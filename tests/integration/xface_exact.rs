@@ -237,7 +237,8 @@ fn xface_table() -> Option<XfaceTable> {
     Some(XfaceTable { unit, direction })
 }
 
-/// adjustFAPs (§1), 1-based pairs, in the engine's order.
+/// adjustFAPs (§1), 1-based pairs, in the engine's order: transcribed from the reference again
+/// rather than taken from `mpeg4::XFACE_LIP_COPIES`, so that a slip in that table fails here.
 const ADJUST: [(usize, usize); 18] = [
     (52, 5),
     (5, 52),
