@@ -24,4 +24,5 @@ mod render;
 mod round_trips;
 mod server_support;
 mod sources;
+mod sweep;
 mod xface_exact;

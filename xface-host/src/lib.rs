@@ -87,5 +87,7 @@ pub mod placement;
 pub mod plugins;
 #[cfg(feature = "render")]
 pub mod render;
+#[cfg(feature = "sweep")]
+pub mod sweep;
 
 pub use xface_plugin_api as plugin_api;

@@ -199,29 +199,7 @@ pub fn place_from_file(path: &Path) -> Result<Placement, PlacementError> {
 
 /// Parses placement rules (`path` names them in messages).
 pub fn read_rules(text: &str, path: &Path) -> Result<PlacementRules, PlacementError> {
-    let root =
-        located_ron::parse(text).map_err(|e| PlacementError::Rules(located(path, text, &e)))?;
-    let (rules, unknown) = located_ron::deserialize::<PlacementRules>(text, &root);
-    if let Some(field) = unknown.first() {
-        let location =
-            crate::diag::Location::of_offset(path.display().to_string(), text, field.span.start);
-        return Err(PlacementError::Rules(format!(
-            "{location}: unknown field `{}`",
-            field.name
-        )));
-    }
-    rules.map_err(|e| PlacementError::Rules(located(path, text, &e)))
-}
-
-fn located(path: &Path, text: &str, error: &located_ron::SpannedError) -> String {
-    match &error.span {
-        Some(span) => format!(
-            "{}: {}",
-            crate::diag::Location::of_offset(path.display().to_string(), text, span.start),
-            error.message
-        ),
-        None => format!("{}: {}", path.display(), error.message),
-    }
+    located_ron::from_text(text, path).map_err(PlacementError::Rules)
 }
 
 struct Placer<'m> {

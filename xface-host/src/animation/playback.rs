@@ -229,6 +229,46 @@ impl Sampler {
     }
 }
 
+/// States sampled once, played again: frame `k` of `timing` is `states[k]` (the last for times
+/// past the end), so several faces can play one sampling (a comparison's outputs).
+pub struct Recorded {
+    states: Vec<FaceState>,
+    timing: Timing,
+}
+
+impl Recorded {
+    /// `states`, one per frame of `timing`.
+    pub fn new(states: Vec<FaceState>, timing: Timing) -> Recorded {
+        Recorded { states, timing }
+    }
+
+    /// A sampler of the recording at its own frames.
+    pub fn into_sampler(self) -> Sampler {
+        let timing = self.timing;
+        Sampler::new(Box::new(self), timing)
+    }
+}
+
+impl AnimationSource for Recorded {
+    fn timing(&self) -> SourceTiming {
+        SourceTiming {
+            duration: Some(self.timing.duration()),
+            frame_rate: Some(self.timing.fps()),
+        }
+    }
+
+    fn sample(&mut self, time: f64, state: &mut FaceState) -> Result<(), SourceError> {
+        let last = self.states.len().saturating_sub(1);
+        if let Some(recorded) = self
+            .states
+            .get((self.timing.frame_at(time) as usize).min(last))
+        {
+            state.clone_from(recorded);
+        }
+        Ok(())
+    }
+}
+
 /// What long work tells its caller: how far it is, and what it fell back on.
 pub trait Progress {
     /// `total` steps (frames) are about to be done.

@@ -78,12 +78,7 @@ pub fn run(
         command,
     };
     let bar = Bar::new("{bar:40} {pos}/{len} frames × deformers {eta}");
-    let progress = |done: u64, total: u64| {
-        bar.0.set_length(total);
-        bar.0
-            .set_draw_target(indicatif::ProgressDrawTarget::stderr());
-        bar.0.set_position(done);
-    };
+    let progress = |done: u64, total: u64| bar.show(done, total);
     let report = study.run(registry, &progress)?;
     bar.0.finish_and_clear();
     print_notices(report.notices);

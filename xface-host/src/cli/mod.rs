@@ -19,6 +19,7 @@ mod play;
 mod plugins;
 mod render;
 mod serve;
+mod sweep;
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -84,6 +85,10 @@ enum Command {
     /// with a live preview (a window; `xface fdp auto-zones|fapu|mirror` do its operations
     /// without one).
     Edit(edit::EditArgs),
+    /// Deformer studies over a corpus of faces × animations × deformer settings, run here or
+    /// as a Slurm job array: plan, run, slurm, merge, status.
+    #[command(subcommand)]
+    Sweep(sweep::SweepCommand),
     /// The built-in meshes.
     #[command(subcommand)]
     Builtin(builtin::BuiltinCommand),
@@ -158,6 +163,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Serve(args) => serve::run(*args, registry(&cli.plugins)?),
         Command::Client(args) => client::run(args),
         Command::Builtin(command) => builtin::run(command),
+        Command::Sweep(command) => sweep::run(command, &cli.plugins),
         Command::Edit(args) => edit::run(args, registry(&cli.plugins)?),
         Command::Completions { shell } => {
             let mut script = Vec::new();
@@ -273,6 +279,14 @@ impl Bar {
     /// Frames, with their rate and the time left.
     fn frames() -> Bar {
         Bar::new("{bar:40} {pos}/{len} frames {per_sec} {eta}")
+    }
+
+    /// Shows `done` of `total`, drawing from the first call on.
+    fn show(&self, done: u64, total: u64) {
+        self.0.set_length(total);
+        self.0
+            .set_draw_target(indicatif::ProgressDrawTarget::stderr());
+        self.0.set_position(done);
     }
 }
 

@@ -244,7 +244,7 @@ pub fn table(summary: &Summary) -> String {
     out
 }
 
-fn format_number(v: f64, integer: bool) -> String {
+pub(crate) fn format_number(v: f64, integer: bool) -> String {
     if integer {
         format!("{v:.0}")
     } else if v == 0.0 {
@@ -285,22 +285,26 @@ pub fn write_csv(path: &Path, results: &[Result]) -> csv::Result<()> {
     writer.write_record(CSV_COLUMNS)?;
     for r in results {
         for row in &r.frames {
-            let record: Vec<String> = CSV_COLUMNS
-                .iter()
-                .map(|&column| match column {
-                    "deformer" => r.contender.label.clone(),
-                    "frame" => row.frame.to_string(),
-                    "time" => row.time.to_string(),
-                    "inverted" => row.inverted.to_string(),
-                    "worst_region" => row.worst_region.clone(),
-                    metric => value(row, metric).to_string(),
-                })
-                .collect();
-            writer.write_record(&record)?;
+            writer.write_record(csv_fields(&r.contender.label, row))?;
         }
     }
     writer.flush()?;
     Ok(())
+}
+
+/// One row of `metrics.csv`, the fields in [`CSV_COLUMNS`] order.
+pub fn csv_fields(deformer: &str, row: &FrameMetrics) -> Vec<String> {
+    CSV_COLUMNS
+        .iter()
+        .map(|&column| match column {
+            "deformer" => deformer.to_owned(),
+            "frame" => row.frame.to_string(),
+            "time" => row.time.to_string(),
+            "inverted" => row.inverted.to_string(),
+            "worst_region" => row.worst_region.clone(),
+            metric => value(row, metric).to_string(),
+        })
+        .collect()
 }
 
 /// One row of `metrics.csv` read back.
@@ -373,7 +377,7 @@ pub fn read_csv(path: &Path) -> std::result::Result<Vec<CsvRecord>, String> {
 
 /// The font plots are labelled with, from the usual system places (plotters draws text with
 /// ab_glyph and carries no font of its own).
-fn register_font() -> bool {
+pub(crate) fn register_font() -> bool {
     const CANDIDATES: [&str; 4] = [
         "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
         "/usr/share/fonts/TTF/DejaVuSans.ttf",
@@ -425,7 +429,7 @@ pub fn write_plots(folder: &Path, results: &[Result]) -> std::result::Result<Vec
 }
 
 /// Line colours, one per deformer (a colour-blind-safe palette).
-const PALETTE: [(u8, u8, u8); 6] = [
+pub(crate) const PALETTE: [(u8, u8, u8); 6] = [
     (0, 114, 178),
     (230, 159, 0),
     (0, 158, 115),
@@ -492,6 +496,14 @@ where
     root.present().map_err(|e| e.to_string())
 }
 
+/// Text for HTML: `&`, `<`, `>` and `"` escaped.
+pub(crate) fn escape(text: &str) -> String {
+    text.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
+}
+
 /// `index.html`: the table, the plots and the contact sheet, readable offline.
 pub fn write_html(
     folder: &Path,
@@ -500,11 +512,6 @@ pub fn write_html(
     plots: bool,
     sheet: Option<&str>,
 ) -> io::Result<()> {
-    let escape = |s: &str| {
-        s.replace('&', "&amp;")
-            .replace('<', "&lt;")
-            .replace('>', "&gt;")
-    };
     let mut html = String::from(
         "<!doctype html><meta charset=\"utf-8\"><title>xface compare</title>\
          <style>body{font-family:sans-serif;margin:2em;max-width:1100px}pre{background:#f4f4f4;padding:1em;overflow-x:auto}\

@@ -108,18 +108,27 @@ pub fn reference_index(contenders: &[Contender], name: &str) -> Result<usize, Co
         .ok_or_else(|| CompareError::Reference(name.to_owned()))
 }
 
+/// A comparison measured, before its report is written.
+pub struct Measured {
+    /// One result per contender, in order.
+    pub results: Vec<super::Result>,
+    /// The states every contender played.
+    pub states: Vec<xface_plugin_api::FaceState>,
+    /// Their frame rate.
+    pub fps: f64,
+    /// Notices from the animation.
+    pub notices: Vec<String>,
+}
+
 impl Study {
-    /// Runs the comparison and writes its report; `progress(done, total)` is called as frames
-    /// are measured (from several threads).
-    pub fn run(
+    /// Samples the animation once and measures every contender on it; speech made for it is
+    /// written into the output folder. `progress(done, total)` as in [`Study::run`].
+    pub fn measure(
         &self,
         registry: &Registry,
         progress: &(dyn Fn(u64, u64) + Sync),
-    ) -> Result<Report, CompareError> {
+    ) -> Result<Measured, CompareError> {
         let out = &self.output;
-        if out.join("summary.json").exists() && !self.force {
-            return Err(CompareError::ReportExists(out.clone()));
-        }
         std::fs::create_dir_all(out).map_err(|e| io_error(out, &e))?;
         let file = ConfigFile::read_or_builtin(self.face.as_deref())?;
         let context = context_of(&file.config);
@@ -141,14 +150,49 @@ impl Study {
             }
         };
         let results = compare(loaded, registry, &states, fps, self.reference, &tick);
-        let summary = summarise(
-            &results,
+        Ok(Measured {
+            results,
+            states,
+            fps,
+            notices,
+        })
+    }
+
+    /// The summary of a measured comparison (what `summary.json` holds).
+    pub fn summarise(
+        &self,
+        measured: &Measured,
+        registry: &Registry,
+    ) -> Result<Summary, CompareError> {
+        Ok(summarise(
+            &measured.results,
             self.inputs(registry)?,
             self.command.clone(),
-            fps,
+            measured.fps,
             &self.regions,
             self.reference,
-        );
+        ))
+    }
+
+    /// Runs the comparison and writes its report; `progress(done, total)` is called as frames
+    /// are measured (from several threads).
+    pub fn run(
+        &self,
+        registry: &Registry,
+        progress: &(dyn Fn(u64, u64) + Sync),
+    ) -> Result<Report, CompareError> {
+        let out = &self.output;
+        if out.join("summary.json").exists() && !self.force {
+            return Err(CompareError::ReportExists(out.clone()));
+        }
+        let measured = self.measure(registry, progress)?;
+        let summary = self.summarise(&measured, registry)?;
+        let Measured {
+            results,
+            states,
+            notices,
+            ..
+        } = measured;
         let text = table(&summary);
         let csv = out.join("metrics.csv");
         write_csv(&csv, &results).map_err(|e| io_error(&csv, &e))?;

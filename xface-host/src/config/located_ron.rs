@@ -12,8 +12,11 @@
 use std::cell::RefCell;
 use std::fmt;
 use std::ops::Range;
+use std::path::Path;
 
 use serde::de::{self, DeserializeSeed, IntoDeserializer, Visitor};
+
+use crate::diag::Location;
 
 /// A parsed RON value with the byte range it came from.
 #[derive(Clone, PartialEq, Debug)]
@@ -588,6 +591,35 @@ pub fn deserialize<T: de::DeserializeOwned>(
         context: &context,
     });
     (result, context.unknown.into_inner())
+}
+
+/// Reads a `T` from `text`, the file `path`: a syntax or type error, or the first unknown field
+/// (with the nearest valid name), as `file:line:column: message`. For files that are not face
+/// configs (placement rules, sweeps), which report one problem rather than all.
+pub fn from_text<T: de::DeserializeOwned>(text: &str, path: &Path) -> Result<T, String> {
+    let file = path.display().to_string();
+    let locate = |error: SpannedError| match error.span {
+        Some(span) => format!(
+            "{}: {}",
+            Location::of_offset(file.clone(), text, span.start),
+            error.message
+        ),
+        None => format!("{file}: {}", error.message),
+    };
+    let root = parse(text).map_err(locate)?;
+    let (value, unknown) = deserialize::<T>(text, &root);
+    if let Some(field) = unknown.first() {
+        let hint = field
+            .suggestion()
+            .map(|s| format!("; did you mean `{s}`?"))
+            .unwrap_or_default();
+        return Err(format!(
+            "{}: unknown field `{}`{hint}",
+            Location::of_offset(file.clone(), text, field.span.start),
+            field.name
+        ));
+    }
+    value.map_err(locate)
 }
 
 struct Context<'t> {

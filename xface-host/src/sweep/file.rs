@@ -1,0 +1,400 @@
+//! The sweep file: what a study runs over, as RON.
+//!
+//! ```ron
+//! Sweep(
+//!     faces: ["builtin", "faces/*.face.ron"],
+//!     inputs: [Fap("faps/*.fap"), Say("Hello there."), Arkit("takes/*.csv")],
+//!     deformers: [
+//!         Deformer(name: "raised-cosine"),
+//!         Deformer(name: "rbf", grid: {"support": [1.0, 1.5, 2.0]}),
+//!         Deformer(name: "ffd", params: [(lattice: (4, 4, 4)), (lattice: (6, 6, 6))]),
+//!     ],
+//!     reference: Some("raised-cosine"),
+//! )
+//! ```
+//!
+//! Paths and globs are relative to the sweep file; `builtin` is the built-in head. A deformer
+//! is one setting with its defaults, one per `params` entry, or one per point of its `grid`
+//! (the cartesian product of the values of each param, params in name order).
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use super::SweepError;
+use crate::compare::Contender;
+use crate::config::DeformerChoice;
+
+/// The name a sweep file gives the built-in head.
+pub const BUILTIN_FACE: &str = "builtin";
+
+/// A sweep: faces × inputs, each run under every deformer setting.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(rename = "Sweep")]
+pub struct SweepFile {
+    /// Face configs (paths or globs), or `builtin`.
+    pub faces: Vec<String>,
+    /// The animations (files or globs, or text to speak).
+    pub inputs: Vec<SweepInput>,
+    /// The deformers and their settings.
+    pub deformers: Vec<DeformerSweep>,
+    /// The setting the others are measured against: a label (`rbf (support: 1.5)`) or a
+    /// deformer name with a single setting; the first setting when `None`.
+    #[serde(default)]
+    pub reference: Option<String>,
+    /// Switch only these regions (the others keep each face's own deformer); all when empty.
+    #[serde(default)]
+    pub regions: Vec<String>,
+    /// Frames per second (each animation's own when `None`).
+    #[serde(default)]
+    pub fps: Option<f64>,
+    /// Length in seconds (each animation's own when `None`).
+    #[serde(default)]
+    pub duration: Option<f64>,
+    /// Plugin libraries the deformers come from, besides the built-ins.
+    #[serde(default)]
+    pub plugins: Vec<String>,
+    /// What each run writes besides its metrics.
+    #[serde(default)]
+    pub outputs: RunOutputs,
+}
+
+/// One kind of animation input, with its file pattern (or its text).
+#[derive(Clone, Debug, PartialEq, Eq, Deserialize, Serialize)]
+pub enum SweepInput {
+    /// FAP files.
+    Fap(String),
+    /// Xface `.anim` scripts.
+    Anim(String),
+    /// Phoneme timings (Xface/MBROLA `.pho`, Festival segments), lip-synced.
+    Pho(String),
+    /// ARKit blendshape takes (CSV).
+    Arkit(String),
+    /// SMIL-Agent scripts, spoken by Festival.
+    Smil(String),
+    /// Text spoken by Festival.
+    Say(String),
+}
+
+impl SweepInput {
+    /// Its kind, as plans and reports name it.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            SweepInput::Fap(_) => "fap",
+            SweepInput::Anim(_) => "anim",
+            SweepInput::Pho(_) => "pho",
+            SweepInput::Arkit(_) => "arkit",
+            SweepInput::Smil(_) => "smil",
+            SweepInput::Say(_) => "say",
+        }
+    }
+
+    /// The file pattern, for the kinds that name files.
+    pub fn pattern(&self) -> Option<&str> {
+        match self {
+            SweepInput::Fap(p)
+            | SweepInput::Anim(p)
+            | SweepInput::Pho(p)
+            | SweepInput::Arkit(p)
+            | SweepInput::Smil(p) => Some(p),
+            SweepInput::Say(_) => None,
+        }
+    }
+}
+
+/// A deformer and the settings it is run with.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(rename = "Deformer")]
+pub struct DeformerSweep {
+    /// Its registry name.
+    pub name: String,
+    /// Values of each param; every combination is a setting.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub grid: BTreeMap<String, Vec<Box<ron::value::RawValue>>>,
+    /// Params, each a setting.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub params: Vec<Box<ron::value::RawValue>>,
+}
+
+/// What a run writes besides its metrics.
+#[derive(Clone, Debug, Default, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename = "Outputs")]
+pub struct RunOutputs {
+    /// Every frame of every setting as OBJ (`obj/<setting>/`).
+    #[serde(default)]
+    pub obj_frames: bool,
+    /// Every setting rendered: `mp4`, `gif` or `png` (PNG frames), one file or folder each.
+    #[serde(default)]
+    pub video: Option<String>,
+}
+
+impl SweepFile {
+    /// Reads a sweep file; errors name the file, line and column.
+    pub fn read(path: &Path) -> Result<SweepFile, SweepError> {
+        let text = crate::files::read_input_text(path).map_err(|e| SweepError::Io {
+            path: path.to_owned(),
+            reason: e.to_string(),
+        })?;
+        SweepFile::parse(&text, path)
+    }
+
+    /// Parses sweep text; `path` names it in messages.
+    pub fn parse(text: &str, path: &Path) -> Result<SweepFile, SweepError> {
+        let sweep: SweepFile =
+            crate::config::located_ron::from_text(text, path).map_err(SweepError::Invalid)?;
+        sweep.check(path)?;
+        Ok(sweep)
+    }
+
+    fn check(&self, path: &Path) -> Result<(), SweepError> {
+        let problem =
+            |message: String| SweepError::Invalid(format!("{}: {message}", path.display()));
+        if self.faces.is_empty() {
+            return Err(problem("`faces` is empty: give at least one face".into()));
+        }
+        if self.inputs.is_empty() {
+            return Err(problem(
+                "`inputs` is empty: give at least one animation".into(),
+            ));
+        }
+        if self.deformers.is_empty() {
+            return Err(problem("`deformers` is empty: give at least one".into()));
+        }
+        if let Some(video) = &self.outputs.video
+            && !["mp4", "gif", "png"].contains(&video.as_str())
+        {
+            return Err(problem(format!(
+                "`outputs.video` must be \"mp4\", \"gif\" or \"png\", found \"{video}\""
+            )));
+        }
+        Ok(())
+    }
+
+    /// Every deformer setting, in file order: each deformer's `params`, or its grid's points,
+    /// or its defaults.
+    pub fn settings(&self) -> Result<Vec<Contender>, SweepError> {
+        let mut settings: Vec<Contender> = Vec::new();
+        for deformer in &self.deformers {
+            for params in deformer.param_sets()? {
+                let choice =
+                    DeformerChoice::new(&deformer.name, params.as_deref()).map_err(|e| {
+                        SweepError::Invalid(format!("deformer `{}`: {e}", deformer.name))
+                    })?;
+                let label = choice.label();
+                if settings.iter().any(|s| s.label == label) {
+                    return Err(SweepError::Invalid(format!(
+                        "setting `{label}` is given twice"
+                    )));
+                }
+                settings.push(Contender { label, choice });
+            }
+        }
+        Ok(settings)
+    }
+
+    /// The reference setting's index in `settings`.
+    pub fn reference(&self, settings: &[Contender]) -> Result<usize, SweepError> {
+        let Some(wanted) = &self.reference else {
+            return Ok(0);
+        };
+        if let Some(i) = settings.iter().position(|s| &s.label == wanted) {
+            return Ok(i);
+        }
+        let named: Vec<usize> = (0..settings.len())
+            .filter(|&i| &settings[i].choice.name == wanted)
+            .collect();
+        match named.as_slice() {
+            [one] => Ok(*one),
+            [] => Err(SweepError::Invalid(format!(
+                "the reference `{wanted}` is none of the settings ({})",
+                labels(settings)
+            ))),
+            _ => Err(SweepError::Invalid(format!(
+                "the reference `{wanted}` has several settings; name one by its label ({})",
+                labels(settings)
+            ))),
+        }
+    }
+
+    /// The faces: config paths, sorted within each pattern, or `None` for the built-in head.
+    pub fn face_paths(&self, folder: &Path) -> Result<Vec<Option<PathBuf>>, SweepError> {
+        let mut faces = Vec::new();
+        for pattern in &self.faces {
+            if pattern == BUILTIN_FACE {
+                faces.push(None);
+            } else {
+                faces.extend(expand(folder, pattern, "faces")?.into_iter().map(Some));
+            }
+        }
+        Ok(faces)
+    }
+
+    /// The inputs, each file of each pattern, sorted within it.
+    pub fn input_files(
+        &self,
+        folder: &Path,
+    ) -> Result<Vec<(SweepInput, Option<PathBuf>)>, SweepError> {
+        let mut inputs = Vec::new();
+        for input in &self.inputs {
+            match input.pattern() {
+                Some(pattern) => {
+                    for path in expand(folder, pattern, input.kind())? {
+                        inputs.push((input.clone(), Some(path)));
+                    }
+                }
+                None => inputs.push((input.clone(), None)),
+            }
+        }
+        Ok(inputs)
+    }
+}
+
+impl DeformerSweep {
+    /// The params of each setting (`None`: the defaults).
+    fn param_sets(&self) -> Result<Vec<Option<String>>, SweepError> {
+        match (self.grid.is_empty(), self.params.is_empty()) {
+            (true, true) => Ok(vec![None]),
+            (true, false) => Ok(self
+                .params
+                .iter()
+                .map(|p| Some(p.get_ron().trim().to_owned()))
+                .collect()),
+            (false, true) => {
+                let mut points: Vec<Vec<String>> = vec![Vec::new()];
+                for (param, values) in &self.grid {
+                    if values.is_empty() {
+                        return Err(SweepError::Invalid(format!(
+                            "deformer `{}`: grid param `{param}` has no values",
+                            self.name
+                        )));
+                    }
+                    points = points
+                        .iter()
+                        .flat_map(|point| {
+                            values.iter().map(move |value| {
+                                let mut next = point.clone();
+                                next.push(format!("{param}: {}", value.get_ron().trim()));
+                                next
+                            })
+                        })
+                        .collect();
+                }
+                Ok(points
+                    .into_iter()
+                    .map(|p| Some(format!("({})", p.join(", "))))
+                    .collect())
+            }
+            (false, false) => Err(SweepError::Invalid(format!(
+                "deformer `{}`: give `grid` or `params`, not both",
+                self.name
+            ))),
+        }
+    }
+}
+
+fn labels(settings: &[Contender]) -> String {
+    settings
+        .iter()
+        .map(|s| format!("`{}`", s.label))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// The files a pattern relative to `folder` names, sorted; none is an error naming it.
+fn expand(folder: &Path, pattern: &str, what: &str) -> Result<Vec<PathBuf>, SweepError> {
+    let full = folder.join(pattern);
+    let text = full.to_string_lossy();
+    let paths = glob::glob(&text).map_err(|e| {
+        SweepError::Invalid(format!("{what}: `{pattern}` is not a valid pattern: {e}"))
+    })?;
+    let mut files: Vec<PathBuf> = paths
+        .filter_map(Result::ok)
+        .filter(|p| p.is_file())
+        .map(|p| crate::config::normalize(&p))
+        .collect();
+    files.sort();
+    if files.is_empty() {
+        return Err(SweepError::Invalid(format!(
+            "{what}: `{pattern}` names no file (looked in {})",
+            folder.display()
+        )));
+    }
+    Ok(files)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse(text: &str) -> Result<SweepFile, SweepError> {
+        SweepFile::parse(text, Path::new("s.sweep.ron"))
+    }
+
+    #[test]
+    fn grids_expand_to_every_combination_in_param_order() {
+        let sweep = parse(
+            r#"Sweep(faces: ["builtin"], inputs: [Say("hi")], deformers: [
+                Deformer(name: "raised-cosine"),
+                Deformer(name: "rbf", grid: {"support": [1.0, 1.5], "kernel": [A, B]}),
+                Deformer(name: "ffd", params: [(lattice: (4, 4, 4)), (lattice: (6, 6, 6))]),
+            ], reference: Some("raised-cosine"))"#,
+        )
+        .unwrap();
+        let labels: Vec<String> = sweep
+            .settings()
+            .unwrap()
+            .into_iter()
+            .map(|s| s.label)
+            .collect();
+        assert_eq!(
+            labels,
+            [
+                "raised-cosine",
+                "rbf (kernel: A, support: 1.0)",
+                "rbf (kernel: A, support: 1.5)",
+                "rbf (kernel: B, support: 1.0)",
+                "rbf (kernel: B, support: 1.5)",
+                "ffd (lattice: (4, 4, 4))",
+                "ffd (lattice: (6, 6, 6))",
+            ]
+        );
+        let settings = sweep.settings().unwrap();
+        assert_eq!(sweep.reference(&settings).unwrap(), 0);
+    }
+
+    #[test]
+    fn mistakes_are_named_with_their_place() {
+        let err = parse(r#"Sweep(faces: ["builtin"], inputs: [Say("hi")], deformer: [])"#)
+            .unwrap_err()
+            .to_string();
+        assert_eq!(
+            err,
+            "s.sweep.ron:1:48: unknown field `deformer`; did you mean `deformers`?"
+        );
+        let sweep = parse(
+            r#"Sweep(faces: ["builtin"], inputs: [Say("hi")], deformers: [
+                Deformer(name: "rbf", grid: {"support": [1.0, 2.0]})], reference: Some("rbf"))"#,
+        )
+        .unwrap();
+        let settings = sweep.settings().unwrap();
+        assert_eq!(
+            sweep.reference(&settings).unwrap_err().to_string(),
+            "the reference `rbf` has several settings; name one by its label (`rbf (support: 1.0)`, `rbf (support: 2.0)`)"
+        );
+        let err = parse(r#"Sweep(faces: [], inputs: [Say("hi")], deformers: [])"#)
+            .unwrap_err()
+            .to_string();
+        assert_eq!(err, "s.sweep.ron: `faces` is empty: give at least one face");
+        let sweep = parse(r#"Sweep(faces: ["none/*.face.ron"], inputs: [Say("hi")], deformers: [Deformer(name: "rbf")])"#)
+            .unwrap();
+        let err = sweep
+            .face_paths(Path::new("/nonexistent"))
+            .unwrap_err()
+            .to_string();
+        assert_eq!(
+            err,
+            "faces: `none/*.face.ron` names no file (looked in /nonexistent)"
+        );
+    }
+}
