@@ -13,6 +13,7 @@ mod face_config;
 mod fap_files;
 mod fdp_import;
 mod fuzz_regressions;
+mod gltf;
 mod hostile;
 mod makehuman;
 mod meshes;

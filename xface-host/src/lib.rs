@@ -13,6 +13,7 @@
 //! | `window`  | [`render::window`]: `xface play`, `xface serve --window`        |
 //! | `editor`  | [`edit::ui`]: the face editor                                   |
 //! | `compare` | [`compare`]: deformers measured against each other, the report  |
+//! | `gltf`    | [`gltf`]: a face and its animation as glTF 2.0 (`xface export`)  |
 //! | `net`     | [`net::server`]: the player as a server (the protocol and the client are core) |
 //! | `cli`     | the `xface` binary                                              |
 //!
@@ -65,6 +66,7 @@
 //! - [`edit`]: editing a face config (`xface edit`, `xface fdp auto-zones|fapu|mirror`).
 //! - [`render`]: wgpu rendering, offscreen, to video and in a window.
 //! - [`compare`]: several deformers on one animation, measured (`xface compare`).
+//! - [`gltf`]: a face, its morph targets and its animation as glTF 2.0 (`xface export`).
 //! - [`net`]: remote control over Xface's protocol (`xface serve`, `xface client`).
 //! - [`files`]: atomic writes that never replace a file unasked.
 //! - [`diag`]: located errors shared by every reader.
@@ -79,6 +81,8 @@ pub mod edit;
 pub mod face;
 pub mod files;
 pub mod formats;
+#[cfg(feature = "gltf")]
+pub mod gltf;
 pub mod limits;
 pub mod mesh;
 pub mod mpeg4;

@@ -88,9 +88,12 @@ pub fn run(
     if let Some(reason) = &report.no_sheet {
         eprintln!("notice: no contact sheet: {reason}");
     }
+    if let Some(reason) = &report.no_viewer {
+        eprintln!("notice: no 3D viewer: {reason}");
+    }
     print!("{}", report.table);
     println!(
-        "wrote {}: metrics.csv ({} rows), summary.json, index.html{}{}",
+        "wrote {}: metrics.csv ({} rows), summary.json, index.html{}{}{}",
         args.output.display(),
         report.rows,
         if report.no_plots.is_none() {
@@ -100,6 +103,11 @@ pub fn run(
         },
         if report.no_sheet.is_none() {
             ", contact-sheet.png"
+        } else {
+            ""
+        },
+        if report.no_viewer.is_none() {
+            ", viewer/ (3D, glb)"
         } else {
             ""
         }

@@ -11,6 +11,7 @@ mod compare;
 mod deform;
 mod demo;
 mod edit;
+mod export;
 mod face;
 mod fap;
 mod fdp;
@@ -61,6 +62,9 @@ enum Command {
     Plugins(plugins::PluginsCommand),
     /// Deform a face by a FAP file and write the mesh as OBJ.
     Deform(deform::DeformArgs),
+    /// Export the face, its morph targets and its animation as glTF 2.0 (.glb or .gltf), for
+    /// Blender, three.js and any glTF viewer.
+    Export(Box<export::ExportArgs>),
     /// Time the per-frame path of a face playing a FAP file.
     Bench(bench::BenchArgs),
     /// Sample animation sources (FAP, .anim, phonemes, ARKit, layers) into a FAP file.
@@ -151,6 +155,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Pho(command) => pho::run(command),
         Command::Plugins(command) => plugins::run(command, &registry(&cli.plugins)?),
         Command::Deform(args) => deform::run(args, &registry(&cli.plugins)?),
+        Command::Export(args) => export::run(*args, &registry(&cli.plugins)?),
         Command::Bench(args) => bench::run(args, &registry(&cli.plugins)?),
         Command::Bake(args) => animate::bake(args, &registry(&cli.plugins)?),
         Command::Compare(args) => {

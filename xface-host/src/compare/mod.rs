@@ -12,6 +12,7 @@ pub mod metrics;
 pub mod report;
 pub mod sheet;
 pub mod study;
+pub mod viewer;
 
 use std::time::Instant;
 

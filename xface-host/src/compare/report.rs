@@ -504,13 +504,14 @@ pub(crate) fn escape(text: &str) -> String {
         .replace('"', "&quot;")
 }
 
-/// `index.html`: the table, the plots and the contact sheet, readable offline.
+/// `index.html`: the table, the 3D viewer, the contact sheet and the plots, readable offline.
 pub fn write_html(
     folder: &Path,
     summary: &Summary,
     table: &str,
     plots: bool,
     sheet: Option<&str>,
+    viewer: bool,
 ) -> io::Result<()> {
     let mut html = String::from(
         "<!doctype html><meta charset=\"utf-8\"><title>xface compare</title>\
@@ -529,6 +530,9 @@ pub fn write_html(
         },
         escape(table)
     ));
+    if viewer {
+        html.push_str(super::viewer::html());
+    }
     if let Some(sheet) = sheet {
         html.push_str(&format!(
             "<h2>The same frames under each deformer</h2>\n<p>Rows: deformers, then the difference from the reference as a heat map (dark blue none, yellow the largest).</p><img src=\"{sheet}\">\n"

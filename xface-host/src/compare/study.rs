@@ -10,6 +10,7 @@ use super::report::{
     InputFile, Summary, read_csv, summarise, table, write_csv, write_html, write_plots,
 };
 use super::sheet::contact_sheet;
+use super::viewer::write_viewer;
 use super::{CompareError, Contender, compare, load_contenders};
 use crate::animation::context_of;
 use crate::animation::inputs::{AnimationSpec, Spoken};
@@ -53,6 +54,8 @@ pub struct Report {
     pub no_plots: Option<String>,
     /// Why there is no contact sheet, or `None` when it was drawn.
     pub no_sheet: Option<String>,
+    /// Why there is no 3D viewer, or `None` when it was written.
+    pub no_viewer: Option<String>,
     /// Notices from the animation.
     pub notices: Vec<String>,
 }
@@ -217,9 +220,17 @@ impl Study {
         .err()
         .map(|e| e.to_string());
         let sheet = no_sheet.is_none().then_some("contact-sheet.png");
+        let no_viewer = write_viewer(out, &results, &states, summary.fps, &summary.reference).err();
         let html = out.join("index.html");
-        write_html(out, &summary, &text, no_plots.is_none(), sheet)
-            .map_err(|e| io_error(&html, &e))?;
+        write_html(
+            out,
+            &summary,
+            &text,
+            no_plots.is_none(),
+            sheet,
+            no_viewer.is_none(),
+        )
+        .map_err(|e| io_error(&html, &e))?;
         // The CSV is what a paper's figures come from: make sure it reads back whole.
         let rows = read_csv(&csv).map_err(CompareError::Readback)?.len();
         Ok(Report {
@@ -228,6 +239,7 @@ impl Study {
             rows,
             no_plots,
             no_sheet,
+            no_viewer,
             notices,
         })
     }

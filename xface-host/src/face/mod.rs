@@ -28,14 +28,15 @@ use std::path::PathBuf;
 
 use crate::config::FapConventions;
 use glam::Mat3;
-use xface_plugin_api::{BoundDeformer, DeformerError, FaceState, FapFrame, Vec3};
+use xface_plugin_api::{BoundDeformer, DeformerError, FaceState, FapFrame, FapId, Vec3};
 
 pub use build::{FaceLoadError, LoadOptions, LoadedFace, load_checked, load_face, open_face};
 
 use crate::mesh::Mesh;
 use controls::Control;
 use morph::{MorphScratch, MorphTargets};
-use rigid::{Eye, Head};
+pub use rigid::Eye;
+use rigid::Head;
 
 /// A loaded face.
 pub struct Face {
@@ -70,6 +71,17 @@ pub struct Face {
     offsets: Vec<usize>,
     triangles: Vec<[u32; 3]>,
     normals: NormalUpdate,
+}
+
+/// How far the vertices of one region move per unit of one FAP's value ([`Face::unit_fields`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct UnitField {
+    /// The FAP.
+    pub fap: FapId,
+    /// The region.
+    pub region: String,
+    /// (face vertex, displacement) for every vertex it moves, ascending.
+    pub displacements: Vec<(u32, Vec3)>,
 }
 
 /// A part of a face mesh and what it is.
@@ -500,6 +512,66 @@ impl Face {
         for &v in &self.normals.vertices {
             normalize(&mut pose.normals[v as usize]);
         }
+    }
+
+    /// The FAP values the deformers and rigid parts play for a state: its FAPs blended with
+    /// the FAP-defined morph targets, then (under Xface's conventions) Xface's lip copies.
+    pub fn played_faps(&self, state: &FaceState) -> FapFrame {
+        let mut frame = self.state_faps(state);
+        if self.conventions == FapConventions::Xface {
+            crate::mpeg4::xface_lip_copies(&mut frame);
+        }
+        frame
+    }
+
+    /// The linear regions' motion as fields: for each FAP and region, how far each face
+    /// vertex moves per unit of the FAP's value. A frame of those regions is exactly
+    /// `Σ value(FAP) · field`, summed over the fields, of the values [`Face::played_faps`]
+    /// gives; nonlinear regions ([`Face::nonlinear_regions`]) have no field.
+    pub fn unit_fields(&self) -> Vec<UnitField> {
+        let region_of = |c: usize| self.regions.iter().position(|r| r.controls.contains(&c));
+        let mut fields: BTreeMap<(FapId, usize), BTreeMap<u32, Vec3>> = BTreeMap::new();
+        let w = &self.fused;
+        for group in &w.groups {
+            for &c in &w.members[group.members.clone()] {
+                let control = &self.controls[c as usize];
+                let Some(r) = region_of(c as usize) else {
+                    continue;
+                };
+                let field = fields.entry((control.fap, r)).or_default();
+                for &(row, weight) in &w.entries[group.entries.clone()] {
+                    let d = field.entry(row).or_insert([0.0; 3]);
+                    (0..3).for_each(|k| d[k] += weight * control.scale * control.direction[k]);
+                }
+            }
+        }
+        fields
+            .into_iter()
+            .map(|((fap, r), field)| UnitField {
+                fap,
+                region: self.regions[r].name.clone(),
+                displacements: field.into_iter().filter(|(_, d)| *d != [0.0; 3]).collect(),
+            })
+            .filter(|f| !f.displacements.is_empty())
+            .collect()
+    }
+
+    /// The regions whose deformer gives no linear weights (played one by one per frame).
+    pub fn nonlinear_regions(&self) -> Vec<&str> {
+        self.nonlinear
+            .iter()
+            .map(|&r| self.regions[r].name.as_str())
+            .collect()
+    }
+
+    /// The eyeballs, turned about their pivots.
+    pub fn eyes(&self) -> &[Eye] {
+        &self.eyes
+    }
+
+    /// The centre the whole head turns about, when the face has one (feature point 7.1).
+    pub fn head_pivot(&self) -> Option<Vec3> {
+        self.head.as_ref().map(|h| h.pivot)
     }
 
     /// The positions with the head's rotation applied: where each vertex is in the scene.

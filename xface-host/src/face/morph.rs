@@ -185,6 +185,24 @@ impl MorphTargets {
         &self.names
     }
 
+    /// The mesh-defined targets: each one's name and (face vertex, offset from rest) for every
+    /// vertex it moves.
+    pub fn mesh_targets(&self) -> Vec<(&str, Vec<(u32, Vec3)>)> {
+        self.targets
+            .iter()
+            .zip(&self.names)
+            .filter(|(t, _)| !t.deltas.is_empty())
+            .map(|(t, name)| {
+                let deltas = t
+                    .deltas
+                    .iter()
+                    .map(|&(slot, d)| (self.vertices[slot as usize], d))
+                    .collect();
+                (name.as_str(), deltas)
+            })
+            .collect()
+    }
+
     /// The target FAP 1 viseme number `n` (1–14) plays, if the face has one.
     pub fn viseme_target(&self, n: u8) -> Option<&str> {
         let index = self.visemes.get(usize::from(n).checked_sub(1)?)?;
