@@ -7,7 +7,15 @@ use std::process::Command;
 
 use glam::{Mat4, Quat, Vec3};
 use gltf::animation::util::{MorphTargetWeights, ReadOutputs, Rotations};
-use xface_tests::{shared_file, skip, workspace, xface};
+use std::sync::Arc;
+
+use xface_host::animation::fap_stream::{Sampling, open_fap};
+use xface_host::animation::playback::Sampler;
+use xface_host::config::DeformerChoice;
+use xface_host::face::{LoadOptions, open_face};
+use xface_host::plugin_api::{BoundDeformer, Deformer, DeformerError, PluginInfo, Region};
+use xface_host::plugins::{Origin, Registry};
+use xface_tests::{exclusive, shared_file, skip, workspace, xface};
 
 /// What the export must reproduce: 1e-5 of the face's size (its bounding box's diagonal).
 const TOLERANCE: f32 = 1e-5;
@@ -244,6 +252,7 @@ fn check_exact_with(
 
 #[test]
 fn the_built_in_head_plays_joy_exactly_under_every_deformer() {
+    let _alone = exclusive();
     let Some(joy) = shared_file("data/xface/faps/joy.fap") else {
         return;
     };
@@ -258,6 +267,7 @@ fn the_built_in_head_plays_joy_exactly_under_every_deformer() {
 
 #[test]
 fn the_makehuman_head_plays_joy_exactly_under_every_deformer() {
+    let _alone = exclusive();
     let (Some(joy), Some(face)) = (shared_file("data/xface/faps/joy.fap"), makehuman_config())
     else {
         return;
@@ -268,45 +278,118 @@ fn the_makehuman_head_plays_joy_exactly_under_every_deformer() {
     }
 }
 
+/// A deformer that is not linear: each zone vertex moves by its feature points' displacements,
+/// weighted by closeness, times `1 + |d|/10`.
+struct Swelling;
+
+impl Deformer for Swelling {
+    fn info(&self) -> PluginInfo {
+        PluginInfo::new("swelling", "0.1.0", "nonlinear in the displacements")
+    }
+
+    fn bind(
+        &self,
+        region: &Region,
+        _: Option<&str>,
+    ) -> Result<Box<dyn BoundDeformer>, DeformerError> {
+        let mut rows = vec![Vec::new(); region.vertices.len()];
+        for (i, influence) in region.influences.iter().enumerate() {
+            let point = &region.points[influence.point as usize];
+            for &v in &point.zone {
+                let distance =
+                    (Vec3::from(region.vertices[v as usize]) - Vec3::from(point.position)).length();
+                rows[v as usize].push((i, 1.0 / (1.0 + distance)));
+            }
+        }
+        Ok(Box::new(Swollen(rows)))
+    }
+}
+
+struct Swollen(Vec<Vec<(usize, f32)>>);
+
+impl BoundDeformer for Swollen {
+    fn apply(&self, displacements: &[[f32; 3]], out: &mut [[f32; 3]]) -> Result<(), DeformerError> {
+        for (row, o) in self.0.iter().zip(out.iter_mut()) {
+            let d: Vec3 = row
+                .iter()
+                .map(|&(i, w)| w * Vec3::from(displacements[i]))
+                .sum();
+            *o = (d * (1.0 + d.length() / 10.0)).to_array();
+        }
+        Ok(())
+    }
+}
+
 #[test]
 fn a_deformer_without_linear_weights_is_baked_exactly_or_refused() {
-    let plugin = super::plugins::library("xface_example_gaussian")
-        .display()
-        .to_string();
+    use xface_host::gltf::{Frames, GltfError, GltfOptions, build};
+    let mut registry = Registry::with_builtins();
+    registry
+        .register_deformer(Arc::new(Swelling), Origin::BuiltIn)
+        .unwrap();
+    let options = LoadOptions {
+        deformer: Some(DeformerChoice::new("swelling", None).unwrap()),
+        ..LoadOptions::default()
+    };
+    let face = open_face(None, &registry, &options).unwrap().face;
     let hello = workspace().join("configs/examples/hello.fap");
-    let global = ["--plugin", plugin.as_str()];
-    let printed = check_exact_with(&global, None, &hello, "gaussian", &[40, 70]);
+    let mut sampler = Sampler::of(
+        open_fap(hello.to_str().unwrap(), Sampling::Hold).unwrap(),
+        None,
+        None,
+    )
+    .unwrap();
+    let states = sampler.states().unwrap();
+    let frames = Frames {
+        states: &states,
+        fps: sampler.timing().fps(),
+    };
+
+    let refused = build(&face, Some(frames), GltfOptions { bake: false }, &mut ())
+        .err()
+        .unwrap();
+    assert!(matches!(refused, GltfError::NotLinear { .. }), "{refused}");
+    let message = refused.to_string();
     assert!(
-        printed.contains("baked: ") && printed.contains("(deformers without linear weights)"),
-        "{printed}"
+        message.starts_with("the animation is not a sum of morph targets: regions ")
+            && message.contains("(deformers without linear weights)")
+            && message
+                .ends_with("export without --no-bake to bake them as per-frame morph targets"),
+        "{message}"
+    );
+
+    let document = build(&face, Some(frames), GltfOptions::default(), &mut ()).unwrap();
+    let baked = document.summary.baked.clone().expect("something baked");
+    assert!(
+        baked.what.contains("deformers without linear weights"),
+        "{baked:?}"
+    );
+    assert_eq!(
+        document.summary.fap_targets, 0,
+        "no region has linear weights"
     );
     let dir = tempfile::tempdir().unwrap();
-    let hello = hello.display().to_string();
-    let refused = xface(
-        &[
-            "--plugin",
-            &plugin,
-            "export",
-            "--fap",
-            &hello,
-            "--deformer",
-            "gaussian",
-            "--no-bake",
-            "-o",
-            "g.glb",
-        ],
-        dir.path(),
-    );
-    let (ok, _, stderr) = refused.parts();
-    assert!(!ok, "--no-bake exported a nonlinear deformer");
+    let path = dir.path().join("swelling.glb");
+    document.write(&path, false).unwrap();
+    let glb = Document::read(&path);
+    let mut pose = face.rest_pose();
+    for k in [40, 70] {
+        face.deform_state(&states[k], &mut pose);
+        let expected = face.world_positions(&pose);
+        let (difference, held) = largest_difference(
+            &glb,
+            &expected.iter().map(|&p| Vec3::from(p)).collect::<Vec<_>>(),
+            k,
+        );
+        assert!(
+            difference <= TOLERANCE,
+            "frame {k}: {difference:e} of the face's size from the face's own pose"
+        );
+        assert!(held * 100 >= expected.len() * 95);
+    }
     assert!(
-        stderr.contains("the animation is not a sum of morph targets: regions ")
-            && stderr.contains("export without --no-bake to bake them"),
-        "{stderr}"
-    );
-    assert!(
-        !dir.path().join("g.glb").exists(),
-        "a refused export wrote its file"
+        baked.frames >= 2 && baked.frames <= states.len(),
+        "{baked:?}"
     );
 }
 
@@ -341,6 +424,7 @@ fn node_with(package: &str) -> Option<PathBuf> {
 
 #[test]
 fn the_khronos_validator_reports_no_errors_on_any_export() {
+    let _alone = exclusive();
     let Some(folder) = node_with("gltf-validator") else {
         return;
     };
@@ -398,6 +482,7 @@ fn blender_order(glb: &Document, mesh: gltf::Mesh<'_>) -> Vec<u32> {
 
 #[test]
 fn blender_imports_the_glb_and_its_evaluated_mesh_matches_ours() {
+    let _alone = exclusive();
     let Some(joy) = shared_file("data/xface/faps/joy.fap") else {
         return;
     };
@@ -518,6 +603,7 @@ fn attribute<'a>(dom: &'a str, id: &str, name: &str) -> Option<&'a str> {
 
 #[test]
 fn the_compare_report_shows_every_deformer_in_3d_in_a_real_browser() {
+    let _alone = exclusive();
     if Command::new("chromium").arg("--version").output().is_err() {
         skip("Chromium is not installed (Debian: apt-get install chromium)");
         return;

@@ -262,6 +262,8 @@ fn uploaded_wav_and_fap_play_headless_to_exactly_the_files_frames() {
     if !super::render::has_adapter() {
         return;
     }
+    // It counts frames drawn in real time: not beside the tests that load every core.
+    let _alone = xface_tests::exclusive();
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("out");
     let server = Server::start(dir.path(), &["-o", "out", "--size", "96x96"]);

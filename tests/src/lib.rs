@@ -180,3 +180,12 @@ pub fn write_wav(path: &Path, seconds: f64) {
     }
     writer.finalize().expect("a WAV file can be finished");
 }
+
+/// Held by the tests that keep both cores busy for long (Blender, Chromium, many `xface`
+/// runs) and by those that count frames drawn in real time, so that the two never overlap.
+pub fn exclusive() -> std::sync::MutexGuard<'static, ()> {
+    static LOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    // A test that panicked while holding it leaves nothing to clean up.
+    LOCK.lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
+}
