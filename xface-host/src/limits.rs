@@ -39,5 +39,9 @@ pub const MAX_TIMELINE_KEYS: usize = 100_000;
 /// The deepest nesting of a RON config, a SMIL-Agent script or an XML file.
 pub const MAX_NESTING: usize = 128;
 
+/// The most vertex displacements a glTF export bakes (over all its per-frame targets): about
+/// 400 MB of buffer; a nonlinear region on a long animation is refused past it.
+pub const MAX_BAKED_DISPLACEMENTS: usize = 25_000_000;
+
 /// The largest coordinate a mesh may have, in mesh units (a kilometre in millimetres).
 pub const MAX_COORDINATE: f32 = 1e6;

@@ -494,6 +494,19 @@ impl Face {
         &self.rest
     }
 
+    /// The face's size: the diagonal of its rest bounding box (1 for a face with no vertex).
+    pub fn size(&self) -> f32 {
+        let (lo, hi) = self.rest.iter().fold(
+            (glam::Vec3::INFINITY, glam::Vec3::NEG_INFINITY),
+            |(lo, hi), &p| (lo.min(p.into()), hi.max(p.into())),
+        );
+        if self.rest.is_empty() {
+            1.0
+        } else {
+            (hi - lo).length()
+        }
+    }
+
     /// Recomputes the normals a frame can have changed (area-weighted vertex normals).
     pub fn update_normals(&self, pose: &mut Pose) {
         if pose.normals.len() != self.rest.len() {

@@ -61,6 +61,18 @@ pub enum GltfError {
         /// The frame it is in.
         frame: usize,
     },
+    /// Baking would pass [`crate::limits::MAX_BAKED_DISPLACEMENTS`].
+    #[error(
+        "baking {what} passes {limit} vertex displacements at frame {frame} (limits::MAX_BAKED_DISPLACEMENTS): export a shorter animation (--duration) or lower --fps"
+    )]
+    TooMuchToBake {
+        /// The frame where it passed the limit.
+        frame: usize,
+        /// What moves nonlinearly.
+        what: String,
+        /// The limit.
+        limit: usize,
+    },
     /// A frame could not be played (a deformer failed).
     #[error("frame {frame}: {reason}")]
     Frame {
@@ -341,7 +353,7 @@ fn play(
 ) -> Result<Played, GltfError> {
     progress.start(u32::try_from(frames.states.len()).unwrap_or(u32::MAX));
     let rest = face.rest_positions();
-    let size = face_size(rest);
+    let size = face.size();
     let tolerance = 1e-6 * size;
     let mut pose = face.rest_pose();
     let mut weights = Vec::with_capacity(frames.states.len());
@@ -349,6 +361,7 @@ fn play(
     let mut head_turns = Vec::with_capacity(frames.states.len());
     let mut baked: Vec<(usize, HashMap<u32, Vec3>)> = Vec::new();
     let mut largest = (0.0f32, 0usize);
+    let mut baked_count = 0usize;
     for (k, state) in frames.states.iter().enumerate() {
         face.deform_state(state, &mut pose);
         if let Some((region, error)) = pose.failures.first() {
@@ -394,6 +407,14 @@ fn play(
             }
         }
         if !residual.is_empty() {
+            baked_count += residual.len();
+            if baked_count > crate::limits::MAX_BAKED_DISPLACEMENTS {
+                return Err(GltfError::TooMuchToBake {
+                    frame: k,
+                    what: what_is_nonlinear(face),
+                    limit: crate::limits::MAX_BAKED_DISPLACEMENTS,
+                });
+            }
             baked.push((k, residual));
         }
         weights.push(values);
@@ -479,18 +500,6 @@ fn what_is_nonlinear(face: &Face) -> String {
             regions.join(", ")
         )
     }
-}
-
-/// The diagonal of the face's bounding box.
-fn face_size(positions: &[Vec3]) -> f32 {
-    let (lo, hi) = positions.iter().fold(
-        (
-            glam::Vec3::splat(f32::INFINITY),
-            glam::Vec3::splat(f32::NEG_INFINITY),
-        ),
-        |(lo, hi), p| (lo.min(glam::Vec3::from(*p)), hi.max(glam::Vec3::from(*p))),
-    );
-    (hi - lo).length().max(f32::EPSILON)
 }
 
 /// One glTF material per scene material: base colour from the vertex colours (and texture),

@@ -139,7 +139,7 @@ impl EditorApp {
         let display = display_face(session.file(), &registry)?;
         let viewport = Viewport::new(&display);
         let part = skin_part(session.config(), &display);
-        let zone_distance = 0.1 * face_extent(&display);
+        let zone_distance = 0.1 * display.size();
         let pose = display.rest_pose();
         let typed_fapu = match &session.config().fapu {
             FapuConfig::Explicit(fapu) => *fapu,
@@ -808,20 +808,6 @@ fn skin_part(config: &FaceConfig, face: &Face) -> String {
         .map(|p| p.name.clone())
         .or_else(|| face.parts.first().map(|p| p.name.clone()))
         .unwrap_or_default()
-}
-
-/// The diagonal of the face's bounds.
-fn face_extent(face: &Face) -> f32 {
-    let positions = face.rest_positions();
-    let (lo, hi) = positions.iter().fold(
-        (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
-        |(lo, hi), &p| (lo.min(Vec3::from(p)), hi.max(Vec3::from(p))),
-    );
-    if positions.is_empty() {
-        1.0
-    } else {
-        (hi - lo).length()
-    }
 }
 
 fn hue_color(hue: f32) -> [f32; 3] {
