@@ -3,10 +3,11 @@
 //! load and abuse (bounded in count and time, loopback only), `xface client`, pipelines and
 //! SMIL-Agent scripts.
 
-use std::io::{Read, Write};
+use std::io::{BufRead, Read, Write};
 use std::net::{SocketAddr, TcpStream};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
+use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
 use xface_host::formats::fap::FapSequence;
@@ -84,6 +85,34 @@ fn listening_address(stdout: &mut impl Read) -> SocketAddr {
         .and_then(|rest| rest.split(';').next())
         .and_then(|address| address.parse().ok())
         .unwrap_or_else(|| panic!("no address in `{line}`"))
+}
+
+/// The lines `from` writes, as they come (read on a thread of their own).
+fn lines_of(from: impl Read + Send + 'static) -> mpsc::Receiver<String> {
+    let (lines, received) = mpsc::channel();
+    std::thread::spawn(move || {
+        for line in std::io::BufReader::new(from).lines() {
+            let Ok(line) = line else { break };
+            if lines.send(line).is_err() {
+                break;
+            }
+        }
+    });
+    received
+}
+
+/// Waits (a minute at most) for a line that contains `wanted`; panics with the lines seen.
+fn wait_for_line(lines: &mpsc::Receiver<String>, wanted: &str) {
+    let deadline = Instant::now() + Duration::from_secs(60);
+    let mut seen = Vec::new();
+    while let Some(left) = deadline.checked_duration_since(Instant::now()) {
+        match lines.recv_timeout(left) {
+            Ok(line) if line.contains(wanted) => return,
+            Ok(line) => seen.push(line),
+            Err(_) => break,
+        }
+    }
+    panic!("no line with `{wanted}` within a minute; saw {seen:#?}");
 }
 
 fn read(path: &Path) -> String {
@@ -817,6 +846,8 @@ fn serve_window_shows_playback_under_a_virtual_display_and_kill_app_closes_it() 
     if !super::render::has_adapter() {
         return;
     }
+    // It counts frames drawn in real time: not beside the tests that load every core.
+    let _alone = xface_tests::exclusive();
     let dir = tempfile::tempdir().unwrap();
     let xface = xface_binary().display().to_string();
     let mut child = Command::new("xvfb-run")
@@ -832,10 +863,11 @@ fn serve_window_shows_playback_under_a_virtual_display_and_kill_app_closes_it() 
         ])
         .args(["--size", "64x64"])
         .stdout(Stdio::piped())
-        .stderr(Stdio::null())
+        .stderr(Stdio::piped())
         .spawn()
         .unwrap();
     let mut stdout = child.stdout.take().unwrap();
+    let notices = lines_of(child.stderr.take().unwrap());
     let address = listening_address(&mut stdout);
     let mut client = RawClient::connect(address);
     client.next();
@@ -844,6 +876,8 @@ fn serve_window_shows_playback_under_a_virtual_display_and_kill_app_closes_it() 
     for status in [1, 2, 3] {
         assert_eq!(client.next_text(), notify("UPLOAD_FAP", 1, 1, status));
     }
+    // A window that opens slowly (a loaded machine) would otherwise miss the playback.
+    wait_for_line(&notices, "the window shows its first frame");
     client.task("RESUME_PLAYBACK", 1, 2, &[]);
     for status in [1, 2, 3] {
         assert_eq!(client.next_text(), notify("RESUME_PLAYBACK", 1, 2, status));

@@ -546,7 +546,8 @@ impl ApplicationHandler for Player<'_> {
 /// Shows what is published to `stage` until the window is closed, the stage asks to quit, or
 /// `keep_going` (called between frames, on this thread) says no; returns the frames drawn.
 /// The faces are loaded with `registry` (their topology may change from one to the next); a
-/// face that does not load is reported to `notice` and the last one stays.
+/// face that does not load is reported to `notice` and the last one stays; so is the first
+/// frame shown.
 pub fn show_stage(
     stage: Stage,
     registry: &Registry,
@@ -629,6 +630,10 @@ impl StageWindow<'_> {
         if drawn {
             showing.drawn();
             self.frames_drawn += 1;
+            if self.frames_drawn == 1 {
+                // What a client driving the window waits for before it plays.
+                (self.notice)("the window shows its first frame");
+            }
         }
     }
 }
