@@ -47,9 +47,19 @@ pub fn workspace() -> PathBuf {
 
 /// Runs `cargo build` in the workspace and returns the dynamic libraries and executables it
 /// produced, by target name; panics with cargo's errors when the build fails.
+///
+/// A build into a target folder of its own (`--target-dir`: a plugin as its author builds it)
+/// runs without the lint wrapper CI compiles the workspace with (`.ci/run`); a build into the
+/// workspace's folder keeps it, so it finds what the test build left there.
 pub fn cargo_build(args: &[&str], env: &[(&str, &str)]) -> BTreeMap<String, PathBuf> {
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".to_owned());
-    let output = Command::new(cargo)
+    let mut command = Command::new(cargo);
+    if args.contains(&"--target-dir") {
+        command
+            .env_remove("RUSTC_WORKSPACE_WRAPPER")
+            .env_remove("CLIPPY_ARGS");
+    }
+    let output = command
         .current_dir(workspace())
         .arg("build")
         .args(args)
