@@ -4,6 +4,7 @@
 #![allow(clippy::unwrap_used)]
 
 mod builtin_head;
+mod c_plugins;
 mod cli;
 mod compare;
 mod deformers;

@@ -20,6 +20,9 @@ use xface_plugin_api::{Deformer, PluginInfo, SourceFactory};
 
 use crate::config::located_ron::nearest;
 
+mod c_abi;
+pub use c_abi::C_ABI_VERSION;
+
 /// Where a deformer comes from.
 #[derive(Clone, PartialEq, Eq, Debug)]
 pub enum Origin {
@@ -90,6 +93,18 @@ pub enum PluginError {
         plugin: String,
         /// The host's ABI version.
         host: String,
+    },
+    /// A C plugin built against another version of `xface_deformer.h`.
+    #[error(
+        "plugin {path}: built against xface_deformer.h version {plugin}, but this host reads version {host}; rebuild it against this host's plugins/c/xface_deformer.h"
+    )]
+    WrongCVersion {
+        /// The library.
+        path: PathBuf,
+        /// The version it was built against.
+        plugin: u32,
+        /// The version this host reads.
+        host: u32,
     },
     /// The plugin's types do not have the host's layout.
     #[error(
@@ -284,12 +299,19 @@ impl Registry {
         unique(self.sources.iter().chain(pending), "source", name, origin)
     }
 
-    /// Loads a plugin library and registers its deformers and sources; returns their names.
-    /// All or nothing: when one of them cannot be registered (its name is taken, it cannot say
-    /// what it is), none is.
+    /// Loads a plugin library — a Rust plugin (abi_stable) or a C one (`xface_deformer.h`) —
+    /// and registers its deformers and sources; returns their names. All or nothing: when one
+    /// of them cannot be registered (its name is taken, it cannot say what it is), none is.
     pub fn load_library(&mut self, path: &Path) -> Result<Vec<String>, PluginError> {
         if !path.exists() {
             return Err(PluginError::Missing(path.to_owned()));
+        }
+        if let Some(deformers) = c_abi::open(path)? {
+            let entries = deformers
+                .into_iter()
+                .map(|deformer| (deformer.info(), deformer))
+                .collect();
+            return self.register_all(path, entries, Vec::new());
         }
         let library = lib_header_from_path(path)
             .and_then(|header| header.init_root_module::<PluginLibraryRef>())
@@ -305,7 +327,6 @@ impl Registry {
         exported_deformers: RVec<FfiDeformerBox>,
         exported_sources: RVec<FfiSourceFactoryBox>,
     ) -> Result<Vec<String>, PluginError> {
-        let origin = Origin::Library(path.to_owned());
         let broken = |reason: String| PluginError::Broken {
             path: path.to_owned(),
             reason,
@@ -313,20 +334,41 @@ impl Registry {
         let mut deformers = Vec::new();
         for exported in exported_deformers {
             let deformer = DynamicDeformer::new(exported).map_err(|e| broken(e.to_string()))?;
+            let info = deformer.info();
+            deformers.push((info, Arc::new(deformer) as Arc<dyn Deformer>));
+        }
+        let mut sources = Vec::new();
+        for exported in exported_sources {
+            let factory = DynamicSourceFactory::new(exported).map_err(|e| broken(e.to_string()))?;
+            let info = factory.info();
+            sources.push((info, Arc::new(factory) as Arc<dyn SourceFactory>));
+        }
+        self.register_all(path, deformers, sources)
+    }
+
+    /// Registers the deformers and sources of the library at `path`, all or nothing.
+    fn register_all(
+        &mut self,
+        path: &Path,
+        exported_deformers: Vec<(PluginInfo, Arc<dyn Deformer>)>,
+        exported_sources: Vec<(PluginInfo, Arc<dyn SourceFactory>)>,
+    ) -> Result<Vec<String>, PluginError> {
+        let origin = Origin::Library(path.to_owned());
+        let mut deformers = Vec::new();
+        for (info, deformer) in exported_deformers {
             let entry = DeformerEntry {
-                info: deformer.info(),
-                deformer: Arc::new(deformer),
+                info,
+                deformer,
                 origin: origin.clone(),
             };
             self.check_deformer(&entry.info.name, &origin, &deformers)?;
             deformers.push(entry);
         }
         let mut sources = Vec::new();
-        for exported in exported_sources {
-            let factory = DynamicSourceFactory::new(exported).map_err(|e| broken(e.to_string()))?;
+        for (info, factory) in exported_sources {
             let entry = SourceEntry {
-                info: factory.info(),
-                factory: Arc::new(factory),
+                info,
+                factory,
                 origin: origin.clone(),
             };
             self.check_source(&entry.info.name, &origin, &sources)?;

@@ -329,6 +329,7 @@ mod tests {
         let everything: Vec<u32> = (0..81).collect();
         Region {
             name: "grid".into(),
+            triangles: Vec::new(),
             points: vec![
                 ControlPoint {
                     name: "8.3".into(),

@@ -139,6 +139,7 @@ mod tests {
     fn region(falloff: Falloff) -> Region {
         Region {
             name: "test".into(),
+            triangles: Vec::new(),
             vertices: vec![
                 [0.0, 0.0, 0.0],
                 [1.0, 0.0, 0.0],

@@ -299,6 +299,7 @@ mod tests {
             .collect();
         Region {
             name: "grid".into(),
+            triangles: Vec::new(),
             points: vec![
                 ControlPoint {
                     name: "2.2".into(),

@@ -91,6 +91,10 @@ pub struct Region {
     pub name: String,
     /// Rest positions of the region's vertices (the union of its zones).
     pub vertices: Vec<Vec3>,
+    /// The part's triangles whose three corners are all region vertices, as indices into
+    /// [`Region::vertices`] (for deformers that need the surface: harmonic or biharmonic
+    /// weights, geodesic distances).
+    pub triangles: Vec<[u32; 3]>,
     /// The region's feature points.
     pub points: Vec<ControlPoint>,
     /// The control channels, in config order.

@@ -80,6 +80,7 @@ pub struct FfiControlPoint {
 pub struct FfiRegion {
     name: RString,
     vertices: RVec<Vec3>,
+    triangles: RVec<[u32; 3]>,
     points: RVec<FfiControlPoint>,
     influences: RVec<InfluenceSpec>,
     boundary: RVec<u32>,
@@ -95,6 +96,7 @@ impl From<&Region> for FfiRegion {
         FfiRegion {
             name: r.name.as_str().into(),
             vertices: r.vertices.iter().copied().collect(),
+            triangles: r.triangles.iter().copied().collect(),
             points: r
                 .points
                 .iter()
@@ -119,6 +121,7 @@ impl From<&FfiRegion> for Region {
         Region {
             name: r.name.to_string(),
             vertices: r.vertices.to_vec(),
+            triangles: r.triangles.to_vec(),
             points: r
                 .points
                 .iter()
@@ -954,7 +957,8 @@ mod tests {
     fn region() -> Region {
         Region {
             name: "r".into(),
-            vertices: vec![[0.0; 3], [1.0, 0.0, 0.0]],
+            vertices: vec![[0.0; 3], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]],
+            triangles: vec![[0, 1, 2]],
             points: vec![ControlPoint {
                 name: "2.1".into(),
                 position: [0.0; 3],
@@ -968,7 +972,7 @@ mod tests {
                 fap: 3,
             }],
             boundary: vec![1],
-            part_vertices: vec![10, 11],
+            part_vertices: vec![10, 11, 12],
         }
     }
 
@@ -977,10 +981,10 @@ mod tests {
         let dynamic = DynamicDeformer::new(to_ffi(Everything)).unwrap();
         assert_eq!(dynamic.info(), Everything.info());
         let bound = dynamic.bind(&region(), None).unwrap();
-        let mut out = [[0.0; 3]; 2];
+        let mut out = [[0.0; 3]; 3];
         bound.apply(&[[0.0, -2.0, 0.0]], &mut out).unwrap();
-        assert_eq!(out, [[0.0, -2.0, 0.0]; 2]);
-        assert_eq!(bound.linear_weights().unwrap().stored(), 2);
+        assert_eq!(out, [[0.0, -2.0, 0.0]; 3]);
+        assert_eq!(bound.linear_weights().unwrap().stored(), 3);
         assert_eq!(Region::from(&FfiRegion::from(&region())), region());
     }
 
@@ -1069,7 +1073,7 @@ mod tests {
             DeformerError::Failed("bind panicked: asked to panic".into())
         );
         let bound = dynamic.bind(&region(), None).unwrap();
-        let err = bound.apply(&[], &mut [[0.0; 3]; 2]).unwrap_err();
+        let err = bound.apply(&[], &mut [[0.0; 3]; 3]).unwrap_err();
         assert!(
             matches!(err, DeformerError::Failed(m) if m.starts_with("expected 1 control displacements"))
         );

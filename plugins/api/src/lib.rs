@@ -15,7 +15,7 @@
 //! # Versions
 //!
 //! A plugin outside the Xface-rs workspace depends on this crate by version,
-//! `xface-plugin-api = "0.2"`, with `abi_stable = "0.11"` (the export macro names it).
+//! `xface-plugin-api = "0.3"`, with `abi_stable = "0.11"` (the export macro names it).
 //!
 //! - The crate follows semver, reading `0.y` as the major version: `0.y.z → 0.y.(z+1)` adds
 //!   (a helper, a documented default, a field appended after a prefix type's last prefix

@@ -563,6 +563,18 @@ impl<'a> Builder<'a> {
             .collect();
         region.boundary.sort_unstable();
         region.boundary.dedup();
+        region.triangles = part
+            .part
+            .triangles
+            .iter()
+            .filter_map(|t| {
+                Some([
+                    region_index(t[0])?,
+                    region_index(t[1])?,
+                    region_index(t[2])?,
+                ])
+            })
+            .collect();
         region.part_vertices = part_vertices;
 
         let (choice, source) = self.choice(config);

@@ -1,0 +1,637 @@
+//! Deformers written in C or C++ against `plugins/c/xface_deformer.h`, loaded with libloading.
+//!
+//! **API boundary:** [`open`] takes a library's path and gives its deformers as ordinary
+//! [`Deformer`]s, or `None` when the library is not a C plugin (no `xface_c_abi_version`).
+//!
+//! **Invariant:** the header's version is read from the library's data before any of its
+//! functions runs; a library of another version is refused without a call. Everything a plugin
+//! returns is checked before use: strings, function pointers, weight indices, finiteness, sizes.
+//! What cannot be guarded is a crash inside the library itself (it runs in our process).
+//!
+//! The structs here mirror the header field for field; keep them in step with it (and raise
+//! both versions together).
+#![allow(unsafe_code)] // Calls into a C library; each unsafe block says what it relies on.
+
+use std::collections::BTreeMap;
+use std::ffi::{CStr, CString, c_char, c_int, c_void};
+use std::path::Path;
+use std::sync::Arc;
+
+use xface_plugin_api::{
+    BoundDeformer, Deformer, DeformerError, Falloff, ParamInfo, ParamsError, PluginInfo, Region,
+    SparseWeights, Vec3,
+};
+
+use super::PluginError;
+use crate::config::located_ron::nearest;
+
+/// The version of `xface_deformer.h` this host reads (`XFACE_C_ABI_VERSION`).
+pub const C_ABI_VERSION: u32 = 1;
+
+/// The data symbol holding the plugin's header version.
+const VERSION_SYMBOL: &[u8] = b"xface_c_abi_version\0";
+/// The function listing the plugin's deformers.
+const DEFORMERS_SYMBOL: &[u8] = b"xface_deformers\0";
+/// More deformers than any library has: a count past it is garbage.
+const MAX_DEFORMERS: u32 = 1024;
+
+#[repr(C)]
+struct RawControlPoint {
+    name: *const c_char,
+    position: [f32; 3],
+    vertex: i64,
+    zone: *const u32,
+    zone_count: u32,
+}
+
+#[repr(C)]
+struct RawInfluence {
+    point: u32,
+    falloff: u32,
+    weight: f32,
+    fap: u32,
+}
+
+#[repr(C)]
+struct RawRegion {
+    name: *const c_char,
+    vertices: *const f32,
+    vertex_count: u32,
+    triangles: *const u32,
+    triangle_count: u32,
+    points: *const RawControlPoint,
+    point_count: u32,
+    influences: *const RawInfluence,
+    influence_count: u32,
+    boundary: *const u32,
+    boundary_count: u32,
+}
+
+#[repr(C)]
+struct RawParamInfo {
+    name: *const c_char,
+    default_value: f64,
+    description: *const c_char,
+}
+
+#[repr(C)]
+struct RawParam {
+    name: *const c_char,
+    value: f64,
+}
+
+#[repr(C)]
+struct RawWeights {
+    count: u64,
+    rows: *const u32,
+    columns: *const u32,
+    values: *const f32,
+}
+
+type BindFn =
+    unsafe extern "C" fn(*const RawRegion, *const RawParam, u32, *mut *mut c_char) -> *mut c_void;
+type LinearWeightsFn = unsafe extern "C" fn(*const c_void, *mut RawWeights) -> c_int;
+type ApplyFn =
+    unsafe extern "C" fn(*const c_void, *const f32, u32, *mut f32, u32, *mut *mut c_char) -> c_int;
+
+#[repr(C)]
+struct RawDeformer {
+    abi_version: u32,
+    name: *const c_char,
+    version: *const c_char,
+    description: *const c_char,
+    params: *const RawParamInfo,
+    param_count: u32,
+    bind: Option<BindFn>,
+    linear_weights: Option<LinearWeightsFn>,
+    apply: Option<ApplyFn>,
+    free_bound: Option<unsafe extern "C" fn(*mut c_void)>,
+    free_error: Option<unsafe extern "C" fn(*mut c_char)>,
+}
+
+type DeformersFn = unsafe extern "C" fn(*mut u32) -> *const *const RawDeformer;
+
+/// The deformers of the C plugin at `path`, or `None` when it is not one (it may be an
+/// abi_stable plugin, or no library at all: the caller's loader says which).
+pub(super) fn open(path: &Path) -> Result<Option<Vec<Arc<dyn Deformer>>>, PluginError> {
+    // SAFETY: opening a library runs its initialisers; that is what loading a plugin means,
+    // and the user named this file as one.
+    let Ok(library) = (unsafe { libloading::Library::new(path) }) else {
+        return Ok(None);
+    };
+    // SAFETY: the symbol is read as the header declares it, a `const uint32_t`.
+    let version = match unsafe { library.get::<*const u32>(VERSION_SYMBOL) } {
+        Ok(symbol) => unsafe { **symbol },
+        Err(_) => return Ok(None),
+    };
+    if version != C_ABI_VERSION {
+        return Err(PluginError::WrongCVersion {
+            path: path.to_owned(),
+            plugin: version,
+            host: C_ABI_VERSION,
+        });
+    }
+    let broken = |reason: String| PluginError::Broken {
+        path: path.to_owned(),
+        reason,
+    };
+    // SAFETY: the header declares `xface_deformers` with this signature, at this version.
+    let list: DeformersFn = unsafe { library.get::<DeformersFn>(DEFORMERS_SYMBOL) }
+        .map(|symbol| *symbol)
+        .map_err(|_| broken("a C plugin without `xface_deformers`".to_owned()))?;
+    // Code and data of a plugin may be referenced as long as the process lives.
+    std::mem::forget(library);
+    let mut count = 0u32;
+    // SAFETY: the plugin's function, called as declared; the count is checked below.
+    let table = unsafe { list(&mut count) };
+    if table.is_null() || count > MAX_DEFORMERS {
+        return Err(broken(format!(
+            "`xface_deformers` gave {} with a count of {count}",
+            if table.is_null() { "no list" } else { "a list" }
+        )));
+    }
+    (0..count as usize)
+        .map(|i| {
+            // SAFETY: the plugin says `table` holds `count` pointers to deformers that live as
+            // long as the library (which is never unloaded).
+            let raw = unsafe { (*table.add(i)).as_ref() }
+                .ok_or_else(|| broken(format!("deformer {i} of `xface_deformers` is NULL")))?;
+            CDeformer::new(raw)
+                .map(|d| Arc::new(d) as Arc<dyn Deformer>)
+                .map_err(|reason| broken(format!("deformer {i} of `xface_deformers`: {reason}")))
+        })
+        .collect::<Result<_, _>>()
+        .map(Some)
+}
+
+/// A string of the plugin's, or what is wrong with it.
+fn plugin_str(text: *const c_char, what: &str) -> Result<String, String> {
+    if text.is_null() {
+        return Err(format!("its {what} is NULL"));
+    }
+    // SAFETY: a non-NULL string of the plugin's, NUL-terminated as the header requires.
+    let text = unsafe { CStr::from_ptr(text) };
+    text.to_str()
+        .map(str::to_owned)
+        .map_err(|_| format!("its {what} is not UTF-8"))
+}
+
+/// One deformer of a C plugin.
+struct CDeformer {
+    raw: &'static RawDeformer,
+    info: PluginInfo,
+    /// The declared params and their defaults, in order.
+    defaults: Vec<(CString, f64)>,
+}
+
+// SAFETY: the header requires `bind`, `linear_weights` and `apply` to be callable from any
+// thread; the descriptor itself is read-only.
+unsafe impl Send for CDeformer {}
+unsafe impl Sync for CDeformer {}
+
+impl CDeformer {
+    fn new(raw: &'static RawDeformer) -> Result<CDeformer, String> {
+        if raw.abi_version != C_ABI_VERSION {
+            return Err(format!(
+                "it says header version {}, the library {C_ABI_VERSION}",
+                raw.abi_version
+            ));
+        }
+        let name = plugin_str(raw.name, "name")?;
+        if raw.bind.is_none() || raw.free_bound.is_none() || raw.free_error.is_none() {
+            return Err(format!("`{name}` lacks bind, free_bound or free_error"));
+        }
+        if raw.linear_weights.is_none() && raw.apply.is_none() {
+            return Err(format!("`{name}` has neither linear_weights nor apply"));
+        }
+        let mut info = PluginInfo::new(
+            &name,
+            &plugin_str(raw.version, "version")?,
+            &plugin_str(raw.description, "description")?,
+        );
+        if raw.param_count > 0 && raw.params.is_null() {
+            return Err(format!(
+                "`{name}` declares {} params but gives none",
+                raw.param_count
+            ));
+        }
+        let mut defaults = Vec::new();
+        for p in 0..raw.param_count as usize {
+            // SAFETY: the plugin declares `param_count` params at `params` (not NULL, checked).
+            let param = unsafe { &*raw.params.add(p) };
+            let param_name = plugin_str(param.name, "param's name")?;
+            info.params.push(ParamInfo::new(
+                &param_name,
+                &format_number(param.default_value),
+                &plugin_str(param.description, "param's description")?,
+            ));
+            let c_name = CString::new(param_name).map_err(|e| e.to_string())?;
+            defaults.push((c_name, param.default_value));
+        }
+        Ok(CDeformer {
+            raw,
+            info,
+            defaults,
+        })
+    }
+
+    /// The declared params with the config's values in place of their defaults.
+    fn params(&self, text: Option<&str>) -> Result<Vec<(CString, f64)>, ParamsError> {
+        let mut values = self.defaults.clone();
+        let Some(text) = text else {
+            return Ok(values);
+        };
+        for (name, value) in numbers(text)? {
+            let slot = values
+                .iter_mut()
+                .find(|(declared, _)| declared.to_bytes() == name.as_bytes());
+            match slot {
+                Some((_, slot)) => *slot = value,
+                None => return Err(self.unknown_param(&name)),
+            }
+        }
+        Ok(values)
+    }
+
+    fn unknown_param(&self, name: &str) -> ParamsError {
+        let declared: Vec<&str> = self.info.params.iter().map(|p| p.name.as_str()).collect();
+        let hint = match nearest(name, &declared) {
+            Some(near) => format!(" (did you mean `{near}`?)"),
+            None => String::new(),
+        };
+        let known = if declared.is_empty() {
+            "it has none".to_owned()
+        } else {
+            format!("its params: {}", declared.join(", "))
+        };
+        ParamsError::param(
+            name,
+            format!("not a param of `{}`{hint}; {known}", self.info.name),
+        )
+    }
+}
+
+/// A message the plugin `raw` set, copied and given back to it.
+fn take_error(raw: &RawDeformer, error: *mut c_char, otherwise: &str) -> String {
+    if error.is_null() {
+        return otherwise.to_owned();
+    }
+    // SAFETY: a message the plugin set, NUL-terminated; it is freed by the plugin's own
+    // `free_error` (present: checked in `CDeformer::new`) once copied.
+    let message = unsafe { CStr::from_ptr(error) }
+        .to_string_lossy()
+        .into_owned();
+    if let Some(free) = raw.free_error {
+        unsafe { free(error) };
+    }
+    message
+}
+
+/// The RON params struct `(name: number, …)` as names and values, by name.
+fn numbers(text: &str) -> Result<Vec<(String, f64)>, ParamsError> {
+    let value: ron::Value = ron::from_str(text).map_err(|e| ParamsError {
+        param: None,
+        message: e.code.to_string(),
+        position: Some((e.span.start.line as u32, e.span.start.col as u32)),
+    })?;
+    let ron::Value::Map(map) = value else {
+        return Err(ParamsError {
+            param: None,
+            message: "expected a struct of numbers, e.g. `(sigma: 0.5)`".to_owned(),
+            position: None,
+        });
+    };
+    let mut seen = BTreeMap::new();
+    for (key, value) in map.iter() {
+        let ron::Value::String(name) = key else {
+            return Err(ParamsError {
+                param: None,
+                message: format!("expected a param name, found {key:?}"),
+                position: None,
+            });
+        };
+        let ron::Value::Number(number) = value else {
+            return Err(ParamsError::param(
+                name,
+                format!("expected a number, found {value:?}"),
+            ));
+        };
+        seen.insert(name.clone(), (*number).into_f64());
+    }
+    Ok(seen.into_iter().collect())
+}
+
+/// A default as RON shows it: `0.4`, `2.0`.
+fn format_number(value: f64) -> String {
+    if value.fract() == 0.0 && value.is_finite() {
+        format!("{value:.1}")
+    } else {
+        value.to_string()
+    }
+}
+
+/// The region in the header's layout, with the storage its pointers point into.
+struct RegionView {
+    _name: CString,
+    _point_names: Vec<CString>,
+    vertices: Vec<f32>,
+    triangles: Vec<u32>,
+    points: Vec<RawControlPoint>,
+    influences: Vec<RawInfluence>,
+    raw: RawRegion,
+}
+
+impl RegionView {
+    fn new(region: &Region) -> Result<Box<RegionView>, DeformerError> {
+        let c_string = |text: &str| {
+            CString::new(text).map_err(|_| {
+                DeformerError::Failed(format!("the name `{text}` holds a NUL character"))
+            })
+        };
+        let name = c_string(&region.name)?;
+        let point_names = region
+            .points
+            .iter()
+            .map(|p| c_string(&p.name))
+            .collect::<Result<Vec<_>, _>>()?;
+        let count = |n: usize| {
+            u32::try_from(n)
+                .map_err(|_| DeformerError::Failed(format!("{n} elements are too many for C")))
+        };
+        let mut view = Box::new(RegionView {
+            vertices: region.vertices.iter().flatten().copied().collect(),
+            triangles: region.triangles.iter().flatten().copied().collect(),
+            points: Vec::new(),
+            influences: region
+                .influences
+                .iter()
+                .map(|i| RawInfluence {
+                    point: i.point,
+                    falloff: falloff_code(i.falloff),
+                    weight: i.weight,
+                    fap: u32::from(i.fap),
+                })
+                .collect(),
+            raw: RawRegion {
+                name: name.as_ptr(),
+                vertices: std::ptr::null(),
+                vertex_count: count(region.vertices.len())?,
+                triangles: std::ptr::null(),
+                triangle_count: count(region.triangles.len())?,
+                points: std::ptr::null(),
+                point_count: count(region.points.len())?,
+                influences: std::ptr::null(),
+                influence_count: count(region.influences.len())?,
+                boundary: region.boundary.as_ptr(),
+                boundary_count: count(region.boundary.len())?,
+            },
+            _name: name,
+            _point_names: Vec::new(),
+        });
+        for (point, point_name) in region.points.iter().zip(&point_names) {
+            view.points.push(RawControlPoint {
+                name: point_name.as_ptr(),
+                position: point.position,
+                vertex: point.vertex.map_or(-1, i64::from),
+                zone: point.zone.as_ptr(),
+                zone_count: count(point.zone.len())?,
+            });
+        }
+        view._point_names = point_names;
+        view.raw.vertices = view.vertices.as_ptr();
+        view.raw.triangles = view.triangles.as_ptr();
+        view.raw.points = view.points.as_ptr();
+        view.raw.influences = view.influences.as_ptr();
+        Ok(view)
+    }
+}
+
+fn falloff_code(falloff: Falloff) -> u32 {
+    match falloff {
+        Falloff::Spherical => 0,
+        Falloff::AlongX => 1,
+        Falloff::AlongY => 2,
+        Falloff::AlongZ => 3,
+        Falloff::Uniform => 4,
+    }
+}
+
+impl Deformer for CDeformer {
+    fn info(&self) -> PluginInfo {
+        self.info.clone()
+    }
+
+    fn bind(
+        &self,
+        region: &Region,
+        params: Option<&str>,
+    ) -> Result<Box<dyn BoundDeformer>, DeformerError> {
+        let params = self.params(params)?;
+        let raw_params: Vec<RawParam> = params
+            .iter()
+            .map(|(name, value)| RawParam {
+                name: name.as_ptr(),
+                value: *value,
+            })
+            .collect();
+        // The region's boundary and zones are borrowed from `region`, which outlives the call.
+        let view = RegionView::new(region)?;
+        let Some(bind) = self.raw.bind else {
+            return Err(DeformerError::Failed("no bind".to_owned()));
+        };
+        let mut error: *mut c_char = std::ptr::null_mut();
+        // SAFETY: the header's `bind`, given a region and params whose storage lives until it
+        // returns.
+        let state = unsafe {
+            bind(
+                &view.raw,
+                raw_params.as_ptr(),
+                raw_params.len() as u32,
+                &mut error,
+            )
+        };
+        if state.is_null() {
+            return Err(DeformerError::Region(take_error(
+                self.raw,
+                error,
+                "bind returned no bound state and no message",
+            )));
+        }
+        let bound = CBound {
+            state,
+            raw: self.raw,
+            vertices: region.vertices.len(),
+            influences: region.influences.len(),
+        };
+        match bound.weights()? {
+            // Linear: the weights are ours now; the plugin's state is freed (by `bound`'s drop).
+            Some(weights) => Ok(Box::new(xface_plugin_api::LinearDeformer(weights))),
+            None => Ok(Box::new(NonlinearC {
+                bound,
+                apply: self.raw.apply.ok_or_else(|| {
+                    DeformerError::Failed(
+                        "linear_weights says it is not linear, and there is no apply".to_owned(),
+                    )
+                })?,
+            })),
+        }
+    }
+}
+
+/// A bound state of a C plugin: freed once, when dropped.
+struct CBound {
+    state: *mut c_void,
+    raw: &'static RawDeformer,
+    vertices: usize,
+    influences: usize,
+}
+
+impl Drop for CBound {
+    fn drop(&mut self) {
+        if let Some(free_bound) = self.raw.free_bound {
+            // SAFETY: the state `bind` returned, freed once, after the last call on it.
+            unsafe { free_bound(self.state) }
+        }
+    }
+}
+
+impl CBound {
+    /// The weights of a linear deformer, checked; `None` when it is not linear.
+    fn weights(&self) -> Result<Option<SparseWeights>, DeformerError> {
+        let Some(linear_weights) = self.raw.linear_weights else {
+            return Ok(None);
+        };
+        let mut raw = RawWeights {
+            count: 0,
+            rows: std::ptr::null(),
+            columns: std::ptr::null(),
+            values: std::ptr::null(),
+        };
+        // SAFETY: the header's `linear_weights` on the state `bind` returned.
+        match unsafe { linear_weights(self.state, &mut raw) } {
+            0 => {}
+            1 => return Ok(None),
+            status => {
+                return Err(DeformerError::Failed(format!(
+                    "linear_weights returned {status} (0: linear, 1: not linear)"
+                )));
+            }
+        }
+        let (rows, cols) = (self.vertices, self.influences);
+        let most = rows as u64 * cols as u64;
+        if raw.count > most {
+            return Err(DeformerError::Failed(format!(
+                "{} weights for {rows} vertices × {cols} influences",
+                raw.count
+            )));
+        }
+        if raw.count > 0 && (raw.rows.is_null() || raw.columns.is_null() || raw.values.is_null()) {
+            return Err(DeformerError::Failed(format!(
+                "{} weights but a NULL array",
+                raw.count
+            )));
+        }
+        let slice = |data: *const u32| -> &[u32] {
+            if raw.count == 0 {
+                return &[];
+            }
+            // SAFETY: the plugin gives `count` entries in each array (not NULL, checked),
+            // valid until its state is freed, which is after this.
+            unsafe { std::slice::from_raw_parts(data, raw.count as usize) }
+        };
+        let (row_of, column_of) = (slice(raw.rows), slice(raw.columns));
+        let values: &[f32] = if raw.count == 0 {
+            &[]
+        } else {
+            // SAFETY: as above.
+            unsafe { std::slice::from_raw_parts(raw.values, raw.count as usize) }
+        };
+        entries_to_rows(row_of, column_of, values, rows, cols)
+            .map(Some)
+            .map_err(DeformerError::Failed)
+    }
+}
+
+/// A matrix from its entries (row, column, value), each row's entries in column order;
+/// entries out of range, not finite, or given twice are refused.
+fn entries_to_rows(
+    row_of: &[u32],
+    column_of: &[u32],
+    values: &[f32],
+    rows: usize,
+    cols: usize,
+) -> Result<SparseWeights, String> {
+    let mut by_row: Vec<Vec<(u32, f32)>> = vec![Vec::new(); rows];
+    for ((&r, &c), &w) in row_of.iter().zip(column_of).zip(values) {
+        if r as usize >= rows || c as usize >= cols {
+            return Err(format!(
+                "a weight at vertex {r}, influence {c}, outside {rows} vertices × {cols} influences"
+            ));
+        }
+        if !w.is_finite() {
+            return Err(format!("the weight of vertex {r}, influence {c}, is {w}"));
+        }
+        by_row[r as usize].push((c, w));
+    }
+    for (r, row) in by_row.iter_mut().enumerate() {
+        row.sort_by_key(|&(c, _)| c);
+        if let Some(pair) = row.windows(2).find(|pair| pair[0].0 == pair[1].0) {
+            return Err(format!(
+                "the weight of vertex {r}, influence {}, is given twice",
+                pair[0].0
+            ));
+        }
+    }
+    Ok(SparseWeights::from_rows(cols, by_row))
+}
+
+/// A C deformer that is not linear: `apply` runs in the plugin every frame.
+struct NonlinearC {
+    bound: CBound,
+    apply: ApplyFn,
+}
+
+// SAFETY: the header requires `apply` to be callable from several threads at once on the same
+// state, which it must not change.
+unsafe impl Send for NonlinearC {}
+unsafe impl Sync for NonlinearC {}
+
+impl BoundDeformer for NonlinearC {
+    fn apply(
+        &self,
+        influence_displacements: &[Vec3],
+        out: &mut [Vec3],
+    ) -> Result<(), DeformerError> {
+        let (vertices, influences) = (self.bound.vertices, self.bound.influences);
+        if influence_displacements.len() != influences || out.len() != vertices {
+            return Err(DeformerError::Failed(format!(
+                "expected {influences} control displacements and {vertices} vertices, got {} and {}",
+                influence_displacements.len(),
+                out.len()
+            )));
+        }
+        let controls: Vec<f32> = influence_displacements.iter().flatten().copied().collect();
+        let mut flat = vec![0.0f32; vertices * 3];
+        let mut error: *mut c_char = std::ptr::null_mut();
+        // SAFETY: the header's `apply` on the state `bind` returned, with `controls` and
+        // `flat` of the sizes it is told.
+        let status = unsafe {
+            (self.apply)(
+                self.bound.state,
+                controls.as_ptr(),
+                influences as u32,
+                flat.as_mut_ptr(),
+                vertices as u32,
+                &mut error,
+            )
+        };
+        if status != 0 {
+            let message = take_error(self.bound.raw, error, "apply failed without a message");
+            return Err(DeformerError::Failed(message));
+        }
+        for (slot, moved) in out.iter_mut().zip(flat.chunks_exact(3)) {
+            *slot = [moved[0], moved[1], moved[2]];
+        }
+        Ok(())
+    }
+}
