@@ -635,3 +635,34 @@ impl BoundDeformer for NonlinearC {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn entries_become_rows_in_column_order_without_zeros() {
+        let weights =
+            entries_to_rows(&[1, 0, 1, 1], &[2, 0, 0, 1], &[0.5, 1.0, 0.25, 0.0], 2, 3).unwrap();
+        assert_eq!(weights.row(0).collect::<Vec<_>>(), [(0, 1.0)]);
+        assert_eq!(weights.row(1).collect::<Vec<_>>(), [(0, 0.25), (2, 0.5)]);
+        assert_eq!(weights.validate(2, 3), Ok(()));
+        assert_eq!(
+            entries_to_rows(&[0], &[3], &[1.0], 2, 3).unwrap_err(),
+            "a weight at vertex 0, influence 3, outside 2 vertices × 3 influences"
+        );
+    }
+
+    #[test]
+    fn params_are_numbers_by_name() {
+        assert_eq!(
+            numbers("(sigma: 0.5, gain: 2)").unwrap(),
+            [("gain".to_owned(), 2.0), ("sigma".to_owned(), 0.5)]
+        );
+        let err = numbers("(sigma: 0.5").unwrap_err();
+        assert_eq!(err.param, None);
+        assert!(err.position.is_some(), "{err:?}");
+        assert_eq!(format_number(2.0), "2.0");
+        assert_eq!(format_number(0.4), "0.4");
+    }
+}
