@@ -494,6 +494,24 @@ impl SparseWeights {
     }
 }
 
+/// Fails unless `apply` was given one control displacement per influence and one slot per
+/// vertex: the check every bound deformer makes first.
+pub fn check_sizes(
+    influences: usize,
+    vertices: usize,
+    influence_displacements: &[Vec3],
+    out: &[Vec3],
+) -> Result<(), DeformerError> {
+    if influence_displacements.len() == influences && out.len() == vertices {
+        return Ok(());
+    }
+    Err(DeformerError::Failed(format!(
+        "expected {influences} control displacements and {vertices} vertices, got {} and {}",
+        influence_displacements.len(),
+        out.len()
+    )))
+}
+
 /// A bound deformer given by its weights: what every linear deformer returns from `bind`.
 pub struct LinearDeformer(pub SparseWeights);
 
@@ -503,16 +521,7 @@ impl BoundDeformer for LinearDeformer {
         influence_displacements: &[Vec3],
         out: &mut [Vec3],
     ) -> Result<(), DeformerError> {
-        if influence_displacements.len() != self.0.cols || out.len() != self.0.rows() {
-            let message = format!(
-                "expected {} control displacements and {} vertices, got {} and {}",
-                self.0.cols,
-                self.0.rows(),
-                influence_displacements.len(),
-                out.len()
-            );
-            return Err(DeformerError::Failed(message));
-        }
+        check_sizes(self.0.cols, self.0.rows(), influence_displacements, out)?;
         self.0.apply(influence_displacements, out);
         Ok(())
     }

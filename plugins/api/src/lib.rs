@@ -40,8 +40,8 @@ pub mod testing;
 
 pub use deformer::{
     Anchors, BoundDeformer, ControlPoint, Deformer, DeformerError, Falloff, InfluenceSpec,
-    LinearDeformer, ParamInfo, ParamsError, PluginInfo, Region, SparseWeights, Vec3, parse_params,
-    point_weights_to_influences,
+    LinearDeformer, ParamInfo, ParamsError, PluginInfo, Region, SparseWeights, Vec3, check_sizes,
+    parse_params, point_weights_to_influences,
 };
 pub use fap::{Expression, FAP_COUNT, FapFrame, FapId, Viseme};
 pub use source::{

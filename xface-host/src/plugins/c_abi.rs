@@ -19,7 +19,7 @@ use std::sync::Arc;
 
 use xface_plugin_api::{
     BoundDeformer, Deformer, DeformerError, Falloff, ParamInfo, ParamsError, PluginInfo, Region,
-    SparseWeights, Vec3,
+    SparseWeights, Vec3, check_sizes,
 };
 
 use super::PluginError;
@@ -34,6 +34,8 @@ const VERSION_SYMBOL: &[u8] = b"xface_c_abi_version\0";
 const DEFORMERS_SYMBOL: &[u8] = b"xface_deformers\0";
 /// More deformers than any library has: a count past it is garbage.
 const MAX_DEFORMERS: u32 = 1024;
+/// More params than any deformer declares: a count past it is garbage.
+const MAX_PARAMS: u32 = 1024;
 
 #[repr(C)]
 struct RawControlPoint {
@@ -209,6 +211,12 @@ impl CDeformer {
             &plugin_str(raw.version, "version")?,
             &plugin_str(raw.description, "description")?,
         );
+        if raw.param_count > MAX_PARAMS {
+            return Err(format!(
+                "`{name}` declares {} params (at most {MAX_PARAMS})",
+                raw.param_count
+            ));
+        }
         if raw.param_count > 0 && raw.params.is_null() {
             return Err(format!(
                 "`{name}` declares {} params but gives none",
@@ -603,13 +611,7 @@ impl BoundDeformer for NonlinearC {
         out: &mut [Vec3],
     ) -> Result<(), DeformerError> {
         let (vertices, influences) = (self.bound.vertices, self.bound.influences);
-        if influence_displacements.len() != influences || out.len() != vertices {
-            return Err(DeformerError::Failed(format!(
-                "expected {influences} control displacements and {vertices} vertices, got {} and {}",
-                influence_displacements.len(),
-                out.len()
-            )));
-        }
+        check_sizes(influences, vertices, influence_displacements, out)?;
         let controls: Vec<f32> = influence_displacements.iter().flatten().copied().collect();
         let mut flat = vec![0.0f32; vertices * 3];
         let mut error: *mut c_char = std::ptr::null_mut();
