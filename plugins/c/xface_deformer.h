@@ -42,7 +42,9 @@
  * twice; displacements finite. It cannot guard against a crash inside the library: a plugin
  * runs in the host's process.
  *
- * Version 1. A change to anything here raises XFACE_C_ABI_VERSION.
+ * Version 2 (version 1 was never released: its `bind` had no `deformer` argument). A change to
+ * anything here raises XFACE_C_ABI_VERSION; the Rust mirror of these types is the crate
+ * xface-c-abi beside this file.
  */
 #ifndef XFACE_DEFORMER_H
 #define XFACE_DEFORMER_H
@@ -53,7 +55,7 @@
 extern "C" {
 #endif
 
-#define XFACE_C_ABI_VERSION 1u
+#define XFACE_C_ABI_VERSION 2u
 
 #if defined(_WIN32)
 #define XFACE_EXPORT __declspec(dllexport)
@@ -136,10 +138,12 @@ typedef struct XfaceDeformer {
     const char *description; /* one line */
     const XfaceParamInfo *params;
     uint32_t param_count;
+    void *user_data;         /* the plugin's own, for `bind` (the host never reads it) */
 
-    /* Binds to a region: returns the bound state, or NULL with *error set. */
-    XfaceBound *(*bind)(const XfaceRegion *region, const XfaceParam *params,
-                        uint32_t param_count, char **error);
+    /* Binds to a region: returns the bound state, or NULL with *error set. `deformer` is this
+     * descriptor (one bind can serve several deformers, told apart by their user_data). */
+    XfaceBound *(*bind)(const struct XfaceDeformer *deformer, const XfaceRegion *region,
+                        const XfaceParam *params, uint32_t param_count, char **error);
 
     /* A linear deformer: fills *weights and returns 0. Not linear: returns 1 (the host then
      * calls `apply` every frame). May be NULL for a deformer that is never linear. */

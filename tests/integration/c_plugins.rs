@@ -58,7 +58,7 @@ fn misbehaving() -> Option<PathBuf> {
 }
 
 /// A face (`None`: the built-in head) with every region under `deformer` and `params`.
-fn face_under(
+pub fn face_under(
     config: Option<&Path>,
     registry: &Registry,
     deformer: &str,
@@ -144,7 +144,7 @@ fn a_c_plugin_of_another_header_version_is_refused_before_any_call() {
     assert_eq!(
         err.to_string(),
         format!(
-            "plugin {}: built against xface_deformer.h version 2, but this host reads version {C_ABI_VERSION}; rebuild it against this host's plugins/c/xface_deformer.h",
+            "plugin {}: built against xface_deformer.h version 1, but this host reads version {C_ABI_VERSION}; rebuild it against this host's plugins/c/xface_deformer.h",
             path.display()
         )
     );
@@ -293,4 +293,114 @@ fn the_cli_lists_and_uses_a_c_plugin() {
     );
     assert!(ran.status.success(), "{}", ran.stderr);
     assert!(dir.path().join("out.obj").exists());
+}
+
+#[test]
+fn the_rust_mirror_of_the_header_has_its_sizes_and_offsets() {
+    use std::mem::{offset_of, size_of};
+    use xface_c_abi::{
+        XfaceControlPoint, XfaceDeformer, XfaceInfluence, XfaceParam, XfaceParamInfo, XfaceRegion,
+        XfaceWeights,
+    };
+    if Command::new("cc").arg("--version").output().is_err() {
+        skip("no C compiler `cc` (apt-get install gcc)");
+        return;
+    }
+    macro_rules! layout {
+        ($($t:ident { $($f:ident),* }),* $(,)?) => {
+            vec![$(
+                (stringify!($t).to_owned(), size_of::<$t>()),
+                $((format!("{}.{}", stringify!($t), stringify!($f)), offset_of!($t, $f)),)*
+            )*]
+        };
+    }
+    let rust: Vec<(String, usize)> = layout![
+        XfaceControlPoint {
+            name,
+            position,
+            vertex,
+            zone,
+            zone_count
+        },
+        XfaceInfluence {
+            point,
+            falloff,
+            weight,
+            fap
+        },
+        XfaceRegion {
+            name,
+            vertices,
+            vertex_count,
+            triangles,
+            triangle_count,
+            points,
+            point_count,
+            influences,
+            influence_count,
+            boundary,
+            boundary_count
+        },
+        XfaceParamInfo {
+            name,
+            default_value,
+            description
+        },
+        XfaceParam { name, value },
+        XfaceWeights {
+            count,
+            rows,
+            columns,
+            values
+        },
+        XfaceDeformer {
+            abi_version,
+            name,
+            version,
+            description,
+            params,
+            param_count,
+            user_data,
+            bind,
+            linear_weights,
+            apply,
+            free_bound,
+            free_error
+        },
+    ];
+    let mut program = String::from(
+        "#include <stddef.h>\n#include <stdio.h>\n#include \"xface_deformer.h\"\nint main(void) {\n",
+    );
+    for (name, _) in &rust {
+        let measure = match name.split_once('.') {
+            Some((t, field)) => format!("offsetof({t}, {field})"),
+            None => format!("sizeof({name})"),
+        };
+        program.push_str(&format!("    printf(\"%zu\\n\", {measure});\n"));
+    }
+    program.push_str("    return 0;\n}\n");
+    let folder = workspace().join("target/c-plugins");
+    std::fs::create_dir_all(&folder).unwrap();
+    let (source, binary) = (folder.join("layout.c"), folder.join("layout"));
+    std::fs::write(&source, program).unwrap();
+    let built = Command::new("cc")
+        .args(["-std=c11", "-Wall", "-Werror", "-I"])
+        .arg(workspace().join("plugins/c"))
+        .arg(&source)
+        .arg("-o")
+        .arg(&binary)
+        .output()
+        .unwrap();
+    assert!(
+        built.status.success(),
+        "{}",
+        String::from_utf8_lossy(&built.stderr)
+    );
+    let printed = Command::new(&binary).output().unwrap();
+    let c: Vec<usize> = String::from_utf8_lossy(&printed.stdout)
+        .lines()
+        .map(|l| l.parse().unwrap())
+        .collect();
+    let c: Vec<(String, usize)> = rust.iter().map(|(n, _)| n.clone()).zip(c).collect();
+    assert_eq!(rust, c, "xface-c-abi and xface_deformer.h disagree");
 }

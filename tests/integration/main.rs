@@ -21,6 +21,7 @@ mod meshes;
 mod mpeg4_tables;
 mod network;
 mod plugins;
+mod python_plugins;
 mod quality;
 mod render;
 mod round_trips;

@@ -21,7 +21,7 @@ use xface_plugin_api::{Deformer, PluginInfo, SourceFactory};
 use crate::config::located_ron::nearest;
 
 mod c_abi;
-pub use c_abi::C_ABI_VERSION;
+pub use c_abi::{C_ABI_VERSION, PYTHON_BRIDGE_VARIABLE};
 
 /// Where a deformer comes from.
 #[derive(Clone, PartialEq, Eq, Debug)]
@@ -299,25 +299,56 @@ impl Registry {
         unique(self.sources.iter().chain(pending), "source", name, origin)
     }
 
-    /// Loads a plugin library — a Rust plugin (abi_stable) or a C one (`xface_deformer.h`) —
-    /// and registers its deformers and sources; returns their names. All or nothing: when one
-    /// of them cannot be registered (its name is taken, it cannot say what it is), none is.
+    /// Loads a plugin — a Rust library (abi_stable), a C one (`xface_deformer.h`), or a Python
+    /// module (`.py`, through the Python bridge) — and registers its deformers and sources;
+    /// returns their names. All or nothing: when one of them cannot be registered (its name is
+    /// taken, it cannot say what it is), none is.
     pub fn load_library(&mut self, path: &Path) -> Result<Vec<String>, PluginError> {
         if !path.exists() {
             return Err(PluginError::Missing(path.to_owned()));
         }
+        if is_python_module(path) {
+            return self.load_python_module(path, &c_abi::python_bridge(path)?);
+        }
         if let Some(deformers) = c_abi::open(path)? {
-            let entries = deformers
-                .into_iter()
-                .map(|deformer| (deformer.info(), deformer))
-                .collect();
-            return self.register_all(path, entries, Vec::new());
+            return self.register_deformers(path, deformers);
         }
         let library = lib_header_from_path(path)
             .and_then(|header| header.init_root_module::<PluginLibraryRef>())
             .map_err(|e| library_error(path, e))?;
         let sources = library.sources().map(|f| f()).unwrap_or_default();
         self.register_exported(path, (library.deformers())(), sources)
+    }
+
+    /// Loads the Python module `module` through the Python bridge library `bridge`
+    /// (`plugins/python`) and registers its deformers; returns their names. [`load_library`]
+    /// does this for a `.py` file with the bridge it finds: named in `XFACE_PYTHON_BRIDGE`, or
+    /// beside the running program.
+    ///
+    /// [`load_library`]: Registry::load_library
+    pub fn load_python_module(
+        &mut self,
+        module: &Path,
+        bridge: &Path,
+    ) -> Result<Vec<String>, PluginError> {
+        if !module.exists() {
+            return Err(PluginError::Missing(module.to_owned()));
+        }
+        let deformers = c_abi::open_python(module, bridge)?;
+        self.register_deformers(module, deformers)
+    }
+
+    /// Registers the deformers of the plugin at `path`, all or nothing.
+    fn register_deformers(
+        &mut self,
+        path: &Path,
+        deformers: Vec<Arc<dyn Deformer>>,
+    ) -> Result<Vec<String>, PluginError> {
+        let entries = deformers
+            .into_iter()
+            .map(|deformer| (deformer.info(), deformer))
+            .collect();
+        self.register_all(path, entries, Vec::new())
     }
 
     /// Registers what a library exported, all or nothing.
@@ -401,9 +432,7 @@ impl Registry {
             };
             let mut libraries: Vec<PathBuf> = listing
                 .filter_map(|e| e.ok().map(|e| e.path()))
-                .filter(|p| {
-                    p.extension().and_then(|e| e.to_str()) == Some(std::env::consts::DLL_EXTENSION)
-                })
+                .filter(|p| is_plugin_file(p))
                 .collect();
             libraries.sort();
             errors.extend(
@@ -414,6 +443,22 @@ impl Registry {
         }
         errors
     }
+}
+
+/// A Python module, for the Python bridge.
+fn is_python_module(path: &Path) -> bool {
+    path.extension().and_then(|e| e.to_str()) == Some("py")
+}
+
+/// A file of a plugin folder to load: a dynamic library, or a Python module whose name does not
+/// begin with `_` (Python's mark of a private module: a plugin's helpers).
+fn is_plugin_file(path: &Path) -> bool {
+    let private = path
+        .file_name()
+        .and_then(|n| n.to_str())
+        .is_some_and(|n| n.starts_with('_'));
+    path.extension().and_then(|e| e.to_str()) == Some(std::env::consts::DLL_EXTENSION)
+        || (is_python_module(path) && !private)
 }
 
 /// What the registry keeps of a deformer or a source alike.

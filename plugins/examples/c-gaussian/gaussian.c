@@ -76,8 +76,9 @@ static float distance(uint32_t falloff, const float a[3], const float b[3]) {
     }
 }
 
-static XfaceBound *bind(const XfaceRegion *region, const XfaceParam *params,
-                        uint32_t param_count, char **error) {
+static XfaceBound *bind(const XfaceDeformer *deformer, const XfaceRegion *region,
+                        const XfaceParam *params, uint32_t param_count, char **error) {
+    (void)deformer; /* one deformer here: its descriptor tells nothing new */
     float sigma_param = 0.4f;
     for (uint32_t p = 0; p < param_count; p++) {
         if (strcmp(params[p].name, "sigma") == 0) sigma_param = (float)params[p].value;

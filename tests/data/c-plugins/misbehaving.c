@@ -8,7 +8,7 @@
  *   failing-apply not linear; apply fails with a message
  *   lift          not linear: every vertex of a point's zone moves by the square of its
  *                 control displacement's length, upward (nothing a sum of weights gives)
- * Built with -DWRONG_VERSION, it claims header version 2 and aborts if anything is called.
+ * Built with -DWRONG_VERSION, it claims header version 1 (before `bind` took its descriptor) and aborts if anything is called.
  */
 #include <stdlib.h>
 #include <string.h>
@@ -16,7 +16,7 @@
 #include "xface_deformer.h"
 
 #ifdef WRONG_VERSION
-XFACE_EXPORT const uint32_t xface_c_abi_version = 2;
+XFACE_EXPORT const uint32_t xface_c_abi_version = 1;
 XFACE_EXPORT const XfaceDeformer *const *xface_deformers(uint32_t *count) {
     (void)count;
     abort();
@@ -108,21 +108,15 @@ static void free_bound(XfaceBound *bound) {
 
 static void free_error(char *error) { free(error); }
 
-#define DEFORMER(fn_name, fault)                                                            \
-    static XfaceBound *fn_name(const XfaceRegion *region, const XfaceParam *params,          \
-                               uint32_t param_count, char **error) {                         \
-        (void)params;                                                                        \
-        (void)param_count;                                                                   \
-        return bind_as(fault, region, error);                                                \
-    }
-DEFORMER(bind_nan, NAN_WEIGHT)
-DEFORMER(bind_out_of_range, OUT_OF_RANGE)
-DEFORMER(bind_twice, TWICE)
-DEFORMER(bind_refuses, REFUSES)
-DEFORMER(bind_failing_apply, FAILING_APPLY)
-DEFORMER(bind_lift, LIFT)
+/* One bind for every fault: the descriptor's user_data says which. */
+static XfaceBound *bind(const XfaceDeformer *deformer, const XfaceRegion *region,
+                        const XfaceParam *params, uint32_t param_count, char **error) {
+    (void)params;
+    (void)param_count;
+    return bind_as((Fault)(intptr_t)deformer->user_data, region, error);
+}
 
-#define DESCRIPTOR(var, name_text, bind_fn)                                                 \
+#define DESCRIPTOR(var, name_text, fault)                                                 \
     static const XfaceDeformer var = {                                                       \
         .abi_version = XFACE_C_ABI_VERSION,                                                  \
         .name = name_text,                                                                   \
@@ -130,18 +124,19 @@ DEFORMER(bind_lift, LIFT)
         .description = "breaks a rule of xface_deformer.h",                                 \
         .params = NULL,                                                                      \
         .param_count = 0,                                                                    \
-        .bind = bind_fn,                                                                     \
+        .user_data = (void *)(intptr_t)(fault),                                              \
+        .bind = bind,                                                                        \
         .linear_weights = linear_weights,                                                    \
         .apply = apply,                                                                      \
         .free_bound = free_bound,                                                            \
         .free_error = free_error,                                                            \
     };
-DESCRIPTOR(nan_weight, "nan-weight", bind_nan)
-DESCRIPTOR(out_of_range, "out-of-range", bind_out_of_range)
-DESCRIPTOR(twice, "twice", bind_twice)
-DESCRIPTOR(refuses, "refuses", bind_refuses)
-DESCRIPTOR(failing_apply, "failing-apply", bind_failing_apply)
-DESCRIPTOR(lift, "lift", bind_lift)
+DESCRIPTOR(nan_weight, "nan-weight", NAN_WEIGHT)
+DESCRIPTOR(out_of_range, "out-of-range", OUT_OF_RANGE)
+DESCRIPTOR(twice, "twice", TWICE)
+DESCRIPTOR(refuses, "refuses", REFUSES)
+DESCRIPTOR(failing_apply, "failing-apply", FAILING_APPLY)
+DESCRIPTOR(lift, "lift", LIFT)
 
 static const XfaceDeformer *const deformers[] = {
     &nan_weight, &out_of_range, &twice, &refuses, &failing_apply, &lift,

@@ -54,7 +54,7 @@ pub enum FaceLoadError {
     #[error(transparent)]
     Config(#[from] ConfigError),
     /// The config was read and has problems.
-    #[error("{name} does not load ({} problems):\n{}", problems.len(), indented(problems))]
+    #[error("{name} does not load ({} problem{}):\n{}", problems.len(), if problems.len() == 1 { "" } else { "s" }, indented(problems))]
     Problems {
         /// The config, as [`crate::config::config_name`] names it.
         name: String,
@@ -305,6 +305,7 @@ impl<'a> Builder<'a> {
                 deformer: self.choice(config).0.name.clone(),
                 vertices,
                 controls: first_control..controls.len(),
+                spec: region,
                 uniform_zones,
                 bound,
             });

@@ -105,10 +105,22 @@ pub struct BoundRegion {
     pub vertices: Vec<u32>,
     /// Its controls: a range of the face's controls.
     pub controls: Range<usize>,
+    /// What its deformer was bound to: the region's rest geometry, points, zones and
+    /// influences, indexed as the deformer saw them (region vertex `i` is face vertex
+    /// `vertices[i]`).
+    pub spec: xface_plugin_api::Region,
     /// The region's controls with a uniform falloff (by index within the region) and the zone
     /// each moves as a whole (region vertex indices).
     uniform_zones: Vec<(usize, Vec<u32>)>,
     bound: Box<dyn BoundDeformer>,
+}
+
+impl BoundRegion {
+    /// The weights its deformer gave, for a linear deformer (row: region vertex, column:
+    /// influence); `None` for one that computes every frame.
+    pub fn linear_weights(&self) -> Option<xface_plugin_api::SparseWeights> {
+        self.bound.linear_weights()
+    }
 }
 
 /// All linear regions' weights in one matrix, stored by column (compressed columns), with

@@ -8,15 +8,21 @@
 //! returns is checked before use: strings, function pointers, weight indices, finiteness, sizes.
 //! What cannot be guarded is a crash inside the library itself (it runs in our process).
 //!
-//! The structs here mirror the header field for field; keep them in step with it (and raise
-//! both versions together).
+//! The header's types are those of `xface-c-abi`, its Rust mirror.
 #![allow(unsafe_code)] // Calls into a C library; each unsafe block says what it relies on.
 
 use std::collections::BTreeMap;
-use std::ffi::{CStr, CString, c_char, c_int, c_void};
-use std::path::Path;
+use std::ffi::{CStr, CString, c_char, c_void};
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
+use xface_c_abi::{
+    ApplyFn, DEFORMERS_SYMBOL, DeformersFn, FreeErrorFn, PYTHON_DEFORMERS_SYMBOL,
+    PYTHON_FREE_ERROR_SYMBOL, PythonDeformersFn, VERSION_SYMBOL, XFACE_C_ABI_VERSION,
+    XFACE_FALLOFF_ALONG_X, XFACE_FALLOFF_ALONG_Y, XFACE_FALLOFF_ALONG_Z, XFACE_FALLOFF_SPHERICAL,
+    XFACE_FALLOFF_UNIFORM, XfaceControlPoint, XfaceDeformer, XfaceInfluence, XfaceParam,
+    XfaceRegion, XfaceWeights,
+};
 use xface_plugin_api::{
     BoundDeformer, Deformer, DeformerError, Falloff, ParamInfo, ParamsError, PluginInfo, Region,
     SparseWeights, Vec3, check_sizes,
@@ -26,96 +32,32 @@ use super::PluginError;
 use crate::config::located_ron::nearest;
 
 /// The version of `xface_deformer.h` this host reads (`XFACE_C_ABI_VERSION`).
-pub const C_ABI_VERSION: u32 = 1;
-
-/// The data symbol holding the plugin's header version.
-const VERSION_SYMBOL: &[u8] = b"xface_c_abi_version\0";
-/// The function listing the plugin's deformers.
-const DEFORMERS_SYMBOL: &[u8] = b"xface_deformers\0";
+pub const C_ABI_VERSION: u32 = XFACE_C_ABI_VERSION;
 /// More deformers than any library has: a count past it is garbage.
 const MAX_DEFORMERS: u32 = 1024;
 /// More params than any deformer declares: a count past it is garbage.
 const MAX_PARAMS: u32 = 1024;
 
-#[repr(C)]
-struct RawControlPoint {
-    name: *const c_char,
-    position: [f32; 3],
-    vertex: i64,
-    zone: *const u32,
-    zone_count: u32,
-}
-
-#[repr(C)]
-struct RawInfluence {
-    point: u32,
-    falloff: u32,
-    weight: f32,
-    fap: u32,
-}
-
-#[repr(C)]
-struct RawRegion {
-    name: *const c_char,
-    vertices: *const f32,
-    vertex_count: u32,
-    triangles: *const u32,
-    triangle_count: u32,
-    points: *const RawControlPoint,
-    point_count: u32,
-    influences: *const RawInfluence,
-    influence_count: u32,
-    boundary: *const u32,
-    boundary_count: u32,
-}
-
-#[repr(C)]
-struct RawParamInfo {
-    name: *const c_char,
-    default_value: f64,
-    description: *const c_char,
-}
-
-#[repr(C)]
-struct RawParam {
-    name: *const c_char,
-    value: f64,
-}
-
-#[repr(C)]
-struct RawWeights {
-    count: u64,
-    rows: *const u32,
-    columns: *const u32,
-    values: *const f32,
-}
-
-type BindFn =
-    unsafe extern "C" fn(*const RawRegion, *const RawParam, u32, *mut *mut c_char) -> *mut c_void;
-type LinearWeightsFn = unsafe extern "C" fn(*const c_void, *mut RawWeights) -> c_int;
-type ApplyFn =
-    unsafe extern "C" fn(*const c_void, *const f32, u32, *mut f32, u32, *mut *mut c_char) -> c_int;
-
-#[repr(C)]
-struct RawDeformer {
-    abi_version: u32,
-    name: *const c_char,
-    version: *const c_char,
-    description: *const c_char,
-    params: *const RawParamInfo,
-    param_count: u32,
-    bind: Option<BindFn>,
-    linear_weights: Option<LinearWeightsFn>,
-    apply: Option<ApplyFn>,
-    free_bound: Option<unsafe extern "C" fn(*mut c_void)>,
-    free_error: Option<unsafe extern "C" fn(*mut c_char)>,
-}
-
-type DeformersFn = unsafe extern "C" fn(*mut u32) -> *const *const RawDeformer;
-
 /// The deformers of the C plugin at `path`, or `None` when it is not one (it may be an
 /// abi_stable plugin, or no library at all: the caller's loader says which).
 pub(super) fn open(path: &Path) -> Result<Option<Vec<Arc<dyn Deformer>>>, PluginError> {
+    let Some(library) = open_checked(path)? else {
+        return Ok(None);
+    };
+    // SAFETY: the header declares `xface_deformers` with this signature, at this version.
+    let list: DeformersFn = unsafe { library.get::<DeformersFn>(DEFORMERS_SYMBOL) }
+        .map(|symbol| *symbol)
+        .map_err(|_| broken(path, "a C plugin without `xface_deformers`".to_owned()))?;
+    keep(library);
+    let mut count = 0u32;
+    // SAFETY: the plugin's function, called as declared; the count is checked after.
+    let table = unsafe { list(&mut count) };
+    deformers_of(path, table, count, "xface_deformers").map(Some)
+}
+
+/// The library at `path` when it is a C plugin of this header version: `None` when it is no
+/// library or not a C plugin, an error when it is one of another version.
+fn open_checked(path: &Path) -> Result<Option<libloading::Library>, PluginError> {
     // SAFETY: opening a library runs its initialisers; that is what loading a plugin means,
     // and the user named this file as one.
     let Ok(library) = (unsafe { libloading::Library::new(path) }) else {
@@ -133,37 +75,156 @@ pub(super) fn open(path: &Path) -> Result<Option<Vec<Arc<dyn Deformer>>>, Plugin
             host: C_ABI_VERSION,
         });
     }
-    let broken = |reason: String| PluginError::Broken {
+    Ok(Some(library))
+}
+
+/// A plugin's code and data may be referenced as long as the process lives: never unloaded.
+fn keep(library: libloading::Library) {
+    std::mem::forget(library);
+}
+
+fn broken(path: &Path, reason: String) -> PluginError {
+    PluginError::Broken {
         path: path.to_owned(),
         reason,
-    };
-    // SAFETY: the header declares `xface_deformers` with this signature, at this version.
-    let list: DeformersFn = unsafe { library.get::<DeformersFn>(DEFORMERS_SYMBOL) }
-        .map(|symbol| *symbol)
-        .map_err(|_| broken("a C plugin without `xface_deformers`".to_owned()))?;
-    // Code and data of a plugin may be referenced as long as the process lives.
-    std::mem::forget(library);
-    let mut count = 0u32;
-    // SAFETY: the plugin's function, called as declared; the count is checked below.
-    let table = unsafe { list(&mut count) };
+    }
+}
+
+/// The deformers of a table of `count` descriptors that `function` gave, checked.
+fn deformers_of(
+    path: &Path,
+    table: *const *const XfaceDeformer,
+    count: u32,
+    function: &str,
+) -> Result<Vec<Arc<dyn Deformer>>, PluginError> {
     if table.is_null() || count > MAX_DEFORMERS {
-        return Err(broken(format!(
-            "`xface_deformers` gave {} with a count of {count}",
-            if table.is_null() { "no list" } else { "a list" }
-        )));
+        return Err(broken(
+            path,
+            format!(
+                "`{function}` gave {} with a count of {count}",
+                if table.is_null() { "no list" } else { "a list" }
+            ),
+        ));
     }
     (0..count as usize)
         .map(|i| {
             // SAFETY: the plugin says `table` holds `count` pointers to deformers that live as
             // long as the library (which is never unloaded).
             let raw = unsafe { (*table.add(i)).as_ref() }
-                .ok_or_else(|| broken(format!("deformer {i} of `xface_deformers` is NULL")))?;
+                .ok_or_else(|| broken(path, format!("deformer {i} of `{function}` is NULL")))?;
             CDeformer::new(raw)
                 .map(|d| Arc::new(d) as Arc<dyn Deformer>)
-                .map_err(|reason| broken(format!("deformer {i} of `xface_deformers`: {reason}")))
+                .map_err(|reason| broken(path, format!("deformer {i} of `{function}`: {reason}")))
         })
-        .collect::<Result<_, _>>()
-        .map(Some)
+        .collect()
+}
+
+/// The environment variable naming the Python bridge library.
+pub const PYTHON_BRIDGE_VARIABLE: &str = "XFACE_PYTHON_BRIDGE";
+
+/// The deformers of the Python module at `path`, through the Python bridge library `bridge`
+/// (`plugins/python`: a C plugin library that embeds CPython and has one more entry).
+pub(super) fn open_python(
+    path: &Path,
+    bridge: &Path,
+) -> Result<Vec<Arc<dyn Deformer>>, PluginError> {
+    let library = open_checked(bridge)?.ok_or_else(|| {
+        broken(
+            path,
+            format!(
+                "{} is not the Python bridge (no loadable C plugin)",
+                bridge.display()
+            ),
+        )
+    })?;
+    let not_built = || {
+        broken(
+            path,
+            format!(
+                "the Python bridge {} was built without Python: {BUILD_BRIDGE}",
+                bridge.display()
+            ),
+        )
+    };
+    // SAFETY: the bridge's entries, with the signatures `xface-c-abi` gives them.
+    let (load, free_error) = unsafe {
+        let load = library.get::<PythonDeformersFn>(PYTHON_DEFORMERS_SYMBOL);
+        let free = library.get::<FreeErrorFn>(PYTHON_FREE_ERROR_SYMBOL);
+        match (load, free) {
+            (Ok(load), Ok(free)) => (*load, *free),
+            _ => return Err(not_built()),
+        }
+    };
+    keep(library);
+    let module = path
+        .canonicalize()
+        .ok()
+        .and_then(|p| p.to_str().and_then(|p| CString::new(p).ok()))
+        .ok_or_else(|| broken(path, "the module's path is not UTF-8".to_owned()))?;
+    let mut count = 0u32;
+    let mut error: *mut c_char = std::ptr::null_mut();
+    // SAFETY: the bridge's entry, called as declared with a NUL-terminated path.
+    let table = unsafe { load(module.as_ptr(), &mut count, &mut error) };
+    if table.is_null() {
+        let message = if error.is_null() {
+            "the Python bridge gave no deformers and no message".to_owned()
+        } else {
+            // SAFETY: a NUL-terminated message of the bridge's, freed by it once copied.
+            let text = unsafe { CStr::from_ptr(error) }
+                .to_string_lossy()
+                .into_owned();
+            unsafe { free_error(error) };
+            text
+        };
+        return Err(broken(path, message));
+    }
+    deformers_of(path, table, count, "the Python module")
+}
+
+/// How to build the bridge, for the messages that need it.
+const BUILD_BRIDGE: &str = "build it with `cargo build --release -p xface-python --features python` (it needs Python 3 and its shared library, libpython3)";
+
+/// The bridge library: `XFACE_PYTHON_BRIDGE`, or beside the running program (or one folder up,
+/// as for a test binary in `target/debug/deps`).
+pub(super) fn python_bridge(module: &Path) -> Result<PathBuf, PluginError> {
+    let file = format!(
+        "{}xface_python{}",
+        std::env::consts::DLL_PREFIX,
+        std::env::consts::DLL_SUFFIX
+    );
+    let mut searched = Vec::new();
+    if let Some(named) = std::env::var_os(PYTHON_BRIDGE_VARIABLE) {
+        let named = PathBuf::from(named);
+        if named.is_file() {
+            return Ok(named);
+        }
+        return Err(broken(
+            module,
+            format!(
+                "{PYTHON_BRIDGE_VARIABLE} names {}, which is not a file; {BUILD_BRIDGE}",
+                named.display()
+            ),
+        ));
+    }
+    if let Some(folder) = std::env::current_exe()
+        .ok()
+        .and_then(|e| e.parent().map(Path::to_owned))
+    {
+        for candidate in [folder.join(&file), folder.join("..").join(&file)] {
+            if candidate.is_file() {
+                return Ok(candidate);
+            }
+            searched.push(candidate);
+        }
+    }
+    let searched: Vec<String> = searched.iter().map(|p| p.display().to_string()).collect();
+    Err(broken(
+        module,
+        format!(
+            "a Python plugin needs the Python bridge {file}, which is not beside xface ({}) and {PYTHON_BRIDGE_VARIABLE} is not set: {BUILD_BRIDGE}, then put it beside xface or name it in {PYTHON_BRIDGE_VARIABLE}",
+            searched.join(", ")
+        ),
+    ))
 }
 
 /// A string of the plugin's, or what is wrong with it.
@@ -180,7 +241,7 @@ fn plugin_str(text: *const c_char, what: &str) -> Result<String, String> {
 
 /// One deformer of a C plugin.
 struct CDeformer {
-    raw: &'static RawDeformer,
+    raw: &'static XfaceDeformer,
     info: PluginInfo,
     /// The declared params and their defaults, in order.
     defaults: Vec<(CString, f64)>,
@@ -192,7 +253,7 @@ unsafe impl Send for CDeformer {}
 unsafe impl Sync for CDeformer {}
 
 impl CDeformer {
-    fn new(raw: &'static RawDeformer) -> Result<CDeformer, String> {
+    fn new(raw: &'static XfaceDeformer) -> Result<CDeformer, String> {
         if raw.abi_version != C_ABI_VERSION {
             return Err(format!(
                 "it says header version {}, the library {C_ABI_VERSION}",
@@ -280,7 +341,7 @@ impl CDeformer {
 }
 
 /// A message the plugin `raw` set, copied and given back to it.
-fn take_error(raw: &RawDeformer, error: *mut c_char, otherwise: &str) -> String {
+fn take_error(raw: &XfaceDeformer, error: *mut c_char, otherwise: &str) -> String {
     if error.is_null() {
         return otherwise.to_owned();
     }
@@ -344,9 +405,9 @@ struct RegionView {
     _point_names: Vec<CString>,
     vertices: Vec<f32>,
     triangles: Vec<u32>,
-    points: Vec<RawControlPoint>,
-    influences: Vec<RawInfluence>,
-    raw: RawRegion,
+    points: Vec<XfaceControlPoint>,
+    influences: Vec<XfaceInfluence>,
+    raw: XfaceRegion,
 }
 
 impl RegionView {
@@ -373,14 +434,14 @@ impl RegionView {
             influences: region
                 .influences
                 .iter()
-                .map(|i| RawInfluence {
+                .map(|i| XfaceInfluence {
                     point: i.point,
                     falloff: falloff_code(i.falloff),
                     weight: i.weight,
                     fap: u32::from(i.fap),
                 })
                 .collect(),
-            raw: RawRegion {
+            raw: XfaceRegion {
                 name: name.as_ptr(),
                 vertices: std::ptr::null(),
                 vertex_count: count(region.vertices.len())?,
@@ -397,7 +458,7 @@ impl RegionView {
             _point_names: Vec::new(),
         });
         for (point, point_name) in region.points.iter().zip(&point_names) {
-            view.points.push(RawControlPoint {
+            view.points.push(XfaceControlPoint {
                 name: point_name.as_ptr(),
                 position: point.position,
                 vertex: point.vertex.map_or(-1, i64::from),
@@ -416,11 +477,11 @@ impl RegionView {
 
 fn falloff_code(falloff: Falloff) -> u32 {
     match falloff {
-        Falloff::Spherical => 0,
-        Falloff::AlongX => 1,
-        Falloff::AlongY => 2,
-        Falloff::AlongZ => 3,
-        Falloff::Uniform => 4,
+        Falloff::Spherical => XFACE_FALLOFF_SPHERICAL,
+        Falloff::AlongX => XFACE_FALLOFF_ALONG_X,
+        Falloff::AlongY => XFACE_FALLOFF_ALONG_Y,
+        Falloff::AlongZ => XFACE_FALLOFF_ALONG_Z,
+        Falloff::Uniform => XFACE_FALLOFF_UNIFORM,
     }
 }
 
@@ -435,9 +496,9 @@ impl Deformer for CDeformer {
         params: Option<&str>,
     ) -> Result<Box<dyn BoundDeformer>, DeformerError> {
         let params = self.params(params)?;
-        let raw_params: Vec<RawParam> = params
+        let raw_params: Vec<XfaceParam> = params
             .iter()
-            .map(|(name, value)| RawParam {
+            .map(|(name, value)| XfaceParam {
                 name: name.as_ptr(),
                 value: *value,
             })
@@ -452,6 +513,7 @@ impl Deformer for CDeformer {
         // returns.
         let state = unsafe {
             bind(
+                self.raw,
                 &view.raw,
                 raw_params.as_ptr(),
                 raw_params.len() as u32,
@@ -489,7 +551,7 @@ impl Deformer for CDeformer {
 /// A bound state of a C plugin: freed once, when dropped.
 struct CBound {
     state: *mut c_void,
-    raw: &'static RawDeformer,
+    raw: &'static XfaceDeformer,
     vertices: usize,
     influences: usize,
 }
@@ -509,7 +571,7 @@ impl CBound {
         let Some(linear_weights) = self.raw.linear_weights else {
             return Ok(None);
         };
-        let mut raw = RawWeights {
+        let mut raw = XfaceWeights {
             count: 0,
             rows: std::ptr::null(),
             columns: std::ptr::null(),

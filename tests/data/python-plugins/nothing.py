@@ -1,0 +1,3 @@
+"""A module with no deformer."""
+
+ANSWER = 42
