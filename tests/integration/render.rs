@@ -553,3 +553,64 @@ fn without_ffmpeg_an_mp4_becomes_png_frames_and_the_wav() {
     );
     assert!(frames.join("a.wav").exists());
 }
+
+/// Runs `xface ARGS` in `dir` without `XDG_RUNTIME_DIR` (as root on a fresh machine) and without
+/// a choice of the user's about Mesa's device-selection layer; its success and standard error.
+fn without_runtime_dir(args: &[&str], dir: &Path) -> (bool, String) {
+    let output = Command::new(xface_binary())
+        .current_dir(dir)
+        .env_remove("XDG_RUNTIME_DIR")
+        .env_remove("NODEVICE_SELECT")
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        output.status.success(),
+        String::from_utf8_lossy(&output.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn rendering_commands_print_nothing_of_mesa_s_wayland_probe() {
+    if !has_adapter() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let hello = hello_fap();
+    let commands: [&[&str]; 3] = [
+        &[
+            "render",
+            "--fap",
+            &hello,
+            "--frame",
+            "10",
+            "--size",
+            "64x64",
+            "-o",
+            "still.png",
+        ],
+        &[
+            "render", "--fap", &hello, "--fps", "5", "--size", "64x64", "-o", "frames",
+        ],
+        &[
+            "compare",
+            "--fap",
+            &hello,
+            "--deformer",
+            "raised-cosine",
+            "--deformer",
+            "rbf",
+            "--fps",
+            "2",
+            "--sheet-size",
+            "32",
+            "-o",
+            "report",
+        ],
+    ];
+    for args in commands {
+        let (ok, stderr) = without_runtime_dir(args, dir.path());
+        assert!(ok, "{args:?}: {stderr}");
+        assert!(!stderr.contains("XDG_RUNTIME_DIR"), "{args:?}: {stderr}");
+    }
+}

@@ -7,6 +7,7 @@ use std::process::ExitCode;
 use clap::Parser;
 
 fn main() -> ExitCode {
+    quiet_mesa_device_select();
     let args = cli::Cli::parse();
     match cli::run(args) {
         Ok(code) => code,
@@ -14,5 +15,17 @@ fn main() -> ExitCode {
             eprintln!("error: {error:#}");
             ExitCode::from(2)
         }
+    }
+}
+
+/// Keeps Mesa's Vulkan device-selection layer from printing a Wayland error on machines without
+/// a Wayland session (see `mesa_device_select_is_noisy`): a newcomer reads it as ours.
+fn quiet_mesa_device_select() {
+    if xface_host::render::gpu::mesa_device_select_is_noisy() {
+        // SAFETY: the first thing `main` does, before any thread exists to read the environment.
+        #[allow(unsafe_code)]
+        unsafe {
+            std::env::set_var(xface_host::render::gpu::MESA_DEVICE_SELECT_OFF, "1")
+        };
     }
 }
