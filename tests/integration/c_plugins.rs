@@ -198,6 +198,12 @@ fn a_c_deformer_that_is_not_linear_runs_every_frame() {
     let mut registry = Registry::with_builtins();
     registry.load_library(&path).unwrap();
     let face = face_under(Some(&example()), &registry, "lift", None).unwrap();
+    check_lift(&face);
+}
+
+/// The `lift` test deformers (in C and in Python) on the grid face: every frame, each zone
+/// rises by the square of its control's length, and only that.
+pub fn check_lift(face: &Face) {
     let rest = face.rest_pose().positions;
     let mut pose = face.rest_pose();
     // open_jaw = 300 moves the chin's control by 2 · 0.5 · 300 · 10/1024 down; lift moves the

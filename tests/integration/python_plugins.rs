@@ -14,7 +14,7 @@ use xface_host::face::Face;
 use xface_host::plugins::{PYTHON_BRIDGE_VARIABLE, Registry};
 use xface_tests::{cargo_build, shared_file, skip, workspace, xface_command};
 
-use super::c_plugins::face_under;
+use super::c_plugins::{check_lift, face_under};
 use super::deformers::{example, frame};
 use super::plugins::library;
 
@@ -275,21 +275,7 @@ fn a_python_deformer_that_is_not_linear_runs_every_frame() {
     let registry = registry_with(bridge, &[MISBEHAVING]);
     let face = face_under(Some(&example()), &registry, "lift-py", None).unwrap();
     assert_eq!(face.nonlinear_regions().len(), face.regions.len());
-    let rest = face.rest_pose().positions;
-    let mut pose = face.rest_pose();
-    // open_jaw = 300 moves the grid's chin control by 300 · 10/1024 down; the zone rises by
-    // that length squared.
-    face.deform(&frame(&[(3, 300.0)]), &mut pose);
-    let drop = 300.0f32 * 10.0 / 1024.0;
-    let lifted = pose
-        .positions
-        .iter()
-        .zip(&rest)
-        .map(|(p, r)| p[1] - r[1])
-        .fold(0.0f32, f32::max);
-    assert!((lifted - drop * drop).abs() < 1e-3, "{lifted}");
-    face.deform(&frame(&[]), &mut pose);
-    assert_eq!(pose.positions, rest, "no FAPs, no motion");
+    check_lift(&face);
 }
 
 #[test]

@@ -614,3 +614,114 @@ fn rendering_commands_print_nothing_of_mesa_s_wayland_probe() {
         assert!(!stderr.contains("XDG_RUNTIME_DIR"), "{args:?}: {stderr}");
     }
 }
+
+#[test]
+fn render_timings_account_for_the_command_s_time_by_stage() {
+    if !has_adapter() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let hello = hello_fap();
+    let args = [
+        "render",
+        "--fap",
+        &hello,
+        "--fps",
+        "5",
+        "--size",
+        "64x64",
+        "-o",
+        "look.gif",
+        "--timings",
+    ];
+    let (ok, stdout, stderr) = xface(&args, dir.path()).parts();
+    assert!(ok, "{stdout}{stderr}");
+    let shares: Vec<(String, f64)> = stdout
+        .lines()
+        .filter_map(|line| {
+            let share = line.strip_suffix('%')?.split_whitespace().last()?;
+            Some((line.to_owned(), share.parse().ok()?))
+        })
+        .collect();
+    let stages: Vec<&str> = shares.iter().map(|(l, _)| l.as_str()).collect();
+    assert_eq!(shares.len(), 7, "six stages and the rest: {stdout}");
+    for (stage, line) in [
+        "pose (animation, deformers, normals)",
+        "upload and commands",
+        "GPU: draw, MSAA resolve, copy",
+        "read-back copy",
+        "encoder (taking the frame)",
+        "encoder (finishing the file)",
+        "the rest (loading, speech, set-up)",
+    ]
+    .iter()
+    .zip(&stages)
+    {
+        assert!(line.starts_with(stage), "{line}");
+    }
+    let total: f64 = shares.iter().map(|(_, s)| s).sum();
+    assert!(
+        (99.0..=101.0).contains(&total),
+        "the shares add up: {total}\n{stdout}"
+    );
+    // 4 s at 5 fps: 20 frames drawn, each with a GPU wait.
+    assert!(shares[2].1 > 0.0, "{stdout}");
+    assert!(stdout.starts_with("wrote look.gif (20 frames,"), "{stdout}");
+}
+
+/// A unit cube, wound outward, with `changed` applied to its triangles' text lines.
+fn cube(changed: impl Fn(Vec<String>) -> Vec<String>) -> xface_host::mesh::Mesh {
+    let corners = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 0 0 1\nv 1 0 1\nv 1 1 1\nv 0 1 1\n";
+    let faces: Vec<String> = [
+        "1 4 3", "1 3 2", "5 6 7", "5 7 8", "1 2 6", "1 6 5", "4 8 7", "4 7 3", "1 5 8", "1 8 4",
+        "2 3 7", "2 7 6",
+    ]
+    .iter()
+    .map(|f| format!("f {f}"))
+    .collect();
+    let text = format!("o cube\n{corners}{}\n", changed(faces).join("\n"));
+    xface_host::mesh::parse_obj(&text, "cube.obj", Path::new("."))
+        .unwrap()
+        .mesh
+}
+
+#[test]
+fn back_faces_are_culled_only_on_parts_wound_outward() {
+    use xface_host::render::scene::faces_outward;
+    let outward = cube(|f| f);
+    let part = &outward.parts[0];
+    assert!(faces_outward(part, &outward.positions));
+    // Inside out: every triangle reversed.
+    let inward = cube(|f| {
+        f.iter()
+            .map(|l| {
+                let v: Vec<&str> = l.split_whitespace().collect();
+                format!("f {} {} {}", v[3], v[2], v[1])
+            })
+            .collect()
+    });
+    assert!(!faces_outward(&inward.parts[0], &inward.positions));
+    // One triangle the other way round: mixed winding, drawn two-sided.
+    let mixed = cube(|mut f| {
+        f[0] = "f 1 3 4".to_owned();
+        f
+    });
+    assert!(!faces_outward(&mixed.parts[0], &mixed.positions));
+    // Open: the cube without its top (its inside shows through the hole).
+    let open = cube(|mut f| {
+        f.drain(2..4);
+        f
+    });
+    assert!(!faces_outward(&open.parts[0], &open.positions));
+    // The built-in head: its closed parts (eyeballs, teeth, tongue) are culled; the skin (open
+    // at the neck and the mouth) and the mouth's cavity are drawn two-sided.
+    let face = head(None);
+    let scene = xface_host::render::Scene::new(&face);
+    let culled: Vec<bool> = scene.draws.iter().map(|d| d.cull).collect();
+    assert_eq!(
+        culled,
+        [false, true, true, true, true, true, false],
+        "{:?}",
+        scene.draws
+    );
+}

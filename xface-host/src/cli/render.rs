@@ -76,6 +76,9 @@ pub struct RenderArgs {
     /// Replace existing files.
     #[arg(long)]
     pub force: bool,
+    /// Print where the time went: pose, upload, GPU (draw, resolve, copy), read-back, encoder.
+    #[arg(long)]
+    pub timings: bool,
 }
 
 fn parse_msaa(text: &str) -> Result<u32, String> {
@@ -184,8 +187,34 @@ pub fn run(args: RenderArgs, registry: &Registry) -> anyhow::Result<ExitCode> {
     let view = animation.view(&config);
     let written = video::write(&mut playback, view, &output, options, &mut Bar::frames())?;
     print_notices(playback.notices());
-    println!("{written} in {:.2} s", started.elapsed().as_secs_f64());
+    let elapsed = started.elapsed();
+    println!("{written} in {:.2} s", elapsed.as_secs_f64());
+    if args.timings {
+        print_timings(&written.timings, elapsed);
+    }
     Ok(ExitCode::SUCCESS)
+}
+
+/// The stages of a render, per frame and as a share of the whole command's time.
+fn print_timings(timings: &video::RenderTimings, elapsed: std::time::Duration) {
+    let frames = timings.draw.frames.max(1);
+    println!("stage                                  ms/frame   total s   share");
+    for (stage, time) in timings.stages() {
+        println!(
+            "{stage:<38} {:>8.2} {:>9.2} {:>6.1}%",
+            time.as_secs_f64() * 1e3 / f64::from(frames),
+            time.as_secs_f64(),
+            100.0 * time.as_secs_f64() / elapsed.as_secs_f64().max(1e-9)
+        );
+    }
+    let staged: std::time::Duration = timings.stages().iter().map(|(_, t)| *t).sum();
+    println!(
+        "{:<38} {:>8} {:>9.2} {:>6.1}%",
+        "the rest (loading, speech, set-up)",
+        "",
+        elapsed.saturating_sub(staged).as_secs_f64(),
+        100.0 * elapsed.saturating_sub(staged).as_secs_f64() / elapsed.as_secs_f64().max(1e-9)
+    );
 }
 
 /// Where `--say` puts its speech: beside the output, `<name>-speech.wav` and `.segs`.

@@ -6,6 +6,7 @@
 //! deterministic for a given build and adapter: no time-dependent state, fixed MSAA.
 
 use std::path::Path;
+use std::time::{Duration, Instant};
 
 use glam::{Mat4, Vec3};
 use wgpu::util::DeviceExt;
@@ -142,7 +143,10 @@ pub struct FaceRenderer {
     camera: Camera,
     radius: f32,
     background: wgpu::Color,
-    pipeline: wgpu::RenderPipeline,
+    /// Draws both sides of every triangle.
+    two_sided: wgpu::RenderPipeline,
+    /// Draws front faces only, for the draws that allow it ([`super::scene::Draw::cull`]).
+    front_faces: wgpu::RenderPipeline,
     frame_buffer: wgpu::Buffer,
     frame_group: wgpu::BindGroup,
     material_groups: Vec<wgpu::BindGroup>,
@@ -202,7 +206,8 @@ impl FaceRenderer {
             bind_group_layouts: &[Some(&frame_layout), Some(&material_layout)],
             immediate_size: 0,
         });
-        let pipeline = create_pipeline(device, &layout, &shader, format, samples);
+        let pipeline = |cull| create_pipeline(device, &layout, &shader, format, samples, cull);
+        let (two_sided, front_faces) = (pipeline(None), pipeline(Some(wgpu::Face::Back)));
         let frame_buffer = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("frame"),
             size: std::mem::size_of::<FrameUniforms>() as u64,
@@ -278,7 +283,8 @@ impl FaceRenderer {
             camera,
             radius,
             background: wgpu::Color { r, g, b, a: 1.0 },
-            pipeline,
+            two_sided,
+            front_faces,
             frame_buffer,
             frame_group,
             material_groups,
@@ -381,12 +387,22 @@ impl FaceRenderer {
             }),
             ..Default::default()
         });
-        pass.set_pipeline(&self.pipeline);
         pass.set_bind_group(0, &self.frame_group, &[]);
         pass.set_vertex_buffer(0, self.dynamic_buffer.slice(..));
         pass.set_vertex_buffer(1, self.static_buffer.slice(..));
         pass.set_index_buffer(self.index_buffer.slice(..), wgpu::IndexFormat::Uint32);
+        let mut culling = None;
         for draw in &self.scene.draws {
+            if culling != Some(draw.cull) {
+                // A closed outward part never shows its back faces: not rasterising them is
+                // less of what lavapipe spends a frame on.
+                pass.set_pipeline(if draw.cull {
+                    &self.front_faces
+                } else {
+                    &self.two_sided
+                });
+                culling = Some(draw.cull);
+            }
             pass.set_bind_group(1, &self.material_groups[draw.material], &[]);
             pass.draw_indexed(draw.first..draw.first + draw.count, 0, 0..1);
         }
@@ -412,6 +428,7 @@ fn create_pipeline(
     shader: &wgpu::ShaderModule,
     format: wgpu::TextureFormat,
     samples: u32,
+    cull_mode: Option<wgpu::Face>,
 ) -> wgpu::RenderPipeline {
     let dynamic = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3];
     let statics = wgpu::vertex_attr_array![2 => Float32x2, 3 => Float32x3];
@@ -437,7 +454,7 @@ fn create_pipeline(
         },
         primitive: wgpu::PrimitiveState {
             topology: wgpu::PrimitiveTopology::TriangleList,
-            cull_mode: None,
+            cull_mode,
             ..Default::default()
         },
         depth_stencil: Some(wgpu::DepthStencilState {
@@ -573,6 +590,20 @@ pub struct Offscreen {
     width: u32,
     height: u32,
     pixels: Vec<u8>,
+    times: DrawTimes,
+}
+
+/// Where an offscreen renderer's time went, summed over the frames it drew.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct DrawTimes {
+    /// Frames drawn.
+    pub frames: u32,
+    /// Uploading the pose and recording the commands.
+    pub upload: Duration,
+    /// Waiting for the GPU: the draw, the MSAA resolve and the copy into the read-back buffer.
+    pub gpu: Duration,
+    /// Copying the mapped pixels out.
+    pub read_back: Duration,
 }
 
 /// Colour format of offscreen frames.
@@ -660,7 +691,13 @@ impl Offscreen {
             width,
             height,
             pixels: vec![0; (width * height * 4) as usize],
+            times: DrawTimes::default(),
         })
+    }
+
+    /// Where the time of the frames drawn so far went.
+    pub fn times(&self) -> DrawTimes {
+        self.times
     }
 
     /// Width and height in pixels.
@@ -692,6 +729,7 @@ impl Offscreen {
 
     /// Draws a pose and returns its pixels: RGBA8, sRGB, rows top to bottom.
     pub fn render(&mut self, pose: &Pose) -> Result<&[u8], RenderError> {
+        let started = Instant::now();
         let aspect = self.width as f32 / self.height as f32;
         self.renderer.update(&self.gpu, pose, aspect);
         let view = &self.resolved_view;
@@ -731,6 +769,7 @@ impl Offscreen {
             },
         );
         self.gpu.queue.submit([encoder.finish()]);
+        let submitted = Instant::now();
         let slice = self.readback.slice(..);
         let (sender, receiver) = std::sync::mpsc::channel();
         slice.map_async(wgpu::MapMode::Read, move |result| {
@@ -744,6 +783,7 @@ impl Offscreen {
             .recv()
             .map_err(|e| RenderError::Readback(e.to_string()))?
             .map_err(|e| RenderError::Readback(e.to_string()))?;
+        let drawn = Instant::now();
         {
             let mapped = slice
                 .get_mapped_range()
@@ -755,6 +795,11 @@ impl Offscreen {
             }
         }
         self.readback.unmap();
+        let times = &mut self.times;
+        times.frames += 1;
+        times.upload += submitted - started;
+        times.gpu += drawn - submitted;
+        times.read_back += drawn.elapsed();
         Ok(&self.pixels)
     }
 }

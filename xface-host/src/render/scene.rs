@@ -55,6 +55,9 @@ pub struct Draw {
     pub count: u32,
     /// Index into [`Scene::materials`].
     pub material: usize,
+    /// Whether back faces may be culled: its part is wound consistently and faces outward
+    /// ([`faces_outward`]), so they are never what is seen.
+    pub cull: bool,
 }
 
 /// The face prepared for drawing.
@@ -109,6 +112,7 @@ impl Scene {
             };
             let offset = face.mesh_range(part_ref.mesh).start as u32;
             let (role_color, specular, shininess) = role_look(part_ref.role, &part.name);
+            let cull = faces_outward(part, &mesh.positions);
             let surfaces: Vec<(Option<usize>, usize, usize)> = if part.surfaces.is_empty() {
                 vec![(None, 0, part.triangles.len())]
             } else {
@@ -175,6 +179,7 @@ impl Scene {
                         first: start,
                         count,
                         material,
+                        cull,
                     });
                 }
             }
@@ -238,6 +243,45 @@ impl Camera {
             glam::camera::rh::proj::directx::perspective(self.fov_y, aspect, near, far);
         projection * view
     }
+}
+
+/// Whether `part` is a surface whose back faces are never seen from outside it: closed (every
+/// edge between two of its triangles, vertices at one position taken as one), wound
+/// consistently (each edge run once each way) and facing outward (a positive signed volume).
+/// Anything else — an open flap such as an ear sheet, mixed or inward winding, as OBJ files from
+/// anywhere may have — is drawn two-sided.
+pub fn faces_outward(part: &crate::mesh::Part, positions: &[[f32; 3]]) -> bool {
+    let at = |v: u32| Vec3::from(positions.get(v as usize).copied().unwrap_or_default());
+    // Seams split vertices (one per UV); the surface is the same.
+    let mut welded = std::collections::HashMap::new();
+    let mut weld = |v: u32| {
+        let key = at(v).to_array().map(f32::to_bits);
+        let next = welded.len();
+        *welded.entry(key).or_insert(next)
+    };
+    let corners: Vec<[usize; 3]> = part
+        .triangles
+        .iter()
+        .map(|t| t.map(|local| weld(part.vertices[local as usize])))
+        .collect();
+    let mut edges = std::collections::HashSet::new();
+    for t in &corners {
+        for k in 0..3 {
+            if !edges.insert((t[k], t[(k + 1) % 3])) {
+                return false;
+            }
+        }
+    }
+    let closed = edges.iter().all(|&(a, b)| edges.contains(&(b, a)));
+    let volume: f32 = part
+        .triangles
+        .iter()
+        .map(|t| {
+            let [a, b, c] = t.map(|local| at(part.vertices[local as usize]));
+            a.dot(b.cross(c))
+        })
+        .sum();
+    closed && volume > 0.0
 }
 
 #[cfg(test)]

@@ -10,9 +10,11 @@ use std::fmt;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
 
 use xface_plugin_api::SourceError;
 
+use super::gpu::DrawTimes;
 use super::{Offscreen, RenderError, View};
 use crate::animation::playback::Playback;
 pub use crate::animation::playback::Progress;
@@ -107,6 +109,36 @@ pub struct Written {
     pub adapter: String,
     /// The soundtrack written or muxed in.
     pub audio: Option<PathBuf>,
+    /// Where the time went.
+    pub timings: RenderTimings,
+}
+
+/// Where the time of a render went, summed over its frames.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RenderTimings {
+    /// Making each frame's pose: the animation, the deformers, the normals.
+    pub pose: Duration,
+    /// Drawing and reading back ([`Offscreen::times`]).
+    pub draw: DrawTimes,
+    /// Handing the pixels to the encoder: PNG or GIF encoding here, or writing into ffmpeg's
+    /// pipe (which waits while ffmpeg is behind).
+    pub encode: Duration,
+    /// Waiting for the encoder after the last frame (ffmpeg finishing the file).
+    pub finish: Duration,
+}
+
+impl RenderTimings {
+    /// Each stage, named, in the order a frame goes through them.
+    pub fn stages(&self) -> [(&'static str, Duration); 6] {
+        [
+            ("pose (animation, deformers, normals)", self.pose),
+            ("upload and commands", self.draw.upload),
+            ("GPU: draw, MSAA resolve, copy", self.draw.gpu),
+            ("read-back copy", self.draw.read_back),
+            ("encoder (taking the frame)", self.encode),
+            ("encoder (finishing the file)", self.finish),
+        ]
+    }
 }
 
 /// Where a write went.
@@ -181,6 +213,7 @@ pub fn write(
         size: offscreen.size(),
         adapter: offscreen.gpu.adapter_name(),
         audio: playback.audio().map(Path::to_owned),
+        timings: RenderTimings::default(),
     };
     written.output = match output {
         VideoOutput::Png(path) => {
@@ -191,11 +224,12 @@ pub fn write(
             WrittenKind::Png(path.clone(), options.time)
         }
         VideoOutput::Frames(folder) => {
-            write_frames(playback, &mut offscreen, folder, options.force, progress)?;
+            written.timings =
+                write_frames(playback, &mut offscreen, folder, options.force, progress)?;
             WrittenKind::Frames(folder.clone())
         }
         VideoOutput::Gif(path) => {
-            write_gif(playback, &mut offscreen, path, progress)?;
+            written.timings = write_gif(playback, &mut offscreen, path, progress)?;
             written.audio = None;
             WrittenKind::Gif(path.clone())
         }
@@ -205,14 +239,16 @@ pub fn write(
                 "ffmpeg is not installed (sudo apt-get install ffmpeg): writing the PNG frames and the WAV into {} instead",
                 folder.display()
             ));
-            write_frames(playback, &mut offscreen, &folder, options.force, progress)?;
+            written.timings =
+                write_frames(playback, &mut offscreen, &folder, options.force, progress)?;
             WrittenKind::FramesInstead(folder)
         }
         VideoOutput::Video(path) => {
-            write_video(playback, &mut offscreen, path, progress)?;
+            written.timings = write_video(playback, &mut offscreen, path, progress)?;
             WrittenKind::Video(path.clone())
         }
     };
+    written.timings.draw = offscreen.times();
     Ok(written)
 }
 
@@ -256,26 +292,49 @@ fn write_frames(
     folder: &Path,
     force: bool,
     progress: &mut dyn Progress,
-) -> Result<(), VideoError> {
+) -> Result<RenderTimings, VideoError> {
     std::fs::create_dir_all(folder).map_err(|e| VideoError::Io {
         path: folder.to_owned(),
         reason: e.to_string(),
     })?;
-    let timing = playback.timing();
     let size = offscreen.size();
-    progress.start(timing.frame_count());
-    for index in timing.frames() {
+    let timings = each_frame(playback, offscreen, progress, |index, pixels| {
         let path = folder.join(frame_file(index));
         refuse_existing(&path, force)?;
-        let pixels = offscreen.render(playback.frame(index)?.pose)?;
-        save_png(&path, size, pixels)?;
-        progress.tick();
-    }
-    progress.finish();
+        save_png(&path, size, pixels).map(|()| true)
+    })?;
     if let Some(wav) = playback.audio() {
         copy_audio(wav, folder, force)?;
     }
-    Ok(())
+    Ok(timings)
+}
+
+/// Draws every frame of `playback` and hands its pixels to `encode` (which says whether to go
+/// on), timing the pose, the drawing and the encoding.
+fn each_frame(
+    playback: &mut Playback,
+    offscreen: &mut Offscreen,
+    progress: &mut dyn Progress,
+    mut encode: impl FnMut(u32, &[u8]) -> Result<bool, VideoError>,
+) -> Result<RenderTimings, VideoError> {
+    let timing = playback.timing();
+    let mut timings = RenderTimings::default();
+    progress.start(timing.frame_count());
+    for index in timing.frames() {
+        let started = Instant::now();
+        let pose = playback.frame(index)?.pose;
+        timings.pose += started.elapsed();
+        let pixels = offscreen.render(pose)?;
+        let drawn = Instant::now();
+        let go_on = encode(index, pixels)?;
+        timings.encode += drawn.elapsed();
+        if !go_on {
+            break;
+        }
+        progress.tick();
+    }
+    progress.finish();
+    Ok(timings)
 }
 
 fn write_gif(
@@ -283,7 +342,7 @@ fn write_gif(
     offscreen: &mut Offscreen,
     path: &Path,
     progress: &mut dyn Progress,
-) -> Result<(), VideoError> {
+) -> Result<RenderTimings, VideoError> {
     let encoding = |e: image::ImageError| VideoError::Io {
         path: path.to_owned(),
         reason: e.to_string(),
@@ -297,11 +356,9 @@ fn write_gif(
         .set_repeat(image::codecs::gif::Repeat::Infinite)
         .map_err(encoding)?;
     let (width, height) = offscreen.size();
-    let timing = playback.timing();
-    let delay = image::Delay::from_numer_denom_ms((1000.0 / timing.fps() * 1000.0) as u32, 1000);
-    progress.start(timing.frame_count());
-    for index in timing.frames() {
-        let pixels = offscreen.render(playback.frame(index)?.pose)?;
+    let fps = playback.timing().fps();
+    let delay = image::Delay::from_numer_denom_ms((1000.0 / fps * 1000.0) as u32, 1000);
+    each_frame(playback, offscreen, progress, |_, pixels| {
         let buffer =
             image::RgbaImage::from_raw(width, height, pixels.to_vec()).ok_or_else(|| {
                 VideoError::Io {
@@ -312,10 +369,8 @@ fn write_gif(
         encoder
             .encode_frame(image::Frame::from_parts(buffer, 0, 0, delay))
             .map_err(encoding)?;
-        progress.tick();
-    }
-    progress.finish();
-    Ok(())
+        Ok(true)
+    })
 }
 
 fn write_video(
@@ -323,7 +378,7 @@ fn write_video(
     offscreen: &mut Offscreen,
     path: &Path,
     progress: &mut dyn Progress,
-) -> Result<(), VideoError> {
+) -> Result<RenderTimings, VideoError> {
     let (width, height) = offscreen.size();
     let timing = playback.timing();
     let mut command = Command::new("ffmpeg");
@@ -348,18 +403,14 @@ fn write_video(
     let mut child = command
         .spawn()
         .map_err(|e| VideoError::Ffmpeg(format!("cannot run it: {e}")))?;
-    progress.start(timing.frame_count());
+    let mut timings = RenderTimings::default();
     if let Some(mut stdin) = child.stdin.take() {
-        for index in timing.frames() {
-            let pixels = offscreen.render(playback.frame(index)?.pose)?;
-            if stdin.write_all(pixels).is_err() {
-                // ffmpeg stopped reading: its own message follows from its exit.
-                break;
-            }
-            progress.tick();
-        }
+        // When ffmpeg stops reading, its own message follows from its exit.
+        timings = each_frame(playback, offscreen, progress, |_, pixels| {
+            Ok(stdin.write_all(pixels).is_ok())
+        })?;
     }
-    progress.finish();
+    let finishing = Instant::now();
     let output = child
         .wait_with_output()
         .map_err(|e| VideoError::Ffmpeg(format!("it did not finish: {e}")))?;
@@ -370,5 +421,6 @@ fn write_video(
             String::from_utf8_lossy(&output.stderr).trim()
         )));
     }
-    Ok(())
+    timings.finish = finishing.elapsed();
+    Ok(timings)
 }
