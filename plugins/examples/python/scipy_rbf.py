@@ -1,4 +1,4 @@
-"""A thin-plate spline RBF deformer from scipy, in 30 lines: for each feature point, over its
+"""A thin-plate spline RBF deformer from scipy, in about 30 lines: for each feature point, over its
 zone, 1 at the point and 0 at the zone's other points and along the zone's edge."""
 
 import numpy as np
