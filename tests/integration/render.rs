@@ -725,3 +725,47 @@ fn back_faces_are_culled_only_on_parts_wound_outward() {
         scene.draws
     );
 }
+
+#[test]
+fn the_default_camera_frames_the_face_from_brows_to_chin() {
+    use xface_host::render::Camera;
+    for (name, face) in [
+        ("built-in", Some(head(None))),
+        ("MakeHuman", makehuman_head()),
+    ] {
+        let Some(face) = face else { continue };
+        let scene = xface_host::render::Scene::new(&face);
+        let radius = 0.5 * (scene.bounds.1 - scene.bounds.0).length();
+        let view_projection = Camera::framing(scene.framed, 1.0).view_projection(1.0, radius);
+        // Every feature point in the picture, and together they fill most of it: from the
+        // brows to the chin at least 60 % of its height, across at least 45 % of its width
+        // (a face is taller than wide; the MakeHuman config has no ear points).
+        let (mut lo, mut hi) = ([f32::INFINITY; 2], [f32::NEG_INFINITY; 2]);
+        for point in face.regions.iter().flat_map(|r| &r.spec.points) {
+            let clip = view_projection * glam::Vec3::from(point.position).extend(1.0);
+            let ndc = [clip.x / clip.w, clip.y / clip.w];
+            for k in 0..2 {
+                assert!(
+                    ndc[k].abs() <= 1.0,
+                    "{name}: {} outside the image",
+                    point.name
+                );
+                lo[k] = lo[k].min(ndc[k]);
+                hi[k] = hi[k].max(ndc[k]);
+            }
+        }
+        let (width, height) = ((hi[0] - lo[0]) / 2.0, (hi[1] - lo[1]) / 2.0);
+        assert!(
+            height >= 0.6 && width >= 0.45,
+            "{name}: {width} × {height} of the image"
+        );
+    }
+}
+
+/// The MakeHuman head, or `None` (said) without ../shared.
+fn makehuman_head() -> Option<Face> {
+    xface_tests::shared_file("data/meshes/makehuman-head/anny_head_neutral.obj")?;
+    let config = Path::new(env!("CARGO_MANIFEST_DIR")).join("data/makehuman-head.face.ron");
+    let registry = xface_host::plugins::Registry::with_builtins();
+    Some(super::deformers::load(&config, &registry, None))
+}

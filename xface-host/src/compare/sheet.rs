@@ -8,7 +8,7 @@ use xface_plugin_api::FaceState;
 
 use crate::face::{Face, Pose};
 use crate::render::scene::srgb_to_linear;
-use crate::render::{Camera, Offscreen, RenderError, View};
+use crate::render::{Offscreen, RenderError, View};
 
 /// Where along the sequence the sheet's columns are, as fractions of its length.
 const COLUMNS: [f64; 5] = [0.1, 0.3, 0.5, 0.7, 0.9];
@@ -51,21 +51,8 @@ pub fn contact_sheet(
         height: size,
         ..View::default()
     };
-    // Closer than the whole-head framing: the face from brows to chin fills each picture.
-    let framed = Offscreen::new(faces[reference], view)?.camera();
-    let target = framed.target + Vec3::new(0.0, 0.03, 0.0) * (framed.eye.z - framed.target.z);
-    let camera = Camera {
-        eye: target + (framed.eye - framed.target) * 0.62,
-        target,
-        fov_y: framed.fov_y,
-    };
-    let mut offscreen = Offscreen::new(
-        faces[reference],
-        View {
-            camera: Some(camera),
-            ..view
-        },
-    )?;
+    // The default framing: the face from brows to chin fills each picture.
+    let mut offscreen = Offscreen::new(faces[reference], view)?;
     let poses: Vec<Vec<Pose>> = faces
         .iter()
         .map(|face| {

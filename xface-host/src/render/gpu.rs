@@ -172,7 +172,7 @@ impl FaceRenderer {
     ) -> Result<FaceRenderer, RenderError> {
         let device = &gpu.device;
         let scene = Scene::new(face);
-        let camera = camera.unwrap_or_else(|| Camera::framing(scene.bounds, aspect));
+        let camera = camera.unwrap_or_else(|| Camera::framing(scene.framed, aspect));
         let radius = 0.5 * (scene.bounds.1 - scene.bounds.0).length();
         let shader = device.create_shader_module(wgpu::include_wgsl!("face.wgsl"));
         let frame_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {

@@ -75,6 +75,9 @@ pub struct Scene {
     pub materials: Vec<MaterialDesc>,
     /// Bounds of the face at rest (min, max).
     pub bounds: (Vec3, Vec3),
+    /// What the default camera frames: the feature points at rest (brows to chin, ear to ear)
+    /// with a margin, or the whole bounds for a face with few of them.
+    pub framed: (Vec3, Vec3),
 }
 
 /// sRGB component to linear.
@@ -185,6 +188,7 @@ impl Scene {
             }
         }
         scene.bounds = bounds(face.meshes.iter().flat_map(|m| m.positions.iter()));
+        scene.framed = framed(face, scene.bounds);
         scene
     }
 
@@ -196,6 +200,27 @@ impl Scene {
             slot.normal = pose.normals[v as usize];
         }
     }
+}
+
+/// The feature points' bounds, a fifth of their height added above and below (the brows and
+/// the chin clear of the edges) and the whole face's depth; `whole` when there are fewer than
+/// four points to go by.
+fn framed(face: &Face, whole: (Vec3, Vec3)) -> (Vec3, Vec3) {
+    let points: Vec<[f32; 3]> = face
+        .regions
+        .iter()
+        .flat_map(|r| r.spec.points.iter().map(|p| p.position))
+        .collect();
+    if points.len() < 4 {
+        return whole;
+    }
+    let (lo, hi) = bounds(points.iter());
+    let pad = Vec3::new(0.0, 0.2 * (hi.y - lo.y), 0.0);
+    let (lo, hi) = (lo - pad, hi + pad);
+    (
+        Vec3::new(lo.x, lo.y.max(whole.0.y), whole.0.z),
+        Vec3::new(hi.x, hi.y.min(whole.1.y), whole.1.z),
+    )
 }
 
 fn bounds<'a>(points: impl Iterator<Item = &'a [f32; 3]>) -> (Vec3, Vec3) {
