@@ -246,16 +246,6 @@ unsafe fn items<'a, T>(data: *const T, count: u32) -> &'a [T] {
     unsafe { std::slice::from_raw_parts(data, count as usize) }
 }
 
-/// The bytes of a slice of plain numbers.
-fn bytes_of<T: Copy>(numbers: &[T]) -> &[u8] {
-    // SAFETY: u8 has no alignment or validity needs; the length is the slice's in bytes.
-    unsafe { std::slice::from_raw_parts(numbers.as_ptr().cast(), std::mem::size_of_val(numbers)) }
-}
-
-fn words(bytes: &[u8]) -> impl Iterator<Item = [u8; 4]> + '_ {
-    bytes.chunks_exact(4).map(|c| [c[0], c[1], c[2], c[3]])
-}
-
 unsafe extern "C" fn bind(
     deformer: *const XfaceDeformer,
     region: *const XfaceRegion,
@@ -312,9 +302,9 @@ fn bind_in_python(
             .to_vec())
     };
     Ok(BoundState::Linear {
-        rows: words(&part(1)?).map(u32::from_ne_bytes).collect(),
-        columns: words(&part(2)?).map(u32::from_ne_bytes).collect(),
-        values: words(&part(3)?).map(f32::from_ne_bytes).collect(),
+        rows: bytemuck::allocation::pod_collect_to_vec(&part(1)?),
+        columns: bytemuck::allocation::pod_collect_to_vec(&part(2)?),
+        values: bytemuck::allocation::pod_collect_to_vec(&part(3)?),
     })
 }
 
@@ -335,7 +325,7 @@ fn region_in_python<'py>(
             .iter()
             .map(|p| {
                 let [x, y, z] = p.position;
-                let zone = PyBytes::new(py, bytes_of(items(p.zone, p.zone_count)));
+                let zone = PyBytes::new(py, bytemuck::cast_slice(items(p.zone, p.zone_count)));
                 let point_name = CStr::from_ptr(p.name).to_string_lossy().into_owned();
                 (point_name, x, y, z, p.vertex, zone)
             })
@@ -348,9 +338,9 @@ fn region_in_python<'py>(
             "region",
             (
                 name,
-                PyBytes::new(py, bytes_of(vertices)),
-                PyBytes::new(py, bytes_of(triangles)),
-                PyBytes::new(py, bytes_of(boundary)),
+                PyBytes::new(py, bytemuck::cast_slice(vertices)),
+                PyBytes::new(py, bytemuck::cast_slice(triangles)),
+                PyBytes::new(py, bytemuck::cast_slice(boundary)),
                 points,
                 influences,
             ),
@@ -406,14 +396,14 @@ unsafe extern "C" fn apply(
                         (
                             object.bind(py),
                             name,
-                            PyBytes::new(py, bytes_of(controls)),
+                            PyBytes::new(py, bytemuck::cast_slice(controls)),
                             vertex_count,
                         ),
                     )
                 })
                 .and_then(|r| Ok(r.cast_into::<PyBytes>()?.as_bytes().to_vec()))
                 .map_err(|e| describe(py, e))?;
-            Ok(words(&moved).map(f32::from_ne_bytes).collect::<Vec<f32>>())
+            Ok(bytemuck::allocation::pod_collect_to_vec::<u8, f32>(&moved))
         })
     });
     match moved {
