@@ -15,9 +15,8 @@ use std::f32::consts::PI;
 
 use xface_plugin_api::Vec3;
 
-use super::{BuiltinError, BuiltinMesh, HeadShape, PlacedPoint};
-use crate::mesh::{Mesh, Part, Surface};
-use crate::mpeg4::FeaturePointId;
+use super::parts::{BROWS, LIPS, MOUTH, PartsBuilder, SKIN, join_rings};
+use super::{BuiltinError, BuiltinMesh, HeadShape};
 
 /// Columns around the head; the front midline is column `COLUMNS / 2`.
 const COLUMNS: usize = 64;
@@ -84,17 +83,6 @@ const PROFILE: [(f32, [f32; 4]); 20] = [
     (-175.0, [52.0, 45.0, 51.0, 2.0]),
 ];
 
-/// Colours by vertex.
-const SKIN: Vec3 = [0.87, 0.68, 0.57];
-const LIPS: Vec3 = [0.76, 0.44, 0.42];
-const BROWS: Vec3 = [0.33, 0.24, 0.17];
-const EYE_WHITE: Vec3 = [0.95, 0.94, 0.91];
-const IRIS: Vec3 = [0.33, 0.22, 0.13];
-const PUPIL: Vec3 = [0.04, 0.03, 0.03];
-const TEETH: Vec3 = [0.93, 0.91, 0.84];
-const TONGUE: Vec3 = [0.78, 0.38, 0.40];
-const MOUTH: Vec3 = [0.35, 0.10, 0.11];
-
 /// Generates the head.
 pub fn head(shape: &HeadShape) -> Result<BuiltinMesh, BuiltinError> {
     if !(0.8..=1.2).contains(&shape.width) {
@@ -138,21 +126,6 @@ fn lid_lift(closed: Vec3, middle: Vec3) -> f32 {
         }
     }
     (low + high) / 2.0
-}
-
-/// Triangles joining a ring of vertices to the ring before it, or, for the first ring (no
-/// `previous`), to the pole it circles.
-fn join_rings(triangles: &mut Vec<[u32; 3]>, pole: u32, previous: &[u32], current: &[u32]) {
-    let n = current.len();
-    for s in 0..n {
-        let t = (s + 1) % n;
-        if previous.is_empty() {
-            triangles.push([pole, current[s], current[t]]);
-        } else {
-            triangles.push([previous[s], current[s], current[t]]);
-            triangles.push([previous[s], current[t], previous[t]]);
-        }
-    }
 }
 
 /// A tiny deterministic PRNG (SplitMix64) for the seeded variations.
@@ -377,11 +350,7 @@ fn column_angle(i: usize) -> f32 {
 
 struct Builder {
     sculpt: Sculpt,
-    positions: Vec<Vec3>,
-    colours: Vec<Vec3>,
-    /// Name, first vertex, triangles (mesh indices) of each part.
-    parts: Vec<(&'static str, usize, Vec<[u32; 3]>)>,
-    points: Vec<PlacedPoint>,
+    geometry: PartsBuilder,
     rows: Vec<f32>,
     /// Skin grid: `grid[row][column]` is a vertex.
     grid: Vec<Vec<u32>>,
@@ -397,20 +366,11 @@ struct Builder {
     upper_lid_strips: Vec<u32>,
 }
 
-fn id(point: &str) -> FeaturePointId {
-    point
-        .parse()
-        .expect("built-in feature point names are valid")
-}
-
 impl Builder {
     fn new(sculpt: Sculpt) -> Builder {
         Builder {
             sculpt,
-            positions: Vec::new(),
-            colours: Vec::new(),
-            parts: Vec::new(),
-            points: Vec::new(),
+            geometry: PartsBuilder::default(),
             rows: row_heights(),
             grid: Vec::new(),
             lower_copies: Vec::new(),
@@ -419,25 +379,6 @@ impl Builder {
             lid_lifts: Vec::new(),
             upper_lid_strips: Vec::new(),
         }
-    }
-
-    fn vertex(&mut self, p: Vec3, colour: Vec3) -> u32 {
-        self.positions.push(p);
-        self.colours.push(colour);
-        self.positions.len() as u32 - 1
-    }
-
-    fn place(&mut self, point: &str, part: &'static str, vertex: u32) {
-        let first = self
-            .parts
-            .iter()
-            .find(|(name, ..)| *name == part)
-            .map_or(0, |(_, first, _)| *first);
-        self.points.push(PlacedPoint {
-            point: id(point),
-            part,
-            vertex: vertex - first as u32,
-        });
     }
 
     fn row_of(&self, y: f32) -> usize {
@@ -455,8 +396,8 @@ impl Builder {
     fn column_at(&self, row: usize, x: f32) -> usize {
         (COLUMNS / 2..=3 * COLUMNS / 4)
             .min_by(|&a, &b| {
-                let xa = self.positions[self.grid[row][a] as usize][0];
-                let xb = self.positions[self.grid[row][b] as usize][0];
+                let xa = self.geometry.positions[self.grid[row][a] as usize][0];
+                let xb = self.geometry.positions[self.grid[row][b] as usize][0];
                 (xa - x).abs().total_cmp(&(xb - x).abs())
             })
             .unwrap_or(COLUMNS / 2)
@@ -467,8 +408,8 @@ impl Builder {
     }
 
     fn skin(&mut self) {
-        self.parts.push(("skin", 0, Vec::new()));
-        let crown = self.vertex([0.0, 125.0, 0.0], SKIN);
+        self.geometry.begin("skin");
+        let crown = self.geometry.vertex([0.0, 125.0, 0.0], SKIN);
         let rows = self.rows.clone();
         for &y in &rows {
             let mut ring = Vec::with_capacity(COLUMNS);
@@ -476,12 +417,12 @@ impl Builder {
                 let (outline, normal) = self.sculpt.outline(y, column_angle(i));
                 let lift = self.sculpt.relief(outline);
                 let p = [0, 1, 2].map(|k| outline[k] + lift * normal[k]);
-                ring.push(self.vertex(p, self.sculpt.colour(p)));
+                ring.push(self.geometry.vertex(p, self.sculpt.colour(p)));
             }
             self.grid.push(ring);
         }
         let bottom_y = rows[rows.len() - 1];
-        let neck = self.vertex(
+        let neck = self.geometry.vertex(
             [
                 0.0,
                 bottom_y,
@@ -518,9 +459,9 @@ impl Builder {
     /// of the lid by `EYE_OPENING` about 3.1 with a zone reaching `EYELID_REACH` undoes, so
     /// FAPs 19 and 20 at one IRISD close the lids along their whole length.
     fn open_eyes(&mut self, eye_row: usize, middles: [usize; 2]) {
-        self.lid_lifts = vec![0.0; self.positions.len()];
+        self.lid_lifts = vec![0.0; self.geometry.positions.len()];
         for column in middles {
-            let closed_middle = self.positions[self.grid[eye_row][column] as usize];
+            let closed_middle = self.geometry.positions[self.grid[eye_row][column] as usize];
             let middle = [
                 closed_middle[0],
                 closed_middle[1] + EYE_OPENING,
@@ -529,9 +470,9 @@ impl Builder {
             for row in 0..=eye_row {
                 for i in 0..COLUMNS {
                     let v = self.grid[row][i] as usize;
-                    let closed = self.positions[v];
+                    let closed = self.geometry.positions[v];
                     let lift = lid_lift(closed, middle);
-                    self.positions[v][1] += lift;
+                    self.geometry.positions[v][1] += lift;
                     self.lid_lifts[v] += lift;
                 }
             }
@@ -544,10 +485,10 @@ impl Builder {
         for (row, from, to) in self.slits.clone() {
             for i in from + 1..to {
                 let original = self.grid[row][i] as usize;
-                let mut p = self.positions[original];
+                let mut p = self.geometry.positions[original];
                 p[1] -= self.lid_lifts[original];
-                let colour = self.colours[original];
-                let copy = self.vertex(p, colour);
+                let colour = self.geometry.colours[original];
+                let copy = self.geometry.vertex(p, colour);
                 self.lower_copies.push(((row, i), copy));
             }
         }
@@ -584,7 +525,7 @@ impl Builder {
                 }
             }
         }
-        self.parts[0].2 = triangles;
+        self.geometry.parts[0].2 = triangles;
     }
 
     /// Rolls each slit edge inward by a few rows, so lids and lips have thickness and no gap
@@ -609,7 +550,7 @@ impl Builder {
                     let next: Vec<u32> = edge
                         .iter()
                         .map(|&v| {
-                            let p = self.positions[v as usize];
+                            let p = self.geometry.positions[v as usize];
                             let inward = if is_mouth {
                                 [0.0, if upper { 0.9 } else { -0.9 } * s, -3.0 * s]
                             } else {
@@ -621,7 +562,8 @@ impl Builder {
                                 towards.map(|t| t / length * 1.5 * s)
                             };
                             let colour = if is_mouth { LIPS } else { SKIN };
-                            self.vertex([0, 1, 2].map(|k| p[k] + inward[k]), colour)
+                            self.geometry
+                                .vertex([0, 1, 2].map(|k| p[k] + inward[k]), colour)
                         })
                         .collect();
                     if upper && !is_mouth {
@@ -632,11 +574,11 @@ impl Builder {
                         // Faces toward the opening: the upper edge's strip faces down, the
                         // lower's up.
                         if upper {
-                            self.parts[0].2.push([a, d, b]);
-                            self.parts[0].2.push([a, c, d]);
+                            self.geometry.parts[0].2.push([a, d, b]);
+                            self.geometry.parts[0].2.push([a, c, d]);
                         } else {
-                            self.parts[0].2.push([a, b, d]);
-                            self.parts[0].2.push([a, d, c]);
+                            self.geometry.parts[0].2.push([a, b, d]);
+                            self.geometry.parts[0].2.push([a, d, c]);
                         }
                     }
                     previous = next;
@@ -703,8 +645,8 @@ impl Builder {
                     }
                 };
                 let (l, r) = (pick(b, column), pick(b, Self::mirror(column)));
-                b.place(left, "skin", l);
-                b.place(right, "skin", r);
+                b.geometry.place(left, "skin", l);
+                b.geometry.place(right, "skin", r);
             };
         let single = |b: &mut Builder, point: &str, row: usize, lower: bool| {
             let v = if lower {
@@ -712,7 +654,7 @@ impl Builder {
             } else {
                 b.grid[row][mid]
             };
-            b.place(point, "skin", v);
+            b.geometry.place(point, "skin", v);
         };
         // Mouth: the slit's middle and corners, halfway along it, and the outer contours.
         single(self, "2.2", mouth_row, false);
@@ -740,8 +682,8 @@ impl Builder {
         let jaw_row = self.row_of(-92.0);
         let jaw = (COLUMNS / 2..COLUMNS).max_by(|&a, &b| {
             let (pa, pb) = (
-                self.positions[self.grid[jaw_row][a] as usize],
-                self.positions[self.grid[jaw_row][b] as usize],
+                self.geometry.positions[self.grid[jaw_row][a] as usize],
+                self.geometry.positions[self.grid[jaw_row][b] as usize],
             );
             (pa[0] - 0.2 * pa[2]).total_cmp(&(pb[0] - 0.2 * pb[2]))
         });
@@ -784,9 +726,9 @@ impl Builder {
         single(self, "11.1", self.row_of(80.0), false);
         let (r, c) = at(self, 74.0, 40.0);
         pair(self, "11.3", "11.2", r, c, false);
-        self.place("11.4", "skin", 0);
+        self.geometry.place("11.4", "skin", 0);
         let back = self.grid[self.row_of(40.0)][0];
-        self.place("11.6", "skin", back);
+        self.geometry.place("11.6", "skin", back);
     }
 
     /// An ear: a flattened ellipsoid (a closed component of the skin) standing out of the side
@@ -796,8 +738,8 @@ impl Builder {
         let (outline, _) = self.sculpt.outline(y, side * PI / 2.0);
         let centre = [outline[0] + side * 7.0, y, z];
         let (tilt_sin, tilt_cos) = 0.35f32.sin_cos();
-        let first = self.positions.len() as u32;
-        self.sphere("skin", 12, 20, &move |d: Vec3| {
+        let first = self.geometry.positions.len() as u32;
+        self.geometry.sphere("skin", 12, 20, &move |d: Vec3| {
             // d.z is outward, d.y up, d.x backward in the ear's own frame.
             let outward = 6.0 * d[2]
                 - 3.5 * (d[2] > 0.3) as u8 as f32 * bump(d[0] + 0.1, d[1] + 0.15, 0.35, 0.4);
@@ -810,13 +752,13 @@ impl Builder {
                 SKIN,
             )
         });
-        first..self.positions.len() as u32
+        first..self.geometry.positions.len() as u32
     }
 
     fn place_ear_points(&mut self, ears: [std::ops::Range<u32>; 2]) {
         let ear: Vec<(u32, Vec3)> = ears[0]
             .clone()
-            .map(|v| (v, self.positions[v as usize]))
+            .map(|v| (v, self.geometry.positions[v as usize]))
             .collect();
         let right_ear = ears[1].clone();
         let pick = |score: &dyn Fn(Vec3) -> f32| -> u32 {
@@ -838,10 +780,10 @@ impl Builder {
             ("10.7", "10.8", lobe),
             ("10.9", "10.10", top),
         ] {
-            let p = self.positions[v as usize];
+            let p = self.geometry.positions[v as usize];
             let mirrored = self.nearest(right_ear.clone(), [-p[0], p[1], p[2]]);
-            self.place(left, "skin", v);
-            self.place(right, "skin", mirrored);
+            self.geometry.place(left, "skin", v);
+            self.geometry.place(right, "skin", mirrored);
         }
     }
 
@@ -849,7 +791,7 @@ impl Builder {
         among
             .min_by(|&a, &b| {
                 let d = |v: u32| {
-                    let p = self.positions[v as usize];
+                    let p = self.geometry.positions[v as usize];
                     (0..3).map(|k| (p[k] - target[k]).powi(2)).sum::<f32>()
                 };
                 d(a).total_cmp(&d(b))
@@ -860,82 +802,9 @@ impl Builder {
     fn eyes(&mut self) {
         self.eye_centres = [self.eye_centre_for(1.0), self.eye_centre_for(-1.0)];
         for (side, name, pupil) in [(0, "left_eye", "3.5"), (1, "right_eye", "3.6")] {
-            let first = self.positions.len();
-            self.parts.push((name, first, Vec::new()));
-            let centre = self.eye_centres[side];
-            let colour = |direction: Vec3| match direction[2] {
-                c if c > 0.985 => PUPIL,
-                c if c > 0.87 => IRIS,
-                _ => EYE_WHITE,
-            };
-            let front = self.sphere(
-                name,
-                16,
-                24,
-                &Self::ellipsoid(centre, [EYE_RADIUS; 3], colour),
-            );
-            self.place(pupil, name, front);
+            self.geometry
+                .eyeball(name, pupil, self.eye_centres[side], EYE_RADIUS);
         }
-    }
-
-    /// A closed surface over the unit sphere (rings from +z to -z): `shape` gives the position
-    /// and colour for each unit direction. Returns the +z pole.
-    fn sphere(
-        &mut self,
-        part: &'static str,
-        rings: usize,
-        segments: usize,
-        shape: &dyn Fn(Vec3) -> (Vec3, Vec3),
-    ) -> u32 {
-        let vertex = |b: &mut Builder, d: Vec3| {
-            let (position, colour) = shape(d);
-            b.vertex(position, colour)
-        };
-        let front = vertex(self, [0.0, 0.0, 1.0]);
-        let mut previous: Vec<u32> = Vec::new();
-        let mut triangles = Vec::new();
-        for ring in 1..rings {
-            let polar = PI * ring as f32 / rings as f32;
-            let current: Vec<u32> = (0..segments)
-                .map(|s| {
-                    let azimuth = 2.0 * PI * s as f32 / segments as f32;
-                    vertex(
-                        self,
-                        [
-                            polar.sin() * azimuth.cos(),
-                            polar.sin() * azimuth.sin(),
-                            polar.cos(),
-                        ],
-                    )
-                })
-                .collect();
-            join_rings(&mut triangles, front, &previous, &current);
-            previous = current;
-        }
-        let back = vertex(self, [0.0, 0.0, -1.0]);
-        for s in 0..segments {
-            triangles.push([back, previous[(s + 1) % segments], previous[s]]);
-        }
-        self.part_triangles(part).extend(triangles);
-        front
-    }
-
-    /// An ellipsoid `radii` around `centre`, coloured by direction.
-    fn ellipsoid(
-        centre: Vec3,
-        radii: Vec3,
-        colour: impl Fn(Vec3) -> Vec3,
-    ) -> impl Fn(Vec3) -> (Vec3, Vec3) {
-        move |d| ([0, 1, 2].map(|k| centre[k] + radii[k] * d[k]), colour(d))
-    }
-
-    fn part_triangles(&mut self, part: &'static str) -> &mut Vec<[u32; 3]> {
-        let index = self
-            .parts
-            .iter()
-            .position(|(name, ..)| *name == part)
-            .unwrap_or(0);
-        &mut self.parts[index].2
     }
 
     /// Teeth, tongue and the mouth's cavity, behind the lips.
@@ -961,54 +830,27 @@ impl Builder {
                 "9.11",
             ),
         ] {
-            let first = self.positions.len();
-            self.parts.push((name, first, Vec::new()));
+            self.geometry.begin(name);
+            let centre = [0.0, 0.0, front - radius];
             let (gum_vertex, edge_vertex) =
-                self.arch(name, [0.0, 0.0, front - radius], radius, top, bottom);
+                self.geometry.arch(name, centre, radius, [top, bottom], 6.0);
             let (gum_vertex, edge_vertex) = if name == "upper_teeth" {
                 (gum_vertex, edge_vertex)
             } else {
                 (edge_vertex, gum_vertex)
             };
-            self.place(gum, name, gum_vertex);
-            self.place(edge, name, edge_vertex);
+            self.geometry.place(gum, name, gum_vertex);
+            self.geometry.place(edge, name, edge_vertex);
             if name == "lower_teeth" {
                 // The jaw's feature point on the teeth, as Xface places it.
-                self.place("2.1", name, gum_vertex);
+                self.geometry.place("2.1", name, gum_vertex);
             }
         }
-        let first = self.positions.len();
-        self.parts.push(("tongue", first, Vec::new()));
-        let centre = [0.0, -68.0, lips - 32.0];
-        let tip = self.sphere(
-            "tongue",
-            8,
-            16,
-            &Self::ellipsoid(centre, [15.0, 5.0, 14.0], |_| TONGUE),
-        );
-        self.place("6.1", "tongue", tip);
-        let start = first as u32;
-        let tongue: Vec<u32> = (start..self.positions.len() as u32).collect();
-        let pick = |b: &Builder, score: &dyn Fn(Vec3) -> f32| -> u32 {
-            *tongue
-                .iter()
-                .max_by(|&&a, &&c| {
-                    score(b.positions[a as usize]).total_cmp(&score(b.positions[c as usize]))
-                })
-                .unwrap_or(&start)
-        };
-        let body = pick(self, &|p| p[1] - 0.05 * (p[2] - centre[2]).abs());
-        let left = pick(self, &|p| p[0] - 0.2 * (p[2] - centre[2]).abs());
-        let right = pick(self, &|p| -p[0] - 0.2 * (p[2] - centre[2]).abs());
-        self.place("6.2", "tongue", body);
         // The tongue rests on the lower jaw: its underside carries the jaw's point too.
-        let underside = pick(self, &|p| -p[1] - 0.05 * (p[2] - centre[2]).abs());
-        self.place("2.1", "tongue", underside);
-        self.place("6.3", "tongue", left);
-        self.place("6.4", "tongue", right);
+        self.geometry
+            .tongue([0.0, -68.0, lips - 32.0], [15.0, 5.0, 14.0]);
 
-        let first = self.positions.len();
-        self.parts.push(("mouth", first, Vec::new()));
+        self.geometry.begin("mouth");
         self.cavity(
             [0.0, MOUTH_Y - 1.0, lips - 30.0],
             [28.0, 16.0, 27.0],
@@ -1016,65 +858,14 @@ impl Builder {
         );
     }
 
-    /// A dental arch: a band of rectangular cross-section swept along a circle of `radius`
-    /// around `centre` (front at +z), from `top` to `bottom`. Returns the front-midline vertices
-    /// at the top and bottom of its outer face.
-    fn arch(
-        &mut self,
-        part: &'static str,
-        centre: Vec3,
-        radius: f32,
-        top: f32,
-        bottom: f32,
-    ) -> (u32, u32) {
-        const STEPS: usize = 24;
-        let thickness = 6.0;
-        let span = 80f32.to_radians();
-        let mut sections = Vec::new();
-        for s in 0..=STEPS {
-            let angle = -span + 2.0 * span * s as f32 / STEPS as f32;
-            let (sin, cos) = angle.sin_cos();
-            let at = |r: f32, y: f32| [centre[0] + r * sin, y, centre[2] + r * cos];
-            let corners = [
-                at(radius, top),
-                at(radius, bottom),
-                at(radius - thickness, bottom),
-                at(radius - thickness, top),
-            ];
-            sections.push(corners.map(|p| self.vertex(p, TEETH)));
-        }
-        let mut triangles = Vec::new();
-        for s in 0..STEPS {
-            for k in 0..4 {
-                let (a, b) = (sections[s][k], sections[s][(k + 1) % 4]);
-                let (c, d) = (sections[s + 1][k], sections[s + 1][(k + 1) % 4]);
-                triangles.push([a, b, d]);
-                triangles.push([a, d, c]);
-            }
-        }
-        for (section, flip) in [(&sections[0], false), (&sections[STEPS], true)] {
-            let (mut t1, mut t2) = (
-                [section[0], section[2], section[1]],
-                [section[0], section[3], section[2]],
-            );
-            if flip {
-                t1.swap(1, 2);
-                t2.swap(1, 2);
-            }
-            triangles.push(t1);
-            triangles.push(t2);
-        }
-        self.part_triangles(part).extend(triangles);
-        let front = &sections[STEPS / 2];
-        (front[0], front[1])
-    }
-
     /// The mouth's cavity: the back of an ellipsoid, open toward the lips (cut at `open_z`),
     /// its triangles facing inward.
     fn cavity(&mut self, centre: Vec3, radii: Vec3, open_z: f32) {
         const RINGS: usize = 10;
         const SEGMENTS: usize = 20;
-        let back = self.vertex([centre[0], centre[1], centre[2] - radii[2]], MOUTH);
+        let back = self
+            .geometry
+            .vertex([centre[0], centre[1], centre[2] - radii[2]], MOUTH);
         let limit = ((open_z - centre[2]) / radii[2]).clamp(-1.0, 1.0).acos();
         let mut previous: Vec<u32> = Vec::new();
         let mut triangles = Vec::new();
@@ -1089,13 +880,14 @@ impl Builder {
                         polar.sin() * azimuth.sin(),
                         -polar.cos(),
                     ];
-                    self.vertex([0, 1, 2].map(|k| centre[k] + radii[k] * d[k]), MOUTH)
+                    self.geometry
+                        .vertex([0, 1, 2].map(|k| centre[k] + radii[k] * d[k]), MOUTH)
                 })
                 .collect();
             join_rings(&mut triangles, back, &previous, &current);
             previous = current;
         }
-        self.part_triangles("mouth").extend(triangles);
+        self.geometry.triangles("mouth").extend(triangles);
     }
 
     fn finish(self) -> BuiltinMesh {
@@ -1113,50 +905,18 @@ impl Builder {
                 (0..self.lid_lifts.len() as u32).filter(|&v| self.lid_lifts[v as usize] > 1e-4);
             let mut lid: Vec<u32> = lifted
                 .chain(self.upper_lid_strips.iter().copied())
-                .filter(|&v| self.positions[v as usize][0] * side > 0.0)
+                .filter(|&v| self.geometry.positions[v as usize][0] * side > 0.0)
                 .collect();
             lid.sort_unstable();
             lid
         });
-        let mut parts = Vec::new();
-        let ends: Vec<usize> = self
-            .parts
-            .iter()
-            .skip(1)
-            .map(|p| p.1)
-            .chain([self.positions.len()])
-            .collect();
-        for ((name, first, triangles), end) in self.parts.into_iter().zip(ends) {
-            let vertices: Vec<u32> = (first as u32..end as u32).collect();
-            let local: Vec<[u32; 3]> = triangles
-                .iter()
-                .map(|t| t.map(|v| v - first as u32))
-                .collect();
-            let count = local.len();
-            parts.push(Part {
-                name: name.to_owned(),
-                vertices,
-                triangles: local,
-                corner_uvs: None,
-                surfaces: vec![Surface {
-                    material: None,
-                    first: 0,
-                    count,
-                }],
-            });
-        }
-        let mesh = Mesh {
-            positions: self.positions,
-            colors: Some(self.colours),
-            parts,
-            materials: Vec::new(),
-        };
+        let (mesh, feature_points) = self.geometry.finish();
         BuiltinMesh {
             mesh,
             lid_pairs,
             lip_pairs,
             upper_lids,
-            feature_points: self.points,
+            feature_points,
             eye_centres: self.eye_centres,
             head_pivot: HEAD_PIVOT,
         }

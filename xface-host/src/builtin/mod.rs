@@ -7,6 +7,7 @@
 
 pub mod demo;
 mod head;
+mod parts;
 
 use serde::{Deserialize, Serialize};
 
