@@ -1,5 +1,5 @@
-//! The built-in head (`configs/builtin-head.face.ron`): its config against its generator, and
-//! how it moves — the lids close, the jaw carries the teeth and tongue, no skin triangle turns
+//! The procedural head (`configs/procedural-head.face.ron`, `--face builtin:procedural`): its
+//! config against its generator, and how it moves — the lids close, the jaw carries the teeth and tongue, no skin triangle turns
 //! over under the Xface FAP files with any deformer.
 
 use std::path::{Path, PathBuf};
@@ -16,15 +16,20 @@ use super::deformers::frame;
 use super::quality::{FAP_FILES, flipped_triangles, length, sweep, triangle_normal};
 
 /// The config's own deformers (raised cosine), then its presets.
-const DEFORMERS: [Option<&str>; 3] = [None, Some("rbf"), Some("ffd")];
+pub const DEFORMERS: [Option<&str>; 3] = [None, Some("rbf"), Some("ffd")];
 
 pub fn config_path() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs/builtin-head.face.ron")
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs/procedural-head.face.ron")
 }
 
 /// The head with its own deformers (`None`) or one of its presets.
 pub fn head(preset: Option<&str>) -> Face {
-    let file = ConfigFile::read(&config_path()).unwrap();
+    load_head(&config_path(), preset)
+}
+
+/// The face of a config with its own deformers (`None`) or one of its presets.
+pub fn load_head(config: &Path, preset: Option<&str>) -> Face {
+    let file = ConfigFile::read(config).unwrap();
     let options = LoadOptions {
         preset: preset.map(str::to_owned),
         ..Default::default()
@@ -35,7 +40,12 @@ pub fn head(preset: Option<&str>) -> Face {
 
 /// The face vertex of feature point `point` on `part`.
 fn vertex_of(face: &Face, point: &str, part: &str) -> usize {
-    let file = ConfigFile::read(&config_path()).unwrap();
+    vertex_in(face, &config_path(), point, part)
+}
+
+/// The face vertex of feature point `point` on `part`, as `config` places it.
+pub fn vertex_in(face: &Face, config: &Path, point: &str, part: &str) -> usize {
+    let file = ConfigFile::read(config).unwrap();
     let placed = file
         .config
         .feature_points
@@ -50,7 +60,7 @@ fn vertex_of(face: &Face, point: &str, part: &str) -> usize {
     part.vertices[placed.vertex as usize] as usize
 }
 
-fn part_vertices<'f>(face: &'f Face, part: &str) -> &'f [u32] {
+pub fn part_vertices<'f>(face: &'f Face, part: &str) -> &'f [u32] {
     &face.meshes[0]
         .parts
         .iter()
@@ -59,7 +69,7 @@ fn part_vertices<'f>(face: &'f Face, part: &str) -> &'f [u32] {
         .vertices
 }
 
-fn fap_frame(faps: &std::collections::BTreeMap<u32, f32>) -> FapFrame {
+pub fn fap_frame(faps: &std::collections::BTreeMap<u32, f32>) -> FapFrame {
     let pairs: Vec<(u32, f32)> = faps.iter().map(|(&f, &v)| (f, v)).collect();
     frame(&pairs)
 }
@@ -227,7 +237,7 @@ fn open_jaw_carries_the_chin_lower_teeth_and_tongue_by_one_mns() {
 }
 
 /// The frame of the six files with the largest open_jaw, and that value.
-fn widest_open_jaw() -> Option<(FapFrame, f32)> {
+pub fn widest_open_jaw() -> Option<(FapFrame, f32)> {
     let open_jaw = FapId::new(3).unwrap();
     let mut widest: Option<(FapFrame, f32)> = None;
     for name in FAP_FILES {
@@ -372,7 +382,13 @@ fn no_morph_target_turns_skin_over_outside_the_lids() {
 
 #[test]
 fn the_config_has_every_mpeg4_viseme_and_expression_and_the_eye_modifiers() {
-    let file = ConfigFile::read(&config_path()).unwrap();
+    assert_has_every_viseme_expression_and_modifier(&config_path());
+}
+
+/// The config has the 14 MPEG-4 visemes, the 6 expressions and blink and gaze, and its phoneme
+/// maps name only visemes it has.
+pub fn assert_has_every_viseme_expression_and_modifier(config: &Path) {
+    let file = ConfigFile::read(config).unwrap();
     let names: Vec<&str> = file
         .config
         .morph_targets

@@ -279,9 +279,15 @@ fn obj_positions(text: &str) -> Vec<[f32; 3]> {
 fn deform_plays_a_smile_on_the_built_in_head() {
     let dir = tempfile::tempdir().unwrap();
     let (rest, smile) = (dir.path().join("rest.obj"), dir.path().join("smile.obj"));
-    let exported = run(&["builtin", "export", "head", "-o", rest.to_str().unwrap()]);
+    let exported = run(&[
+        "builtin",
+        "export",
+        "makehuman-head",
+        "-o",
+        rest.to_str().unwrap(),
+    ]);
     assert!(exported.status.success(), "{}", exported.stderr);
-    // No --face: the built-in head.
+    // No --face: the default face, the MakeHuman head.
     let output = run(&[
         "deform",
         "--fap",
@@ -296,11 +302,12 @@ fn deform_plays_a_smile_on_the_built_in_head() {
     let rest = obj_positions(&fs::read_to_string(rest).unwrap());
     let smile = obj_positions(&fs::read_to_string(smile).unwrap());
     assert_eq!(rest.len(), smile.len());
-    // The left mouth corner (2.4, skin vertex 3432 on the default head) moves out and up.
-    let corner = 3432;
+    // The left mouth corner (2.4, skin vertex 2602 on the default head) moves out and up, by
+    // about 1 cm and 2 mm (decimetres).
+    let corner = 2602;
     let moved: Vec<f32> = (0..3).map(|k| smile[corner][k] - rest[corner][k]).collect();
     assert!(
-        moved[0] > 1.0 && moved[1] > 1.0,
+        moved[0] > 0.05 && moved[1] > 0.01,
         "the corner moved {moved:?}"
     );
 }
@@ -314,7 +321,9 @@ fn deform_by_a_morph_target_and_by_a_preset() {
     assert!(
         output
             .stdout
-            .contains("morph target `blink`, largest displacement 11.0000")
+            .contains("morph target `blink`, largest displacement 0.1037"),
+        "{}",
+        output.stdout
     );
     let unknown = run(&["deform", "--target", "wink", "-o", out.to_str().unwrap()]);
     assert!(!unknown.status.success());

@@ -1118,9 +1118,10 @@ mod ui {
         std::thread::sleep(std::time::Duration::from_millis(200));
         harness.run_steps(2);
         let (_, motion) = largest_motion(harness.state(), &rest);
+        // Decimetres: the chin drops by 300 MNS units, 4.8 mm.
         assert!(
-            motion > 1.0,
-            "the face moved {motion} mm; {}",
+            motion > 0.02,
+            "the face moved {motion} dm; {}",
             harness.state().status()
         );
         press(&mut harness, "Stop");

@@ -39,7 +39,8 @@ fn every_regression_input_comes_back_cleanly() {
 fn every_target_reads_the_projects_own_files() {
     let seeds = [
         ("fap", "configs/examples/hello.fap"),
-        ("face_config", "configs/builtin-head.face.ron"),
+        ("face_config", "configs/makehuman-head.face.ron"),
+        ("face_config", "configs/procedural-head.face.ron"),
         ("face_config", "configs/examples/grid.face.ron"),
         ("obj", "configs/examples/grid.obj"),
         ("placement", "tests/data/makehuman-head.placement.ron"),

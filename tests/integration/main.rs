@@ -7,6 +7,7 @@ mod builtin_head;
 mod c_plugins;
 mod cli;
 mod compare;
+mod default_head;
 mod deformers;
 mod editor;
 mod embedded_server;

@@ -89,11 +89,27 @@ fn compare(name: &str, size: u32, pixels: &[u8]) -> f64 {
     different as f64 / f64::from(size * size)
 }
 
+/// The default face with its own deformers.
+fn default_head() -> Face {
+    let config = Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs/makehuman-head.face.ron");
+    super::builtin_head::load_head(&config, None)
+}
+
 #[test]
-fn golden_images_of_the_built_in_head() {
-    let face = head(None);
+fn golden_images_of_the_default_head() {
+    golden_images(&default_head(), "");
+}
+
+#[test]
+fn golden_images_of_the_procedural_head() {
+    golden_images(&head(None), "procedural-");
+}
+
+/// Renders a face at rest, with the mouth open (viseme A) and smiling (joy), against the golden
+/// images `PREFIX{neutral, mouth-open, joy}.png`.
+fn golden_images(face: &Face, prefix: &str) {
     let size = 256;
-    let Some(mut offscreen) = offscreen(&face, size) else {
+    let Some(mut offscreen) = offscreen(face, size) else {
         return;
     };
     let images = [
@@ -103,7 +119,9 @@ fn golden_images_of_the_built_in_head() {
     ];
     let mut rendered = Vec::new();
     for (name, target) in images {
-        let pixels = render_target(&face, &mut offscreen, target);
+        let name = format!("{prefix}{name}");
+        let name = name.as_str();
+        let pixels = render_target(face, &mut offscreen, target);
         let off = compare(name, size, &pixels);
         assert!(
             off <= DIFFERENT_PIXELS,
@@ -730,8 +748,9 @@ fn back_faces_are_culled_only_on_parts_wound_outward() {
 fn the_default_camera_frames_the_face_from_brows_to_chin() {
     use xface_host::render::Camera;
     for (name, face) in [
-        ("built-in", Some(head(None))),
-        ("MakeHuman", makehuman_head()),
+        ("default", Some(default_head())),
+        ("procedural", Some(head(None))),
+        ("MakeHuman without its parts", makehuman_head()),
     ] {
         let Some(face) = face else { continue };
         let scene = xface_host::render::Scene::new(&face);

@@ -38,6 +38,10 @@ pub struct RbfParams {
 /// stored as f32).
 const MAX_CONDITION: f64 = 1e10;
 
+/// How close two of the region's edge vertices may be, as a fraction of the support, for both
+/// to be anchors.
+pub const BOUNDARY_SPACING: f64 = 0.02;
+
 /// The most centres (feature points and anchors) a region's system may have: its dense solve
 /// grows with their cube (1000 centres take seconds).
 pub const MAX_CENTRES: usize = 1000;
@@ -68,7 +72,7 @@ impl Deformer for Rbf {
             "compactly supported RBF (Wendland C2) interpolating every feature point's target, anchored at the region's boundary",
         )
         .param("support", "None", "support radius in mesh units; None: the largest feature-point-to-zone-vertex distance")
-        .param("anchors", "Boundary", "vertices held still: Boundary (the region's edge), None, or Vertices([part indices])")
+        .param("anchors", "Boundary", "vertices held still: Boundary (the region's edge, thinned to 1/50 of the support apart), None, or Vertices([part indices])")
     }
 
     fn bind(
@@ -138,15 +142,26 @@ pub fn solve(
             }
         })
         .collect();
+    // The region's edge on a real mesh can have vertices a fraction of a millimetre apart,
+    // which make the system singular: of the edge's vertices, those nearer than
+    // `BOUNDARY_SPACING` of the support to a centre already taken are left out (held still
+    // by their neighbour). Anchors the user lists are all taken.
+    let thin = matches!(params.anchors, Anchors::Boundary);
     for v in params.anchors.resolve(region, "anchors")? {
+        let position = region.vertices[v as usize];
+        let crowded = || {
+            centres
+                .iter()
+                .any(|c| distance(c.position, position) < BOUNDARY_SPACING * s)
+        };
+        if thin && crowded() {
+            continue;
+        }
         let label = format!(
             "anchor vertex {}",
             region.part_vertices.get(v as usize).copied().unwrap_or(v)
         );
-        centres.push(Centre {
-            position: region.vertices[v as usize],
-            label,
-        });
+        centres.push(Centre { position, label });
     }
     if active.is_empty() {
         let rows = vec![Vec::new(); region.vertices.len()];
@@ -381,6 +396,30 @@ mod tests {
         }
         // Between the points the field is smooth and in the points' direction.
         assert!(out[(4 - 1) * 7 + 4][1] > 0.0);
+    }
+
+    #[test]
+    fn edge_vertices_a_hair_apart_are_one_anchor_unless_listed() {
+        // A second vertex 10 µm from a corner of the edge, as real meshes have at seams.
+        let mut region = region();
+        let corner = region.boundary[0];
+        let mut beside = region.vertices[corner as usize];
+        beside[0] += 1e-5;
+        region.vertices.push(beside);
+        region.part_vertices.push(81);
+        region.boundary.push(region.vertices.len() as u32 - 1);
+        let controls = [[0.0, -1.0, 0.0], [0.5, 1.0, 0.0], [0.0, 0.25, 1.0]];
+        let out = apply(&region, None, &controls);
+        let tolerance = 1e-4 * region.extent();
+        for &b in &region.boundary {
+            assert!(out[b as usize].iter().all(|c| c.abs() <= tolerance), "{b}");
+        }
+        let listed = format!(
+            "(anchors: Vertices([{}, 81]))",
+            region.part_vertices[corner as usize]
+        );
+        let error = Rbf.bind(&region, Some(&listed)).err().unwrap().to_string();
+        assert!(error.contains("singular or ill-conditioned"), "{error}");
     }
 
     #[test]

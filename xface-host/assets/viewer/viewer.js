@@ -70,15 +70,25 @@ async function main() {
     const light = new THREE.DirectionalLight(0xffffff, 1.8);
     light.position.set(0.4, 0.6, 1);
     scene.add(light);
-    scene.add(gltf.scene);
+    // The model is moved to the origin below: a head a few units across standing far from
+    // the origin (the MakeHuman head, in decimetres, is at y = 7) was not drawn at all.
+    const holder = new THREE.Group();
+    holder.add(gltf.scene);
+    scene.add(holder);
     const mixer = new THREE.AnimationMixer(gltf.scene);
     gltf.animations.forEach((clip) => mixer.clipAction(clip).play());
     const meshes = [];
     gltf.scene.traverse((o) => { if (o.isMesh) meshes.push(o); });
-    panels.push({ model, renderer, scene, mixer, meshes, originals: new Map() });
+    panels.push({ model, renderer, scene, holder, mixer, meshes, originals: new Map() });
   }
   // One camera and one orbit for every panel: the first panel's canvas steers it.
-  const box = new THREE.Box3().setFromObject(panels[0].scene);
+  const bounds = () => {
+    panels[0].scene.updateMatrixWorld(true);
+    return new THREE.Box3().setFromObject(panels[0].scene);
+  };
+  const offset = bounds().getCenter(new THREE.Vector3()).negate();
+  panels.forEach((p) => p.holder.position.copy(offset));
+  const box = bounds();
   const centre = box.getCenter(new THREE.Vector3());
   const radius = box.getSize(new THREE.Vector3()).length() / 2;
   const camera = new THREE.PerspectiveCamera(30, 1, radius / 100, radius * 100);

@@ -15,7 +15,7 @@ use std::f32::consts::PI;
 
 use xface_plugin_api::Vec3;
 
-use super::parts::{BROWS, LIPS, MOUTH, PartsBuilder, SKIN, join_rings};
+use super::parts::{BROWS, LIPS, PartsBuilder, SKIN, smoothstep};
 use super::{BuiltinError, BuiltinMesh, HeadShape};
 
 /// Columns around the head; the front midline is column `COLUMNS / 2`.
@@ -150,11 +150,6 @@ struct Sculpt {
     lips: f32,
     chin: f32,
     brow: f32,
-}
-
-fn smoothstep(edge0: f32, edge1: f32, x: f32) -> f32 {
-    let t = ((x - edge0) / (edge1 - edge0)).clamp(0.0, 1.0);
-    t * t * (3.0 - 2.0 * t)
 }
 
 fn bump(dx: f32, dy: f32, sx: f32, sy: f32) -> f32 {
@@ -850,44 +845,11 @@ impl Builder {
         self.geometry
             .tongue([0.0, -68.0, lips - 32.0], [15.0, 5.0, 14.0]);
 
-        self.geometry.begin("mouth");
-        self.cavity(
+        self.geometry.cavity(
             [0.0, MOUTH_Y - 1.0, lips - 30.0],
             [28.0, 16.0, 27.0],
             lips - 6.0,
         );
-    }
-
-    /// The mouth's cavity: the back of an ellipsoid, open toward the lips (cut at `open_z`),
-    /// its triangles facing inward.
-    fn cavity(&mut self, centre: Vec3, radii: Vec3, open_z: f32) {
-        const RINGS: usize = 10;
-        const SEGMENTS: usize = 20;
-        let back = self
-            .geometry
-            .vertex([centre[0], centre[1], centre[2] - radii[2]], MOUTH);
-        let limit = ((open_z - centre[2]) / radii[2]).clamp(-1.0, 1.0).acos();
-        let mut previous: Vec<u32> = Vec::new();
-        let mut triangles = Vec::new();
-        for ring in 1..=RINGS {
-            // Polar angle from the back (-z) toward the front, stopping at the opening.
-            let polar = (PI - limit) * ring as f32 / RINGS as f32;
-            let current: Vec<u32> = (0..SEGMENTS)
-                .map(|s| {
-                    let azimuth = 2.0 * PI * s as f32 / SEGMENTS as f32;
-                    let d = [
-                        polar.sin() * azimuth.cos(),
-                        polar.sin() * azimuth.sin(),
-                        -polar.cos(),
-                    ];
-                    self.geometry
-                        .vertex([0, 1, 2].map(|k| centre[k] + radii[k] * d[k]), MOUTH)
-                })
-                .collect();
-            join_rings(&mut triangles, back, &previous, &current);
-            previous = current;
-        }
-        self.geometry.triangles("mouth").extend(triangles);
     }
 
     fn finish(self) -> BuiltinMesh {

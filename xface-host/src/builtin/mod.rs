@@ -7,25 +7,66 @@
 
 pub mod demo;
 mod head;
+mod makehuman;
 mod parts;
 
 use serde::{Deserialize, Serialize};
 
 pub use head::head;
+pub use makehuman::makehuman_head;
 
 use xface_plugin_api::Vec3;
 
 use crate::mesh::Mesh;
 use crate::mpeg4::FeaturePointId;
 
-/// The config of the built-in head (`configs/builtin-head.face.ron`), built into the binary:
-/// the face every command uses when given none.
-pub const HEAD_CONFIG: &str = include_str!("../../../configs/builtin-head.face.ron");
+/// The config of the default face, the MakeHuman head (`configs/makehuman-head.face.ron`),
+/// built into the binary: the face every command uses when given none.
+pub const HEAD_CONFIG: &str = include_str!("../../../configs/makehuman-head.face.ron");
 /// The name [`HEAD_CONFIG`] goes by in messages.
-pub const HEAD_CONFIG_NAME: &str = "configs/builtin-head.face.ron";
+pub const HEAD_CONFIG_NAME: &str = "configs/makehuman-head.face.ron";
+
+/// The faces the binary carries, by the name `--face builtin:NAME` gives them: name, config
+/// file (as messages name it), config text. The first is the default.
+pub const FACES: [(&str, &str, &str); 2] = [
+    ("makehuman", HEAD_CONFIG_NAME, HEAD_CONFIG),
+    (
+        "procedural",
+        "configs/procedural-head.face.ron",
+        include_str!("../../../configs/procedural-head.face.ron"),
+    ),
+];
+
+/// The face the binary carries that a face argument means (its config file's name and text):
+/// the default for none, the one named for `builtin:NAME`; `None` for a file.
+pub fn carried(
+    face: Option<&std::path::Path>,
+) -> Option<Result<(&'static str, &'static str), UnknownBuiltin>> {
+    match face {
+        None => Some(Ok((HEAD_CONFIG_NAME, HEAD_CONFIG))),
+        Some(path) => path.to_str().and_then(carried_face),
+    }
+}
+
+/// What a face argument starts with to name a face the binary carries.
+pub const FACE_PREFIX: &str = "builtin:";
+
+/// The face the binary carries that `face` (`builtin:NAME`) names: its config file's name and
+/// text; `None` when `face` does not start with `builtin:`, an error naming the faces there
+/// are when NAME is none of them.
+pub fn carried_face(face: &str) -> Option<Result<(&'static str, &'static str), UnknownBuiltin>> {
+    let name = face.strip_prefix(FACE_PREFIX)?;
+    Some(
+        FACES
+            .iter()
+            .find(|(known, ..)| *known == name)
+            .map(|&(_, file, text)| (file, text))
+            .ok_or_else(|| UnknownBuiltin::face(name)),
+    )
+}
 
 /// The built-in meshes.
-pub const BUILTINS: [&str; 1] = ["head"];
+pub const BUILTINS: [&str; 2] = ["makehuman-head", "head"];
 
 /// Shape parameters of the built-in head.
 #[derive(Clone, Copy, PartialEq, Debug, Serialize, Deserialize)]
@@ -79,10 +120,39 @@ pub struct BuiltinMesh {
     pub head_pivot: Vec3,
 }
 
-/// A name that is no built-in mesh.
+/// A name that is no built-in mesh, or no built-in face.
 #[derive(Clone, PartialEq, Eq, Debug, thiserror::Error)]
-#[error("unknown built-in mesh `{name}`; the built-in meshes are: {known}", name = .0, known = BUILTINS.join(", "))]
-pub struct UnknownBuiltin(pub String);
+#[error("unknown built-in {what} `{name}`; the built-in {what}s are: {known}")]
+pub struct UnknownBuiltin {
+    /// `mesh` or `face`.
+    pub what: &'static str,
+    /// The name given.
+    pub name: String,
+    /// The names there are.
+    pub known: String,
+}
+
+impl UnknownBuiltin {
+    fn mesh(name: &str) -> UnknownBuiltin {
+        UnknownBuiltin {
+            what: "mesh",
+            name: name.to_owned(),
+            known: BUILTINS.join(", "),
+        }
+    }
+
+    fn face(name: &str) -> UnknownBuiltin {
+        let known: Vec<String> = FACES
+            .iter()
+            .map(|(name, ..)| format!("{FACE_PREFIX}{name}"))
+            .collect();
+        UnknownBuiltin {
+            what: "face",
+            name: format!("{FACE_PREFIX}{name}"),
+            known: known.join(", "),
+        }
+    }
+}
 
 /// Why a built-in could not be generated.
 #[derive(Clone, PartialEq, Debug, thiserror::Error)]
@@ -93,12 +163,16 @@ pub enum BuiltinError {
     /// The shape parameters are out of range.
     #[error("head shape: {0}")]
     Shape(String),
+    /// The mesh carried in the binary did not load (a build fault).
+    #[error("built-in mesh: {0}")]
+    Mesh(String),
 }
 
 /// Generates a built-in mesh.
 pub fn generate(name: &str, shape: &HeadShape) -> Result<BuiltinMesh, BuiltinError> {
     match name {
         "head" => head(shape),
-        other => Err(UnknownBuiltin(other.to_owned()).into()),
+        "makehuman-head" => makehuman_head(shape),
+        other => Err(UnknownBuiltin::mesh(other).into()),
     }
 }

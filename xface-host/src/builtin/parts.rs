@@ -216,6 +216,36 @@ impl PartsBuilder {
         self.place("6.4", "tongue", right);
     }
 
+    /// The mouth's cavity as its own part, `mouth`: the back of an ellipsoid, open toward the
+    /// lips (cut at `open_z`), its triangles facing inward.
+    pub fn cavity(&mut self, centre: Vec3, radii: Vec3, open_z: f32) {
+        const RINGS: usize = 10;
+        const SEGMENTS: usize = 20;
+        self.begin("mouth");
+        let back = self.vertex([centre[0], centre[1], centre[2] - radii[2]], MOUTH);
+        let limit = ((open_z - centre[2]) / radii[2]).clamp(-1.0, 1.0).acos();
+        let mut previous: Vec<u32> = Vec::new();
+        let mut triangles = Vec::new();
+        for ring in 1..=RINGS {
+            // Polar angle from the back (-z) toward the front, stopping at the opening.
+            let polar = (PI - limit) * ring as f32 / RINGS as f32;
+            let current: Vec<u32> = (0..SEGMENTS)
+                .map(|s| {
+                    let azimuth = 2.0 * PI * s as f32 / SEGMENTS as f32;
+                    let d = [
+                        polar.sin() * azimuth.cos(),
+                        polar.sin() * azimuth.sin(),
+                        -polar.cos(),
+                    ];
+                    self.vertex([0, 1, 2].map(|k| centre[k] + radii[k] * d[k]), MOUTH)
+                })
+                .collect();
+            join_rings(&mut triangles, back, &previous, &current);
+            previous = current;
+        }
+        self.triangles("mouth").extend(triangles);
+    }
+
     /// The mesh, its parts in order, and the feature points placed.
     pub fn finish(self) -> (Mesh, Vec<PlacedPoint>) {
         let ends: Vec<usize> = self
@@ -266,12 +296,7 @@ pub(super) fn ellipsoid(
 
 /// Triangles joining a ring of vertices to the ring before it, or, for the first ring (no
 /// `previous`), to the pole it circles.
-pub(super) fn join_rings(
-    triangles: &mut Vec<[u32; 3]>,
-    pole: u32,
-    previous: &[u32],
-    current: &[u32],
-) {
+fn join_rings(triangles: &mut Vec<[u32; 3]>, pole: u32, previous: &[u32], current: &[u32]) {
     let n = current.len();
     for s in 0..n {
         let t = (s + 1) % n;
@@ -282,4 +307,10 @@ pub(super) fn join_rings(
             triangles.push([previous[s], current[t], previous[t]]);
         }
     }
+}
+
+/// 0 below `edge0`, 1 above `edge1`, a smooth cubic between.
+pub(super) fn smoothstep(edge0: f32, edge1: f32, x: f32) -> f32 {
+    let t = ((x - edge0) / (edge1 - edge0)).clamp(0.0, 1.0);
+    t * t * (3.0 - 2.0 * t)
 }

@@ -13,7 +13,7 @@ use super::Output;
 pub enum BuiltinCommand {
     /// Write a built-in mesh as OBJ (to look at it in Blender or MeshLab).
     Export {
-        /// Which: `head`.
+        /// Which: `makehuman-head` (the default face's) or `head` (the procedural head).
         name: String,
         #[command(flatten)]
         output: Output,
@@ -26,7 +26,7 @@ pub enum BuiltinCommand {
     },
     /// Print the feature points a built-in mesh places by construction, as config entries.
     Points {
-        /// Which: `head`.
+        /// Which: `makehuman-head` (the default face's) or `head` (the procedural head).
         name: String,
         /// Width relative to the default head, 0.8 to 1.2.
         #[arg(long, default_value_t = 1.0)]
@@ -57,7 +57,8 @@ pub fn run(command: BuiltinCommand) -> anyhow::Result<ExitCode> {
                 println!("        {},", to_ron_line(&point));
             }
             println!("    ],");
-            for (point, lid) in ["3.1", "3.2"].iter().zip(&built.upper_lids) {
+            let lids = built.upper_lids.iter().filter(|lid| !lid.is_empty());
+            for (point, lid) in ["3.1", "3.2"].iter().zip(lids) {
                 let list: Vec<String> = lid.iter().map(u32::to_string).collect();
                 println!("    // zone of {point}: Indices([{}])", list.join(", "));
             }

@@ -11,33 +11,36 @@ use xface_host::plugins::Registry;
 /// Arguments of `xface edit`.
 #[derive(clap::Args, Debug)]
 pub struct EditArgs {
-    /// A face config (.face.ron) to edit, or a bare mesh (.obj) to start a config for; none
-    /// starts from the built-in head's config.
+    /// A face config (.face.ron) to edit, a bare mesh (.obj) to start a config for, or a face
+    /// the binary carries (`builtin:procedural`); none starts from the default face's config.
     file: Option<PathBuf>,
-    /// Where a new config is saved (for a mesh: `<mesh name>.face.ron` here; for the built-in
-    /// head: `builtin-head.face.ron` here).
+    /// Where a new config is saved (for a mesh: `<mesh name>.face.ron` here; for a built-in
+    /// face: its config's file name here, e.g. `makehuman-head.face.ron`).
     #[arg(short, long)]
     output: Option<PathBuf>,
 }
 
 pub fn run(args: EditArgs, registry: Registry) -> anyhow::Result<ExitCode> {
-    let session = match &args.file {
-        Some(file) => {
+    let carried = xface_host::builtin::carried(args.file.as_deref()).transpose()?;
+    let session = match (&args.file, carried) {
+        (_, Some((name, text))) => {
+            // A face the binary carries is saved as a new file here, named after its own.
+            let file_name = Path::new(name).file_name().unwrap_or_default();
+            let path = args
+                .output
+                .clone()
+                .unwrap_or_else(|| PathBuf::from(file_name));
+            refuse_existing(&path)?;
+            EditSession::from_config(ConfigFile::parse(text.to_owned(), &path)?)
+        }
+        (Some(file), None) => {
             let session = EditSession::open(file, args.output.as_deref())?;
             if session.is_dirty() {
                 refuse_existing(session.path())?;
             }
             session
         }
-        None => {
-            let path = args
-                .output
-                .clone()
-                .unwrap_or_else(|| PathBuf::from("builtin-head.face.ron"));
-            refuse_existing(&path)?;
-            let file = ConfigFile::parse(xface_host::builtin::HEAD_CONFIG.to_owned(), &path)?;
-            EditSession::from_config(file)
-        }
+        (None, None) => unreachable!("with no file, the default face is carried"),
     };
     for field in session.unknown_fields() {
         eprintln!("warning: {field} (Save refuses to drop it; Save as writes a file without it)");

@@ -249,13 +249,11 @@ impl Study {
     fn inputs(&self, registry: &Registry) -> Result<Vec<InputFile>, CompareError> {
         let hash =
             |role: &str, path: &Path| InputFile::of(role, path).map_err(|e| io_error(path, &e));
-        let mut inputs = vec![match &self.face {
-            Some(path) => hash("face", path)?,
-            None => InputFile::of_bytes(
-                "face",
-                &format!("built-in ({})", crate::builtin::HEAD_CONFIG_NAME),
-                crate::builtin::HEAD_CONFIG.as_bytes(),
-            ),
+        let mut inputs = vec![match crate::builtin::carried(self.face.as_deref()) {
+            Some(Ok((name, text))) => {
+                InputFile::of_bytes("face", &format!("built-in ({name})"), text.as_bytes())
+            }
+            _ => hash("face", self.face.as_deref().unwrap_or(Path::new("")))?,
         }];
         for (role, path) in self.animation.inputs.files() {
             inputs.push(hash(role, path)?);

@@ -56,6 +56,9 @@ pub enum ConfigError {
     /// The text is not a config: a syntax or type error, with every unknown field found.
     #[error("{}", .0.iter().map(ToString::to_string).collect::<Vec<_>>().join("\n"))]
     Invalid(Vec<Problem>),
+    /// `builtin:NAME` names no face the binary carries.
+    #[error(transparent)]
+    UnknownFace(#[from] crate::builtin::UnknownBuiltin),
 }
 
 /// How a face config is named in messages: its path, or the built-in head's.
@@ -80,8 +83,13 @@ pub struct ConfigFile {
 }
 
 impl ConfigFile {
-    /// Reads and parses a config file.
+    /// Reads and parses a config file; `builtin:NAME` (e.g. `builtin:procedural`) is a face
+    /// the binary carries ([`crate::builtin::FACES`]).
     pub fn read(path: &Path) -> Result<ConfigFile, ConfigError> {
+        if let Some(carried) = path.to_str().and_then(crate::builtin::carried_face) {
+            let (file, text) = carried?;
+            return ConfigFile::parse(text.to_owned(), Path::new(file));
+        }
         let text = crate::files::read_input_text(path).map_err(|source| ConfigError::Io {
             file: path.display().to_string(),
             source,

@@ -118,9 +118,21 @@ impl Part {
     /// Local vertices whose shortest path to local vertex `center` along the part's edges is at
     /// most `limit`, ascending.
     pub fn within_geodesic(&self, mesh: &Mesh, center: u32, limit: f32) -> Vec<u32> {
+        let (distances, _) = self.shortest_paths(mesh, center, limit);
+        (0..distances.len() as u32)
+            .filter(|&v| distances[v as usize] <= limit)
+            .collect()
+    }
+
+    /// Shortest paths along the part's edges from local vertex `center`, as far as `limit`: each
+    /// local vertex's distance (infinite past the limit) and the vertex before it on its path
+    /// (itself for the centre and the vertices not reached).
+    pub fn shortest_paths(&self, mesh: &Mesh, center: u32, limit: f32) -> (Vec<f32>, Vec<u32>) {
         let count = self.vertices.len();
+        let mut best = vec![f32::INFINITY; count];
+        let mut previous: Vec<u32> = (0..count as u32).collect();
         if center as usize >= count {
-            return Vec::new();
+            return (best, previous);
         }
         let mut neighbours: Vec<Vec<(u32, f32)>> = vec![Vec::new(); count];
         for (a, b) in self.edges() {
@@ -130,7 +142,6 @@ impl Part {
                 neighbours[b as usize].push((a, length));
             }
         }
-        let mut best = vec![f32::INFINITY; count];
         let mut queue = BinaryHeap::new();
         best[center as usize] = 0.0;
         queue.push(Reverse((OrderedDistance(0.0), center)));
@@ -142,13 +153,12 @@ impl Part {
                 let through = d + length;
                 if through <= limit && through < best[next as usize] {
                     best[next as usize] = through;
+                    previous[next as usize] = v;
                     queue.push(Reverse((OrderedDistance(through), next)));
                 }
             }
         }
-        (0..count as u32)
-            .filter(|&v| best[v as usize] <= limit)
-            .collect()
+        (best, previous)
     }
 
     /// Local vertices that `target` (a mesh of the same vertices) moves by at least

@@ -1,5 +1,6 @@
 // Blinn-Phong with a key and a fill light, in view space; double-sided (a normal facing away
-// from the camera is flipped), so open meshes and the mouth's inside shade correctly.
+// from the camera is flipped), so open meshes and the mouth's inside shade correctly. Skin wraps
+// the diffuse light past the terminator, reddened there (light scattered under the skin).
 
 struct Frame {
     view_projection: mat4x4<f32>,
@@ -12,7 +13,7 @@ struct Frame {
 };
 
 struct Material {
-    // x: specular strength, y: shininess, z: 1 when textured.
+    // x: specular strength, y: shininess, z: 1 when textured, w: scatter (how far light wraps).
     params: vec4<f32>,
 };
 
@@ -49,10 +50,14 @@ fn vs_main(v: VertexIn) -> VertexOut {
 }
 
 fn blinn_phong(n: vec3<f32>, v: vec3<f32>, l: vec3<f32>, base: vec3<f32>, strength: f32) -> vec3<f32> {
-    let diffuse_term = max(dot(n, l), 0.0);
+    let lambert = dot(n, l);
+    let wrap = material.params.w;
+    let diffuse_term = max(lambert, 0.0);
+    let wrapped = max((lambert + wrap) / (1.0 + wrap), 0.0);
+    let scattered = base * (vec3<f32>(wrapped) + (wrapped - diffuse_term) * vec3<f32>(0.5, -0.1, -0.2));
     let h = normalize(l + v);
     let specular_term = select(0.0, pow(max(dot(n, h), 0.0), material.params.y), diffuse_term > 0.0);
-    return strength * (base * diffuse_term + vec3<f32>(material.params.x * specular_term));
+    return strength * (scattered + vec3<f32>(material.params.x * specular_term));
 }
 
 @fragment

@@ -235,7 +235,12 @@ impl FaceRenderer {
                 Some(path) => (load_texture(gpu, path)?, 1.0),
                 None => (white_texture(gpu), 0.0),
             };
-            let params = [material.specular, material.shininess, textured, 0.0];
+            let params = [
+                material.specular,
+                material.shininess,
+                textured,
+                material.scatter,
+            ];
             let buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
                 label: Some("material"),
                 contents: bytemuck::cast_slice(&params),

@@ -42,6 +42,9 @@ pub struct MaterialDesc {
     pub specular: f32,
     /// Blinn-Phong exponent.
     pub shininess: f32,
+    /// How far light wraps past the terminator, reddened (0: not at all): light scattered
+    /// under the skin, which softens its shading.
+    pub scatter: f32,
     /// A diffuse texture, multiplied with the corner colours.
     pub texture: Option<PathBuf>,
 }
@@ -89,16 +92,16 @@ pub fn srgb_to_linear(c: f32) -> f32 {
     }
 }
 
-/// Default look of a part role: sRGB colour, specular strength, shininess.
-fn role_look(role: PartRole, name: &str) -> ([f32; 3], f32, f32) {
+/// Default look of a part role: sRGB colour, specular strength, shininess, scatter.
+fn role_look(role: PartRole, name: &str) -> ([f32; 3], f32, f32, f32) {
     match role {
-        PartRole::Skin => ([0.87, 0.68, 0.57], 0.12, 20.0),
-        PartRole::LeftEye | PartRole::RightEye => ([0.95, 0.95, 0.93], 0.7, 90.0),
-        PartRole::UpperTeeth | PartRole::LowerTeeth => ([0.93, 0.90, 0.82], 0.4, 40.0),
-        PartRole::Tongue => ([0.76, 0.36, 0.38], 0.3, 30.0),
-        PartRole::Hair => ([0.22, 0.15, 0.10], 0.15, 12.0),
-        PartRole::Other if name.contains("mouth") => ([0.30, 0.08, 0.09], 0.05, 8.0),
-        PartRole::Other => ([0.70, 0.70, 0.70], 0.2, 20.0),
+        PartRole::Skin => ([0.87, 0.68, 0.57], 0.1, 16.0, 0.35),
+        PartRole::LeftEye | PartRole::RightEye => ([0.95, 0.95, 0.93], 0.7, 90.0, 0.0),
+        PartRole::UpperTeeth | PartRole::LowerTeeth => ([0.93, 0.90, 0.82], 0.4, 40.0, 0.2),
+        PartRole::Tongue => ([0.76, 0.36, 0.38], 0.3, 30.0, 0.3),
+        PartRole::Hair => ([0.22, 0.15, 0.10], 0.15, 12.0, 0.0),
+        PartRole::Other if name.contains("mouth") => ([0.30, 0.08, 0.09], 0.05, 8.0, 0.0),
+        PartRole::Other => ([0.70, 0.70, 0.70], 0.2, 20.0, 0.0),
     }
 }
 
@@ -114,7 +117,7 @@ impl Scene {
                 continue;
             };
             let offset = face.mesh_range(part_ref.mesh).start as u32;
-            let (role_color, specular, shininess) = role_look(part_ref.role, &part.name);
+            let (role_color, specular, shininess, scatter) = role_look(part_ref.role, &part.name);
             let cull = faces_outward(part, &mesh.positions);
             let surfaces: Vec<(Option<usize>, usize, usize)> = if part.surfaces.is_empty() {
                 vec![(None, 0, part.triangles.len())]
@@ -131,6 +134,7 @@ impl Scene {
                 let desc = MaterialDesc {
                     specular,
                     shininess,
+                    scatter,
                     texture: texture.clone(),
                 };
                 let material = match scene.materials.iter().position(|m| *m == desc) {

@@ -1,5 +1,6 @@
 //! The plan of a study: the sweep expanded into numbered tasks, `STUDY/plan.json`.
 
+use crate::builtin::{HEAD_CONFIG, HEAD_CONFIG_NAME};
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
@@ -264,16 +265,15 @@ fn text_hash(input: &SweepInput) -> String {
     InputFile::of_bytes("say", text, text.as_bytes()).sha256
 }
 
-/// The hash of a face config (the built-in head's is of the config the library carries).
+/// The hash of a face config (a built-in face's is of the config the library carries).
 pub fn face_hash(face: Option<&Path>) -> Result<String, SweepError> {
-    match face {
-        Some(path) => hash(path),
-        None => Ok(InputFile::of_bytes(
-            "face",
-            crate::builtin::HEAD_CONFIG_NAME,
-            crate::builtin::HEAD_CONFIG.as_bytes(),
-        )
-        .sha256),
+    match (face, crate::builtin::carried(face)) {
+        (Some(path), None) => hash(path),
+        (_, carried) => {
+            let carried = carried.unwrap_or(Ok((HEAD_CONFIG_NAME, HEAD_CONFIG)));
+            let (name, text) = carried.map_err(|e| SweepError::Invalid(e.to_string()))?;
+            Ok(InputFile::of_bytes("face", name, text.as_bytes()).sha256)
+        }
     }
 }
 
