@@ -26,7 +26,14 @@ fn repository(relative: &str) -> PathBuf {
 fn faces() -> Vec<(&'static str, PathBuf)> {
     let mut faces = vec![
         ("grid", repository("configs/examples/grid.face.ron")),
-        ("builtin-head", repository("configs/builtin-head.face.ron")),
+        (
+            "default-head",
+            repository("configs/makehuman-head.face.ron"),
+        ),
+        (
+            "procedural-head",
+            repository("configs/procedural-head.face.ron"),
+        ),
     ];
     if repository("../shared/data/meshes/makehuman-head/anny_head_neutral.obj").exists() {
         faces.push((

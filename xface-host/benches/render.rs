@@ -15,7 +15,7 @@ use xface_host::render::{Offscreen, View};
 
 fn render(c: &mut Criterion) {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
-    let file = ConfigFile::read(&root.join("configs/builtin-head.face.ron")).expect("config");
+    let file = ConfigFile::read(&root.join("configs/makehuman-head.face.ron")).expect("config");
     let (check, face) = load_face(&file, &Registry::with_builtins(), &Default::default());
     let face = face.unwrap_or_else(|| panic!("{:?}", check.problems));
     let joy = root.join("../shared/data/xface/faps/joy.fap");
@@ -41,13 +41,13 @@ fn render(c: &mut Criterion) {
         let mut pose = face.rest_pose();
         let mut next = frames.iter().cycle();
         let name = format!("{size}/msaa{samples}");
-        c.bench_function(&format!("render/builtin-head/{name}/animate+draw"), |b| {
+        c.bench_function(&format!("render/default-head/{name}/animate+draw"), |b| {
             b.iter(|| {
                 face.deform(next.next().expect("cycle"), &mut pose);
                 black_box(offscreen.render(&pose).expect("frame").len())
             })
         });
-        c.bench_function(&format!("render/builtin-head/{name}/draw"), |b| {
+        c.bench_function(&format!("render/default-head/{name}/draw"), |b| {
             b.iter(|| black_box(offscreen.render(&pose).expect("frame").len()))
         });
     }

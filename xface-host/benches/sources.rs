@@ -51,7 +51,7 @@ fn bench_source(c: &mut Criterion, name: &str, face: &Face, source: &mut dyn Ani
 }
 
 fn speech(c: &mut Criterion) {
-    let (file, face) = load(&repository("configs/builtin-head.face.ron"));
+    let (file, face) = load(&repository("configs/makehuman-head.face.ron"));
     let context = context_of(&file.config);
     let timeline = read_phonemes(SEGS, "hello.segs", PhonemeFormat::Festival).expect("segs");
     let lips = lipsync(
@@ -70,7 +70,7 @@ fn speech(c: &mut Criterion) {
         speech: vec![(0.0, lips)],
         ..Timeline::default()
     };
-    bench_source(c, "frame/builtin-head/speech+joy", &face, &mut source);
+    bench_source(c, "frame/default-head/speech+joy", &face, &mut source);
 }
 
 fn arkit(c: &mut Criterion) {
