@@ -346,7 +346,7 @@ fn under_the_xface_fap_files_the_skin_stays_whole_and_the_lips_apart() {
             // few triangles (as on the procedural head). Nowhere else.
             Some("rbf") => {
                 assert!(
-                    sweep.flipped.iter().all(|t| near_a_lid(t)),
+                    sweep.flipped.iter().all(near_a_lid),
                     "rbf turns over skin away from the lids: {:?}",
                     sweep.flipped
                 );

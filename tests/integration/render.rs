@@ -356,7 +356,7 @@ fn the_readme_main_job_renders_the_demo_video() {
     let (ok, stdout, stderr) =
         xface(&["demo", "--no-install", "--size", "96x96"], dir.path()).parts();
     assert!(ok, "{stdout}{stderr}");
-    assert!(stdout.contains("the built-in head"), "{stdout}");
+    assert!(stdout.contains("the default face"), "{stdout}");
     let ffmpeg = Command::new("ffprobe").arg("-version").output().is_ok();
     if !ffmpeg {
         assert!(

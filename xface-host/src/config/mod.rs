@@ -64,7 +64,7 @@ pub enum ConfigError {
 /// How a face config is named in messages: its path, or the built-in head's.
 pub fn config_name(path: Option<&Path>) -> String {
     path.map_or_else(
-        || format!("the built-in head ({})", crate::builtin::HEAD_CONFIG_NAME),
+        || format!("the default face ({})", crate::builtin::HEAD_CONFIG_NAME),
         |path| path.display().to_string(),
     )
 }
