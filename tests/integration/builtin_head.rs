@@ -207,15 +207,21 @@ fn closing_values_close_the_eyes() {
 
 #[test]
 fn open_jaw_carries_the_chin_lower_teeth_and_tongue_by_one_mns() {
-    let file = ConfigFile::read(&config_path()).unwrap();
+    assert_open_jaw_carries_the_jaw(&config_path(), 1e-3, &["upper_teeth"]);
+}
+
+/// Under each deformer, open_jaw at 1024 drops the chin by one MNS0 (within 5 %) and the lower
+/// teeth and tongue by exactly that (within `tolerance`), and leaves the `still` parts at rest.
+pub fn assert_open_jaw_carries_the_jaw(config: &Path, tolerance: f32, still: &[&str]) {
+    let file = ConfigFile::read(config).unwrap();
     let mns0 = check_face(&file).fapu.unwrap().mns0;
     for deformer in DEFORMERS {
-        let face = head(deformer);
+        let face = load_head(config, deformer);
         let mut pose = face.rest_pose();
         face.deform(&frame(&[(3, 1024.0)]), &mut pose);
         let rest = &face.meshes[0].positions;
         let drop = |v: usize| rest[v][1] - pose.positions[v][1];
-        let chin = vertex_of(&face, "2.1", "skin");
+        let chin = vertex_in(&face, config, "2.1", "skin");
         assert!(
             (drop(chin) - mns0).abs() < 0.05 * mns0,
             "{deformer:?}: chin {}",
@@ -224,14 +230,16 @@ fn open_jaw_carries_the_chin_lower_teeth_and_tongue_by_one_mns() {
         for part in ["lower_teeth", "tongue"] {
             for &v in part_vertices(&face, part) {
                 assert!(
-                    (drop(v as usize) - mns0).abs() < 1e-3,
+                    (drop(v as usize) - mns0).abs() < tolerance,
                     "{deformer:?}: {part} vertex {v} drops {}",
                     drop(v as usize)
                 );
             }
         }
-        for &v in part_vertices(&face, "upper_teeth") {
-            assert_eq!(pose.positions[v as usize], rest[v as usize]);
+        for part in still {
+            for &v in part_vertices(&face, part) {
+                assert_eq!(pose.positions[v as usize], rest[v as usize], "{part}");
+            }
         }
     }
 }

@@ -241,6 +241,34 @@ fn xface_compare(dir: &Path, output: &str) -> String {
 }
 
 #[test]
+fn the_contact_sheet_labels_its_rows_with_the_deformers_and_its_columns_with_the_times() {
+    if !super::render::has_adapter() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    xface_compare(dir.path(), "report");
+    let sheet = image::open(dir.path().join("report/contact-sheet.png"))
+        .unwrap()
+        .to_rgb8();
+    // Pictures of 48 pixels: five times, three deformers and two heat maps; a 43-pixel label
+    // column on the left and a 24-pixel strip on top.
+    assert_eq!(sheet.dimensions(), (43 + 5 * 48, 24 + 5 * 48));
+    let ink = |xs: std::ops::Range<u32>, ys: std::ops::Range<u32>| {
+        ys.flat_map(|y| xs.clone().map(move |x| (x, y)))
+            .filter(|&(x, y)| sheet.get_pixel(x, y).0.iter().all(|&c| c > 0xa0))
+            .count()
+    };
+    for row in 0..5 {
+        let band = 24 + row * 48..24 + (row + 1) * 48;
+        assert!(ink(0..43, band) > 10, "row {row} has no label");
+    }
+    for column in 0..5 {
+        let band = 43 + column * 48..43 + (column + 1) * 48;
+        assert!(ink(band, 0..24) > 10, "column {column} has no time");
+    }
+}
+
+#[test]
 fn the_report_reads_back_whole_and_repeats() {
     let dir = tempfile::tempdir().unwrap();
     let stdout = xface_compare(dir.path(), "first");

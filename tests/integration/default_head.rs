@@ -15,8 +15,8 @@ use xface_plugin_api::Vec3;
 use xface_tests::shared_file;
 
 use super::builtin_head::{
-    DEFORMERS, assert_has_every_viseme_expression_and_modifier, fap_frame, load_head,
-    part_vertices, vertex_in, widest_open_jaw,
+    DEFORMERS, assert_has_every_viseme_expression_and_modifier, assert_open_jaw_carries_the_jaw,
+    fap_frame, load_head, part_vertices, vertex_in, widest_open_jaw,
 };
 use super::deformers::frame;
 use super::quality::{flipped_triangles, sweep};
@@ -215,35 +215,7 @@ fn closing_values_close_the_eyes() {
 
 #[test]
 fn open_jaw_carries_the_chin_lower_teeth_and_tongue_by_one_mns() {
-    let file = ConfigFile::read(&config_path()).unwrap();
-    let mns0 = check_face(&file).fapu.unwrap().mns0;
-    for deformer in DEFORMERS {
-        let face = head(deformer);
-        let mut pose = face.rest_pose();
-        face.deform(&frame(&[(3, 1024.0)]), &mut pose);
-        let rest = &face.meshes[0].positions;
-        let drop = |v: usize| rest[v][1] - pose.positions[v][1];
-        let chin = vertex_of(&face, "2.1", "skin");
-        assert!(
-            (drop(chin) - mns0).abs() < 0.05 * mns0,
-            "{deformer:?}: chin {}",
-            drop(chin)
-        );
-        for part in ["lower_teeth", "tongue"] {
-            for &v in part_vertices(&face, part) {
-                assert!(
-                    (drop(v as usize) - mns0).abs() < 1e-4,
-                    "{deformer:?}: {part} vertex {v} drops {}",
-                    drop(v as usize)
-                );
-            }
-        }
-        for part in ["upper_teeth", "mouth"] {
-            for &v in part_vertices(&face, part) {
-                assert_eq!(pose.positions[v as usize], rest[v as usize], "{part}");
-            }
-        }
-    }
+    assert_open_jaw_carries_the_jaw(&config_path(), 1e-4, &["upper_teeth", "mouth"]);
 }
 
 /// The box `[min, max]` of a part's vertices in `positions`.

@@ -37,7 +37,9 @@ fn distance(a: &[f32; 3], b: &[f32; 3]) -> f32 {
 /// `reference` of each other face as a heat map (rows), `size` pixels a picture, into `path`.
 pub fn contact_sheet(
     faces: &[&Face],
+    labels: &[&str],
     states: &[FaceState],
+    fps: f64,
     reference: usize,
     size: u32,
     path: &Path,
@@ -79,13 +81,33 @@ pub fn contact_sheet(
         .fold(0.0f32, f32::max)
         .max(1e-6);
     let rows = faces.len() + others.len();
-    let mut sheet = image::RgbaImage::new(size * columns.len() as u32, size * rows as u32);
+    let margin = Margins::for_cell(size);
+    let mut sheet = image::RgbaImage::from_pixel(
+        margin.left + size * columns.len() as u32,
+        margin.top + size * rows as u32,
+        image::Rgba([BACKGROUND[0], BACKGROUND[1], BACKGROUND[2], 255]),
+    );
+    let row_labels = labels.iter().map(|l| (*l).to_owned()).chain(
+        others
+            .iter()
+            .map(|&i| format!("{} − {}", labels[i], labels[reference])),
+    );
+    for (row, label) in row_labels.enumerate() {
+        let middle = margin.top + row as u32 * size + size / 2;
+        margin.text(&mut sheet, &label, 6, middle, margin.left - 8);
+    }
+    for (column, &k) in columns.iter().enumerate() {
+        let label = format!("{:.2} s", k as f64 / fps);
+        let x = margin.left + column as u32 * size + 6;
+        margin.text(&mut sheet, &label, x, margin.top / 2, size - 12);
+    }
     let mut paste = |row: usize, column: usize, pixels: &[u8]| {
         for y in 0..size {
             for x in 0..size {
                 let i = ((y * size + x) * 4) as usize;
                 let pixel = image::Rgba([pixels[i], pixels[i + 1], pixels[i + 2], 255]);
-                sheet.put_pixel(column as u32 * size + x, row as u32 * size + y, pixel);
+                let (px, py) = (column as u32 * size + x, row as u32 * size + y);
+                sheet.put_pixel(margin.left + px, margin.top + py, pixel);
             }
         }
     };
@@ -112,6 +134,80 @@ pub fn contact_sheet(
         .map_err(|e| RenderError::Readback(format!("{}: {e}", path.display())))
 }
 
+/// The sheet's background, behind the labels (the renderer's default background).
+const BACKGROUND: [u8; 3] = [0x26, 0x28, 0x2e];
+const INK: [u8; 3] = [0xe8, 0xe8, 0xe8];
+
+/// The strips for the labels: a column on the left for the rows' (the deformers'), a strip on
+/// top for the columns' (the times), sized to the pictures.
+struct Margins {
+    left: u32,
+    top: u32,
+    font: ab_glyph::FontRef<'static>,
+    px: f32,
+}
+
+impl Margins {
+    fn for_cell(size: u32) -> Margins {
+        let px = (size as f32 / 14.0).clamp(12.0, 28.0);
+        let font = ab_glyph::FontRef::try_from_slice(epaint_default_fonts::HACK_REGULAR)
+            .expect("the font the binary carries parses");
+        Margins {
+            left: (size as f32 * 0.9) as u32,
+            top: (px * 2.0) as u32,
+            font,
+            px,
+        }
+    }
+
+    /// Writes `text` from `x`, centred on `middle` in height, cut with "…" to `width` pixels.
+    fn text(&self, sheet: &mut image::RgbaImage, text: &str, x: u32, middle: u32, width: u32) {
+        use ab_glyph::{Font, ScaleFont};
+        let scaled = self.font.as_scaled(self.px);
+        let advance = |t: &str| {
+            t.chars()
+                .map(|c| scaled.h_advance(scaled.glyph_id(c)))
+                .sum::<f32>()
+        };
+        let mut shown = text.to_owned();
+        while advance(&shown) > width as f32 && shown.chars().count() > 1 {
+            shown.pop();
+            shown.pop();
+            shown.push('…');
+        }
+        let baseline = middle as f32 + (scaled.ascent() + scaled.descent()) / 2.0;
+        let mut caret = x as f32;
+        for c in shown.chars() {
+            let id = scaled.glyph_id(c);
+            let glyph = id.with_scale_and_position(self.px, ab_glyph::point(caret, baseline));
+            caret += scaled.h_advance(id);
+            let Some(outlined) = self.font.outline_glyph(glyph) else {
+                continue;
+            };
+            let bounds = outlined.px_bounds();
+            outlined.draw(|gx, gy, coverage| {
+                let (px, py) = (
+                    bounds.min.x as i64 + i64::from(gx),
+                    bounds.min.y as i64 + i64::from(gy),
+                );
+                if px < 0
+                    || py < 0
+                    || px >= i64::from(sheet.width())
+                    || py >= i64::from(sheet.height())
+                {
+                    return;
+                }
+                let pixel = sheet.get_pixel_mut(px as u32, py as u32);
+                for k in 0..3 {
+                    let blended =
+                        f32::from(pixel[k]) * (1.0 - coverage) + f32::from(INK[k]) * coverage;
+                    pixel[k] = blended.round() as u8;
+                }
+            });
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -124,5 +220,40 @@ mod tests {
         assert!(hot[0] > 0.9 && hot[1] > 0.7 && hot[2] < 0.05, "{hot:?}");
         assert_eq!(heat(-1.0), cold, "clamped below");
         assert_eq!(heat(2.0), hot, "clamped above");
+    }
+
+    /// The pixels of `image` that are not the background, as (x, y).
+    fn inked(image: &image::RgbaImage) -> Vec<(u32, u32)> {
+        image
+            .enumerate_pixels()
+            .filter(|(_, _, p)| p.0[..3] != BACKGROUND)
+            .map(|(x, y, _)| (x, y))
+            .collect()
+    }
+
+    #[test]
+    fn labels_are_written_in_their_strip_and_cut_to_its_width() {
+        let margin = Margins::for_cell(128);
+        let blank = image::RgbaImage::from_pixel(400, 60, image::Rgba([0x26, 0x28, 0x2e, 255]));
+        let mut short = blank.clone();
+        margin.text(&mut short, "rbf", 10, 30, 300);
+        let ink = inked(&short);
+        assert!(ink.len() > 20, "{} pixels", ink.len());
+        assert!(
+            ink.iter()
+                .all(|&(x, y)| (10..60).contains(&x) && (15..45).contains(&y))
+        );
+        // Light on dark: the strokes' middles are the ink's colour.
+        assert!(short.pixels().any(|p| p.0[0] > 0xc0));
+        let mut long = blank.clone();
+        let name = "a-deformer-with-a-very-long-name:(support: 40.0, anchors: None)";
+        margin.text(&mut long, name, 10, 30, 100);
+        assert!(
+            inked(&long).iter().all(|&(x, _)| x < 112),
+            "cut to 100 pixels"
+        );
+        let mut other = blank;
+        margin.text(&mut other, "ffd", 10, 30, 300);
+        assert_ne!(inked(&other), ink, "another label, other pixels");
     }
 }

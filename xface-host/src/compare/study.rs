@@ -209,10 +209,13 @@ impl Study {
             Err(reason) => Some(reason),
         };
         let faces: Vec<&Face> = results.iter().map(|r| &r.face).collect();
+        let labels: Vec<&str> = results.iter().map(|r| r.contender.label.as_str()).collect();
         let sheet_path = out.join("contact-sheet.png");
         let no_sheet = contact_sheet(
             &faces,
+            &labels,
             &states,
+            summary.fps,
             self.reference,
             self.sheet_size,
             &sheet_path,
