@@ -4,7 +4,7 @@
 
 use std::path::{Path, PathBuf};
 
-use xface_host::builtin::{HeadShape, generate};
+use xface_host::builtin::{BuiltinMesh, HeadShape, generate};
 use xface_host::config::{ConfigFile, FapuConfig, MorphSource, Zone, check_face};
 use xface_host::face::{Face, LoadOptions, load_face};
 use xface_host::formats::fap::FapSequence;
@@ -76,10 +76,34 @@ pub fn fap_frame(faps: &std::collections::BTreeMap<u32, f32>) -> FapFrame {
 
 #[test]
 fn the_config_holds_what_the_generator_places() {
-    let file = ConfigFile::read(&config_path()).unwrap();
+    let (file, built) = assert_config_holds_what_the_generator_places(&config_path(), "head");
+    // The upper lids' zones are the vertices the generator lifted to open the eyes.
+    let upper_lids = file
+        .config
+        .regions
+        .iter()
+        .find(|r| r.name == "upper_lids")
+        .unwrap();
+    for (point, lid) in upper_lids.points.iter().zip(&built.upper_lids) {
+        assert_eq!(
+            point.zone,
+            Zone::Indices(lid.clone()),
+            "zone of {}",
+            point.point
+        );
+    }
+}
+
+/// The config checks without problems, names the feature points and pivots the built-in mesh
+/// `mesh` places, and computes its FAPU; returns the config and the mesh.
+pub fn assert_config_holds_what_the_generator_places(
+    config: &Path,
+    mesh: &str,
+) -> (ConfigFile, BuiltinMesh) {
+    let file = ConfigFile::read(config).unwrap();
     let check = check_face(&file);
     assert!(check.problems.is_empty(), "{:#?}", check.problems);
-    let built = generate("head", &HeadShape::default()).unwrap();
+    let built = generate(mesh, &HeadShape::default()).unwrap();
     let placed: Vec<(String, String, u32)> = built
         .feature_points
         .iter()
@@ -97,21 +121,7 @@ fn the_config_holds_what_the_generator_places() {
     assert_eq!(pivots.right_eye, Some(built.eye_centres[1]));
     assert_eq!(pivots.head, Some(built.head_pivot));
     assert_eq!(file.config.fapu, FapuConfig::Computed);
-    // The upper lids' zones are the vertices the generator lifted to open the eyes.
-    let upper_lids = file
-        .config
-        .regions
-        .iter()
-        .find(|r| r.name == "upper_lids")
-        .unwrap();
-    for (point, lid) in upper_lids.points.iter().zip(&built.upper_lids) {
-        assert_eq!(
-            point.zone,
-            Zone::Indices(lid.clone()),
-            "zone of {}",
-            point.point
-        );
-    }
+    (file, built)
 }
 
 #[test]

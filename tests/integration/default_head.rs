@@ -7,7 +7,7 @@
 use std::path::{Path, PathBuf};
 
 use xface_host::builtin::{self, HeadShape, generate};
-use xface_host::config::{ConfigFile, FapuConfig, MorphSource, check_face};
+use xface_host::config::{ConfigFile, MorphSource, check_face};
 use xface_host::face::Face;
 use xface_host::mesh::Mesh;
 use xface_host::placement::place_from_file;
@@ -15,8 +15,9 @@ use xface_plugin_api::Vec3;
 use xface_tests::shared_file;
 
 use super::builtin_head::{
-    DEFORMERS, assert_has_every_viseme_expression_and_modifier, assert_open_jaw_carries_the_jaw,
-    fap_frame, load_head, part_vertices, vertex_in, widest_open_jaw,
+    DEFORMERS, assert_config_holds_what_the_generator_places,
+    assert_has_every_viseme_expression_and_modifier, assert_open_jaw_carries_the_jaw, fap_frame,
+    load_head, part_vertices, vertex_in, widest_open_jaw,
 };
 use super::deformers::frame;
 use super::quality::{flipped_triangles, sweep};
@@ -54,28 +55,9 @@ fn skin_point(mesh: &Mesh, point: &str) -> Vec3 {
 fn the_default_face_is_this_config_and_it_holds_what_the_generator_places() {
     let text = std::fs::read_to_string(config_path()).unwrap();
     assert_eq!(builtin::HEAD_CONFIG, text, "the binary carries the file");
-    let file = ConfigFile::read(&config_path()).unwrap();
+    let (file, built) = assert_config_holds_what_the_generator_places(&config_path(), MESH);
     let check = check_face(&file);
-    assert!(check.problems.is_empty(), "{:#?}", check.problems);
     assert!(check.warnings.is_empty(), "{:#?}", check.warnings);
-    let built = built();
-    let placed: Vec<(String, String, u32)> = built
-        .feature_points
-        .iter()
-        .map(|p| (p.point.to_string(), p.part.to_owned(), p.vertex))
-        .collect();
-    let configured: Vec<(String, String, u32)> = file
-        .config
-        .feature_points
-        .iter()
-        .map(|f| (f.point.clone(), f.part.clone(), f.vertex))
-        .collect();
-    assert_eq!(configured, placed);
-    let pivots = &file.config.pivots;
-    assert_eq!(pivots.left_eye, Some(built.eye_centres[0]));
-    assert_eq!(pivots.right_eye, Some(built.eye_centres[1]));
-    assert_eq!(pivots.head, Some(built.head_pivot));
-    assert_eq!(file.config.fapu, FapuConfig::Computed);
     // Generation is deterministic, and the head takes no shape.
     assert_eq!(built.mesh.positions, self::built().mesh.positions);
     let shaped = HeadShape {
