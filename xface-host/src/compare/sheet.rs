@@ -164,15 +164,23 @@ impl Margins {
     fn text(&self, sheet: &mut image::RgbaImage, text: &str, x: u32, middle: u32, width: u32) {
         use ab_glyph::{Font, ScaleFont};
         let scaled = self.font.as_scaled(self.px);
-        let advance = |t: &str| {
-            t.chars()
-                .map(|c| scaled.h_advance(scaled.glyph_id(c)))
-                .sum::<f32>()
+        let advance = |c: char| scaled.h_advance(scaled.glyph_id(c));
+        // One pass: the characters that fit, less room for "…" when not all of them do.
+        let whole: f32 = text.chars().map(advance).sum();
+        let room = if whole <= width as f32 {
+            width as f32
+        } else {
+            width as f32 - advance('…')
         };
-        let mut shown = text.to_owned();
-        while advance(&shown) > width as f32 && shown.chars().count() > 1 {
-            shown.pop();
-            shown.pop();
+        let mut used = 0.0;
+        let mut shown: String = text
+            .chars()
+            .take_while(|&c| {
+                used += advance(c);
+                used <= room
+            })
+            .collect();
+        if whole > width as f32 {
             shown.push('…');
         }
         let baseline = middle as f32 + (scaled.ascent() + scaled.descent()) / 2.0;

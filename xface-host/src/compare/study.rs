@@ -252,11 +252,14 @@ impl Study {
     fn inputs(&self, registry: &Registry) -> Result<Vec<InputFile>, CompareError> {
         let hash =
             |role: &str, path: &Path| InputFile::of(role, path).map_err(|e| io_error(path, &e));
-        let mut inputs = vec![match crate::builtin::carried(self.face.as_deref()) {
-            Some(Ok((name, text))) => {
+        let face = self.face.as_deref();
+        let mut inputs = vec![match (face, crate::builtin::carried(face)) {
+            (_, Some(Ok((name, text)))) => {
                 InputFile::of_bytes("face", &format!("built-in ({name})"), text.as_bytes())
             }
-            _ => hash("face", self.face.as_deref().unwrap_or(Path::new("")))?,
+            // A file, or a `builtin:` name that is none (which loading the face refused first).
+            (Some(path), _) => hash("face", path)?,
+            (None, _) => unreachable!("with no face the default is carried"),
         }];
         for (role, path) in self.animation.inputs.files() {
             inputs.push(hash(role, path)?);
