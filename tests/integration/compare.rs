@@ -269,6 +269,62 @@ fn the_contact_sheet_labels_its_rows_with_the_deformers_and_its_columns_with_the
 }
 
 #[test]
+fn the_side_by_side_video_shows_every_frame_under_each_deformer_labelled() {
+    if !super::render::has_adapter() {
+        return;
+    }
+    if Command::new("ffprobe").arg("-version").output().is_err() {
+        xface_tests::skip("ffmpeg is not installed (apt-get install ffmpeg; CI installs it)");
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let stdout = xface_compare(dir.path(), "report");
+    assert!(stdout.contains(", side-by-side.mp4"), "{stdout}");
+    let video = dir.path().join("report/side-by-side.mp4");
+    let probe = Command::new("ffprobe")
+        .args(["-v", "error", "-count_frames", "-select_streams", "v:0"])
+        .args(["-show_entries", "stream=width,height,nb_read_frames"])
+        .args(["-of", "csv=p=0"])
+        .arg(&video)
+        .output()
+        .unwrap();
+    // Three pictures of 48 pixels in a row, a 24-pixel strip above (the deformers) and below
+    // (the time); hello.fap's 4 s at 10 fps.
+    assert_eq!(String::from_utf8_lossy(&probe.stdout).trim(), "144,96,40");
+    let still = dir.path().join("frame.png");
+    let extracted = Command::new("ffmpeg")
+        .args(["-v", "error", "-i"])
+        .arg(&video)
+        .args(["-vf", "select=eq(n\\,20)", "-frames:v", "1"])
+        .arg(&still)
+        .output()
+        .unwrap();
+    assert!(extracted.status.success(), "{extracted:?}");
+    let frame = image::open(&still).unwrap().to_rgb8();
+    let count =
+        |xs: std::ops::Range<u32>, ys: std::ops::Range<u32>, keep: &dyn Fn(&[u8]) -> bool| {
+            ys.flat_map(|y| xs.clone().map(move |x| (x, y)))
+                .filter(|&(x, y)| keep(&frame.get_pixel(x, y).0))
+                .count()
+        };
+    let ink = |p: &[u8]| p.iter().all(|&c| c > 0xa0);
+    // The renderer's background is #26282e; the head is lighter.
+    let face = |p: &[u8]| p.iter().map(|&c| u32::from(c)).sum::<u32>() > 3 * 0x50;
+    for column in 0..3 {
+        let band = column * 48..(column + 1) * 48;
+        assert!(
+            count(band.clone(), 0..24, &ink) > 10,
+            "picture {column} has no label"
+        );
+        assert!(
+            count(band, 24..72, &face) > 48 * 48 / 4,
+            "picture {column} shows no face"
+        );
+    }
+    assert!(count(0..144, 72..96, &ink) > 10, "the frame has no time");
+}
+
+#[test]
 fn the_report_reads_back_whole_and_repeats() {
     let dir = tempfile::tempdir().unwrap();
     let stdout = xface_compare(dir.path(), "first");

@@ -146,6 +146,39 @@ fn golden_images(face: &Face, prefix: &str) {
 }
 
 #[test]
+fn frames_drawn_ahead_are_the_frames_drawn_one_at_a_time() {
+    let face = head(None);
+    let Some(mut offscreen) = offscreen(&face, 96) else {
+        return;
+    };
+    let poses: Vec<_> = ["surprise", "joy", "A"]
+        .iter()
+        .map(|target| {
+            let mut state = FaceState::new();
+            state.set_weight(target, 1.0);
+            let mut pose = face.rest_pose();
+            face.deform_state(&state, &mut pose);
+            pose
+        })
+        .collect();
+    let one_at_a_time: Vec<Vec<u8>> = poses
+        .iter()
+        .map(|pose| offscreen.render(pose).unwrap().to_vec())
+        .collect();
+    let mut ahead = Vec::new();
+    for pose in poses.iter().map(Some).chain([None]) {
+        if let Some(pixels) = offscreen.render_ahead(pose).unwrap() {
+            ahead.push(pixels.to_vec());
+        }
+    }
+    assert_eq!(ahead.len(), 3, "each frame once, in order");
+    for (k, (a, b)) in ahead.iter().zip(&one_at_a_time).enumerate() {
+        assert!(a == b, "frame {k} differs drawn ahead");
+    }
+    assert!(ahead[0] != ahead[1], "the frames are not all one picture");
+}
+
+#[test]
 fn a_frame_renders_the_same_twice() {
     let face = head(None);
     let Some(mut offscreen) = offscreen(&face, 128) else {
@@ -705,7 +738,7 @@ fn cube(changed: impl Fn(Vec<String>) -> Vec<String>) -> xface_host::mesh::Mesh 
 
 #[test]
 fn back_faces_are_culled_only_on_parts_wound_outward() {
-    use xface_host::render::scene::faces_outward;
+    use xface_host::render::scene::{faces_outward, signed_volume};
     let outward = cube(|f| f);
     let part = &outward.parts[0];
     assert!(faces_outward(part, &outward.positions));
@@ -731,14 +764,19 @@ fn back_faces_are_culled_only_on_parts_wound_outward() {
         f
     });
     assert!(!faces_outward(&open.parts[0], &open.positions));
-    // The built-in head: its closed parts (eyeballs, teeth, tongue) are culled; the skin (open
-    // at the neck and the mouth) and the mouth's cavity are drawn two-sided.
+    // What `one_sided: true` in a config takes: the open cube still faces outward, the inside-out
+    // cube does not (and stays two-sided).
+    assert!(signed_volume(&open.parts[0], &open.positions) > 0.0);
+    assert!(signed_volume(&inward.parts[0], &inward.positions) < 0.0);
+    // The built-in head: its closed parts (eyeballs, teeth, tongue) are culled, and its skin
+    // (open at the neck and the mouth) because its config says `one_sided: true`; the mouth's
+    // cavity is drawn two-sided.
     let face = head(None);
     let scene = xface_host::render::Scene::new(&face);
     let culled: Vec<bool> = scene.draws.iter().map(|d| d.cull).collect();
     assert_eq!(
         culled,
-        [false, true, true, true, true, true, false],
+        [true, true, true, true, true, true, false],
         "{:?}",
         scene.draws
     );

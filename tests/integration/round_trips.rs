@@ -80,8 +80,16 @@ fn mesh() -> impl Strategy<Value = MeshConfig> {
     ];
     let shape = proptest::option::of((finite_f32(), any::<u64>()))
         .prop_map(|s| s.map(|(width, seed)| HeadShape { width, seed }));
-    let part = (text(), proptest::sample::select(PartRole::ALL.to_vec()))
-        .prop_map(|(name, role)| PartConfig { name, role });
+    let part = (
+        text(),
+        proptest::sample::select(PartRole::ALL.to_vec()),
+        any::<bool>(),
+    )
+        .prop_map(|(name, role, one_sided)| PartConfig {
+            name,
+            role,
+            one_sided,
+        });
     (source, shape, prop::collection::vec(part, 0..4)).prop_map(|(source, shape, parts)| {
         MeshConfig {
             source,

@@ -1,7 +1,9 @@
-//! Headless rendering throughput: one frame of the built-in head at 512² and 1024², with the
-//! animation step (FAP frame → deformation → normals) and without it (the pose only drawn and
-//! read back). `cargo bench -p xface-host --bench render`; needs a graphics adapter (lavapipe
-//! on a machine without a GPU).
+//! Headless rendering throughput: one frame of the default head at 512², 640² (what `xface
+//! render` writes) and 1024², with the animation step (FAP frame → deformation → normals),
+//! without it (the pose only drawn and read back), and drawn ahead (each frame drawn while the
+//! one before it is read, as `xface render` does); after each size, where a frame's time went
+//! (upload, GPU, read-back) is printed. `cargo bench -p xface-host --bench render`; needs a
+//! graphics adapter (lavapipe on a machine without a GPU).
 
 use std::hint::black_box;
 use std::path::Path;
@@ -24,7 +26,7 @@ fn render(c: &mut Criterion) {
     let text = std::fs::read_to_string(&path).expect("FAP file");
     let reader = FapReader::new(text.as_bytes(), path.display().to_string()).expect("header");
     let frames = FapSequence::read(reader).expect("FAP file").frames;
-    for (size, samples) in [(512, 4), (1024, 4), (512, 1), (1024, 1)] {
+    for (size, samples) in [(512, 4), (640, 4), (1024, 4), (512, 1), (640, 1), (1024, 1)] {
         let view = View {
             width: size,
             height: size,
@@ -50,6 +52,29 @@ fn render(c: &mut Criterion) {
         c.bench_function(&format!("render/default-head/{name}/draw"), |b| {
             b.iter(|| black_box(offscreen.render(&pose).expect("frame").len()))
         });
+        c.bench_function(&format!("render/default-head/{name}/draw-ahead"), |b| {
+            b.iter(|| {
+                black_box(
+                    offscreen
+                        .render_ahead(Some(&pose))
+                        .expect("frame")
+                        .map(<[u8]>::len),
+                )
+            })
+        });
+        let times = offscreen.times();
+        if times.frames == 0 {
+            continue; // filtered out
+        }
+        let each =
+            |d: std::time::Duration| d.as_secs_f64() * 1000.0 / f64::from(times.frames.max(1));
+        eprintln!(
+            "render/default-head/{name}: per frame, upload {:.2} ms, GPU {:.2} ms, read-back {:.2} ms ({} frames)",
+            each(times.upload),
+            each(times.gpu),
+            each(times.read_back),
+            times.frames
+        );
     }
 }
 

@@ -39,9 +39,13 @@ pub struct CompareArgs {
     /// Length in seconds, for animations that do not end.
     #[arg(long)]
     duration: Option<f64>,
-    /// Size of each picture of the contact sheet, in pixels.
+    /// Size of each picture of the contact sheet and the side-by-side video, in pixels.
     #[arg(long, default_value_t = 256)]
     sheet_size: u32,
+    /// Leave out the side-by-side video (side-by-side.mp4: every frame drawn once per
+    /// deformer).
+    #[arg(long)]
+    no_video: bool,
     /// The report folder.
     #[arg(short, long)]
     output: PathBuf,
@@ -73,6 +77,7 @@ pub fn run(
         regions: args.regions.clone(),
         reference,
         sheet_size: args.sheet_size,
+        no_video: args.no_video,
         output: args.output.clone(),
         force: args.force,
         command,
@@ -91,9 +96,12 @@ pub fn run(
     if let Some(reason) = &report.no_viewer {
         eprintln!("notice: no 3D viewer: {reason}");
     }
+    if let Some(reason) = report.no_video.as_ref().filter(|_| !args.no_video) {
+        eprintln!("notice: no side-by-side video: {reason}");
+    }
     print!("{}", report.table);
     println!(
-        "wrote {}: metrics.csv ({} rows), summary.json, index.html{}{}{}",
+        "wrote {}: metrics.csv ({} rows), summary.json, index.html{}{}{}{}",
         args.output.display(),
         report.rows,
         if report.no_plots.is_none() {
@@ -108,6 +116,11 @@ pub fn run(
         },
         if report.no_viewer.is_none() {
             ", viewer/ (3D, glb)"
+        } else {
+            ""
+        },
+        if report.no_video.is_none() {
+            ", side-by-side.mp4"
         } else {
             ""
         }

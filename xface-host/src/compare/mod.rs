@@ -11,6 +11,7 @@
 pub mod metrics;
 pub mod report;
 pub mod sheet;
+pub mod side_by_side;
 pub mod study;
 pub mod viewer;
 

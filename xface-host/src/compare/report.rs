@@ -504,7 +504,8 @@ pub(crate) fn escape(text: &str) -> String {
         .replace('"', "&quot;")
 }
 
-/// `index.html`: the table, the 3D viewer, the contact sheet and the plots, readable offline.
+/// `index.html`: the table, the 3D viewer, the side-by-side video, the contact sheet and the
+/// plots, readable offline.
 pub fn write_html(
     folder: &Path,
     summary: &Summary,
@@ -512,6 +513,7 @@ pub fn write_html(
     plots: bool,
     sheet: Option<&str>,
     viewer: bool,
+    video: Option<&str>,
 ) -> io::Result<()> {
     let mut html = String::from(
         "<!doctype html><meta charset=\"utf-8\"><title>xface compare</title>\
@@ -532,6 +534,11 @@ pub fn write_html(
     ));
     if viewer {
         html.push_str(super::viewer::html());
+    }
+    if let Some(video) = video {
+        html.push_str(&format!(
+            "<h2>Side by side</h2>\n<video controls loop src=\"{video}\" style=\"max-width:100%\"></video>\n"
+        ));
     }
     if let Some(sheet) = sheet {
         html.push_str(&format!(

@@ -102,14 +102,13 @@ pub fn contact_sheet(
         margin.text(&mut sheet, &label, x, margin.top / 2, size - 12);
     }
     let mut paste = |row: usize, column: usize, pixels: &[u8]| {
-        for y in 0..size {
-            for x in 0..size {
-                let i = ((y * size + x) * 4) as usize;
-                let pixel = image::Rgba([pixels[i], pixels[i + 1], pixels[i + 2], 255]);
-                let (px, py) = (column as u32 * size + x, row as u32 * size + y);
-                sheet.put_pixel(margin.left + px, margin.top + py, pixel);
-            }
-        }
+        let x = margin.left + column as u32 * size;
+        paste_picture(
+            &mut sheet,
+            (x, margin.top + row as u32 * size),
+            size,
+            pixels,
+        );
     };
     for (row, face_poses) in poses.iter().enumerate() {
         for (column, pose) in face_poses.iter().enumerate() {
@@ -134,21 +133,37 @@ pub fn contact_sheet(
         .map_err(|e| RenderError::Readback(format!("{}: {e}", path.display())))
 }
 
+/// Copies a square RGBA picture of `size` pixels into `sheet` with its corner at `(x, y)`,
+/// opaque.
+pub(super) fn paste_picture(
+    sheet: &mut image::RgbaImage,
+    (x, y): (u32, u32),
+    size: u32,
+    pixels: &[u8],
+) {
+    for (row, line) in pixels.chunks_exact(size as usize * 4).enumerate() {
+        for (column, pixel) in line.chunks_exact(4).enumerate() {
+            let opaque = image::Rgba([pixel[0], pixel[1], pixel[2], 255]);
+            sheet.put_pixel(x + column as u32, y + row as u32, opaque);
+        }
+    }
+}
+
 /// The sheet's background, behind the labels (the renderer's default background).
-const BACKGROUND: [u8; 3] = [0x26, 0x28, 0x2e];
+pub(super) const BACKGROUND: [u8; 3] = [0x26, 0x28, 0x2e];
 const INK: [u8; 3] = [0xe8, 0xe8, 0xe8];
 
 /// The strips for the labels: a column on the left for the rows' (the deformers'), a strip on
 /// top for the columns' (the times), sized to the pictures.
-struct Margins {
-    left: u32,
-    top: u32,
+pub(super) struct Margins {
+    pub(super) left: u32,
+    pub(super) top: u32,
     font: ab_glyph::FontRef<'static>,
     px: f32,
 }
 
 impl Margins {
-    fn for_cell(size: u32) -> Margins {
+    pub(super) fn for_cell(size: u32) -> Margins {
         let px = (size as f32 / 14.0).clamp(12.0, 28.0);
         let font = ab_glyph::FontRef::try_from_slice(epaint_default_fonts::HACK_REGULAR)
             .expect("the font the binary carries parses");
@@ -161,7 +176,14 @@ impl Margins {
     }
 
     /// Writes `text` from `x`, centred on `middle` in height, cut with "…" to `width` pixels.
-    fn text(&self, sheet: &mut image::RgbaImage, text: &str, x: u32, middle: u32, width: u32) {
+    pub(super) fn text(
+        &self,
+        sheet: &mut image::RgbaImage,
+        text: &str,
+        x: u32,
+        middle: u32,
+        width: u32,
+    ) {
         use ab_glyph::{Font, ScaleFont};
         let scaled = self.font.as_scaled(self.px);
         let advance = |c: char| scaled.h_advance(scaled.glyph_id(c));

@@ -1,6 +1,6 @@
 //! A whole comparison, as `xface compare` runs it: the animation sampled once, every contender
 //! loaded and measured, and the report folder written (`metrics.csv`, `summary.json`, plots,
-//! `contact-sheet.png`, `index.html`).
+//! `contact-sheet.png`, `side-by-side.mp4`, `index.html`).
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
@@ -10,6 +10,7 @@ use super::report::{
     InputFile, Summary, read_csv, summarise, table, write_csv, write_html, write_plots,
 };
 use super::sheet::contact_sheet;
+use super::side_by_side::side_by_side;
 use super::viewer::write_viewer;
 use super::{CompareError, Contender, compare, load_contenders};
 use crate::animation::context_of;
@@ -31,8 +32,11 @@ pub struct Study {
     pub regions: Vec<String>,
     /// The contender the others are measured against, an index into `contenders`.
     pub reference: usize,
-    /// Size of each picture of the contact sheet, in pixels.
+    /// Size of each picture of the contact sheet and the side-by-side video, in pixels.
     pub sheet_size: u32,
+    /// Leave out the side-by-side video (the slowest part of a report: every frame drawn once
+    /// per deformer).
+    pub no_video: bool,
     /// The report folder.
     pub output: PathBuf,
     /// Replace a report that is there.
@@ -56,6 +60,8 @@ pub struct Report {
     pub no_sheet: Option<String>,
     /// Why there is no 3D viewer, or `None` when it was written.
     pub no_viewer: Option<String>,
+    /// Why there is no side-by-side video, or `None` when it was written.
+    pub no_video: Option<String>,
     /// Notices from the animation.
     pub notices: Vec<String>,
 }
@@ -119,6 +125,8 @@ pub struct Measured {
     pub states: Vec<xface_plugin_api::FaceState>,
     /// Their frame rate.
     pub fps: f64,
+    /// The soundtrack, when the animation has one.
+    pub audio: Option<PathBuf>,
     /// Notices from the animation.
     pub notices: Vec<String>,
 }
@@ -157,6 +165,7 @@ impl Study {
             results,
             states,
             fps,
+            audio: opened.audio,
             notices,
         })
     }
@@ -178,7 +187,8 @@ impl Study {
     }
 
     /// Runs the comparison and writes its report; `progress(done, total)` is called as frames
-    /// are measured (from several threads).
+    /// are measured (from several threads), then again from 0 as the side-by-side video's
+    /// pictures are drawn.
     pub fn run(
         &self,
         registry: &Registry,
@@ -193,6 +203,7 @@ impl Study {
         let Measured {
             results,
             states,
+            audio,
             notices,
             ..
         } = measured;
@@ -224,6 +235,23 @@ impl Study {
         .map(|e| e.to_string());
         let sheet = no_sheet.is_none().then_some("contact-sheet.png");
         let no_viewer = write_viewer(out, &results, &states, summary.fps, &summary.reference).err();
+        let no_video = if self.no_video {
+            Some("left out (--no-video)".to_owned())
+        } else {
+            side_by_side(
+                &faces,
+                &labels,
+                &states,
+                summary.fps,
+                self.reference,
+                self.sheet_size,
+                audio.as_deref(),
+                &out.join(VIDEO_FILE),
+                progress,
+            )
+            .err()
+            .map(|e| e.to_string())
+        };
         let html = out.join("index.html");
         write_html(
             out,
@@ -232,6 +260,7 @@ impl Study {
             no_plots.is_none(),
             sheet,
             no_viewer.is_none(),
+            no_video.is_none().then_some(VIDEO_FILE),
         )
         .map_err(|e| io_error(&html, &e))?;
         // The CSV is what a paper's figures come from: make sure it reads back whole.
@@ -243,6 +272,7 @@ impl Study {
             no_plots,
             no_sheet,
             no_viewer,
+            no_video,
             notices,
         })
     }
@@ -279,6 +309,9 @@ impl Study {
         Ok(inputs)
     }
 }
+
+/// The side-by-side video in the report folder.
+pub const VIDEO_FILE: &str = "side-by-side.mp4";
 
 fn io_error(path: &Path, error: &dyn std::fmt::Display) -> CompareError {
     CompareError::Io {

@@ -112,6 +112,8 @@ pub struct PartSummary {
     pub name: String,
     /// Role (`Other` when the config does not name the part).
     pub role: PartRole,
+    /// Its back faces are never seen ([`crate::config::PartConfig::one_sided`]).
+    pub one_sided: bool,
     /// Index of its mesh in the config.
     pub mesh: usize,
     /// Vertex count, when the mesh is loaded.
@@ -314,6 +316,7 @@ impl Checker<'_> {
                 parts.push(PartSummary {
                     name: part.name.clone(),
                     role: part.role,
+                    one_sided: part.one_sided,
                     mesh: m,
                     vertices: found.map(|p| p.vertices.len()),
                     triangles: found.map(|p| p.triangles.len()),
@@ -329,6 +332,7 @@ impl Checker<'_> {
                     parts.push(PartSummary {
                         name: part.name.clone(),
                         role: PartRole::Other,
+                        one_sided: false,
                         mesh: m,
                         vertices,
                         triangles,

@@ -128,7 +128,11 @@ pub fn import_fdp(
             .position(|m| part.starts_with(&format!("{}_", m.file)))
             .unwrap_or(0);
         if let Some(mesh) = meshes.get_mut(owner) {
-            mesh.parts.push(PartConfig { name: part, role });
+            mesh.parts.push(PartConfig {
+                name: part,
+                role,
+                one_sided: false,
+            });
         }
     }
 

@@ -135,6 +135,12 @@ pub struct PartConfig {
     pub name: String,
     /// What the part is.
     pub role: PartRole,
+    /// Its back faces are never seen — a skin seen only from outside, through no hole that
+    /// shows its inside — so they are not drawn (a quarter to a half of a head's pixels on a
+    /// software renderer). Taken only when its triangles face outward; a closed, outward part
+    /// is drawn so without it.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub one_sided: bool,
 }
 
 /// What a part of the face is.

@@ -242,6 +242,7 @@ pub fn set_part_role(
         None => mesh.parts.push(crate::config::PartConfig {
             name: part.to_owned(),
             role,
+            one_sided: false,
         }),
     }
     Ok(())

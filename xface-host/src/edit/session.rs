@@ -131,6 +131,7 @@ impl EditSession {
                 } else {
                     PartRole::Other
                 },
+                one_sided: false,
             })
             .collect();
         let config = FaceConfig {

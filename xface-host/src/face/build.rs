@@ -210,6 +210,7 @@ struct PartRef<'m> {
     part: &'m Part,
     offset: usize,
     role: PartRole,
+    one_sided: bool,
 }
 
 impl PartRef<'_> {
@@ -345,6 +346,7 @@ impl<'a> Builder<'a> {
                     mesh: p.mesh_index,
                     name: p.part.name.clone(),
                     role: p.role,
+                    one_sided: p.one_sided,
                 })
                 .collect(),
             regions,
@@ -380,6 +382,7 @@ impl<'a> Builder<'a> {
                     part,
                     offset: offsets[summary.mesh],
                     role: summary.role,
+                    one_sided: summary.one_sided,
                 });
             }
         }

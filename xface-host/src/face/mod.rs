@@ -93,6 +93,8 @@ pub struct FacePart {
     pub name: String,
     /// Its role (`Other` when the config does not name it).
     pub role: crate::config::PartRole,
+    /// Its back faces are never seen ([`crate::config::PartConfig::one_sided`]).
+    pub one_sided: bool,
 }
 
 /// A region bound to its deformer.

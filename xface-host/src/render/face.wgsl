@@ -1,6 +1,13 @@
 // Blinn-Phong with a key and a fill light, in view space; double-sided (a normal facing away
 // from the camera is flipped), so open meshes and the mouth's inside shade correctly. Skin wraps
 // the diffuse light past the terminator, reddened there (light scattered under the skin).
+//
+// Specialised per pipeline, so a software renderer (lavapipe) runs no code a draw does not need:
+// TEXTURED samples the diffuse texture; ENCODE_SRGB writes sRGB values into a linear (UNORM)
+// target, once per fragment, instead of leaving the conversion to an sRGB target, which
+// lavapipe does per sample (a fifth of its time on a 4x multisampled frame).
+override TEXTURED: bool = true;
+override ENCODE_SRGB: bool = false;
 
 struct Frame {
     view_projection: mat4x4<f32>,
@@ -13,7 +20,7 @@ struct Frame {
 };
 
 struct Material {
-    // x: specular strength, y: shininess, z: 1 when textured, w: scatter (how far light wraps).
+    // x: specular strength, y: shininess, z: unused, w: scatter (how far light wraps).
     params: vec4<f32>,
 };
 
@@ -63,7 +70,7 @@ fn blinn_phong(n: vec3<f32>, v: vec3<f32>, l: vec3<f32>, base: vec3<f32>, streng
 @fragment
 fn fs_main(in: VertexOut) -> @location(0) vec4<f32> {
     var base = in.color;
-    if (material.params.z > 0.5) {
+    if (TEXTURED) {
         base = base * textureSample(diffuse, diffuse_sampler, in.uv).rgb;
     }
     let v = normalize(frame.eye.xyz - in.world);
@@ -74,5 +81,15 @@ fn fs_main(in: VertexOut) -> @location(0) vec4<f32> {
     var color = frame.lights.z * base;
     color += blinn_phong(n, v, normalize(frame.key_direction.xyz), base, frame.lights.x);
     color += blinn_phong(n, v, normalize(frame.fill_direction.xyz), base, frame.lights.y);
+    if (ENCODE_SRGB) {
+        color = linear_to_srgb(color);
+    }
     return vec4<f32>(color, 1.0);
+}
+
+// The sRGB transfer function (IEC 61966-2-1), as an sRGB target applies it.
+fn linear_to_srgb(c: vec3<f32>) -> vec3<f32> {
+    let linear = c * 12.92;
+    let curved = 1.055 * pow(max(c, vec3<f32>(0.0031308)), vec3<f32>(1.0 / 2.4)) - 0.055;
+    return select(curved, linear, c <= vec3<f32>(0.0031308));
 }

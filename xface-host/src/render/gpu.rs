@@ -143,10 +143,8 @@ pub struct FaceRenderer {
     camera: Camera,
     radius: f32,
     background: wgpu::Color,
-    /// Draws both sides of every triangle.
-    two_sided: wgpu::RenderPipeline,
-    /// Draws front faces only, for the draws that allow it ([`super::scene::Draw::cull`]).
-    front_faces: wgpu::RenderPipeline,
+    /// One pipeline per kind of draw the scene has ([`DrawKind`]).
+    pipelines: Vec<(DrawKind, wgpu::RenderPipeline)>,
     frame_buffer: wgpu::Buffer,
     frame_group: wgpu::BindGroup,
     material_groups: Vec<wgpu::BindGroup>,
@@ -206,8 +204,20 @@ impl FaceRenderer {
             bind_group_layouts: &[Some(&frame_layout), Some(&material_layout)],
             immediate_size: 0,
         });
-        let pipeline = |cull| create_pipeline(device, &layout, &shader, format, samples, cull);
-        let (two_sided, front_faces) = (pipeline(None), pipeline(Some(wgpu::Face::Back)));
+        let mut kinds: Vec<DrawKind> = scene
+            .draws
+            .iter()
+            .map(|draw| DrawKind::of(draw, &scene))
+            .collect();
+        kinds.sort_unstable();
+        kinds.dedup();
+        let pipelines = kinds
+            .into_iter()
+            .map(|kind| {
+                let pipeline = create_pipeline(device, &layout, &shader, format, samples, kind);
+                (kind, pipeline)
+            })
+            .collect();
         let frame_buffer = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("frame"),
             size: std::mem::size_of::<FrameUniforms>() as u64,
@@ -231,16 +241,11 @@ impl FaceRenderer {
         });
         let mut material_groups = Vec::new();
         for material in &scene.materials {
-            let (view, textured) = match &material.texture {
-                Some(path) => (load_texture(gpu, path)?, 1.0),
-                None => (white_texture(gpu), 0.0),
+            let view = match &material.texture {
+                Some(path) => load_texture(gpu, path)?,
+                None => white_texture(gpu),
             };
-            let params = [
-                material.specular,
-                material.shininess,
-                textured,
-                material.scatter,
-            ];
+            let params = [material.specular, material.shininess, 0.0, material.scatter];
             let buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
                 label: Some("material"),
                 contents: bytemuck::cast_slice(&params),
@@ -281,15 +286,21 @@ impl FaceRenderer {
             usage: wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
-        let [r, g, b] = background.map(|c| f64::from(srgb_to_linear(c)));
+        // A linear target stores what the shader encodes: the background as given, in sRGB.
+        let [r, g, b] = background.map(|c| {
+            f64::from(if format.is_srgb() {
+                srgb_to_linear(c)
+            } else {
+                c
+            })
+        });
         Ok(FaceRenderer {
             dynamic: Vec::with_capacity(scene.corners.len()),
             scene,
             camera,
             radius,
             background: wgpu::Color { r, g, b, a: 1.0 },
-            two_sided,
-            front_faces,
+            pipelines,
             frame_buffer,
             frame_group,
             material_groups,
@@ -396,17 +407,14 @@ impl FaceRenderer {
         pass.set_vertex_buffer(0, self.dynamic_buffer.slice(..));
         pass.set_vertex_buffer(1, self.static_buffer.slice(..));
         pass.set_index_buffer(self.index_buffer.slice(..), wgpu::IndexFormat::Uint32);
-        let mut culling = None;
+        let mut current = None;
         for draw in &self.scene.draws {
-            if culling != Some(draw.cull) {
-                // A closed outward part never shows its back faces: not rasterising them is
-                // less of what lavapipe spends a frame on.
-                pass.set_pipeline(if draw.cull {
-                    &self.front_faces
-                } else {
-                    &self.two_sided
-                });
-                culling = Some(draw.cull);
+            let kind = DrawKind::of(draw, &self.scene);
+            if current != Some(kind)
+                && let Some((_, pipeline)) = self.pipelines.iter().find(|(k, _)| *k == kind)
+            {
+                pass.set_pipeline(pipeline);
+                current = Some(kind);
             }
             pass.set_bind_group(1, &self.material_groups[draw.material], &[]);
             pass.draw_indexed(draw.first..draw.first + draw.count, 0, 0..1);
@@ -427,14 +435,39 @@ fn uniform_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
     }
 }
 
+/// What a draw needs of its pipeline: each kind is its own pipeline, its shader specialised.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+struct DrawKind {
+    /// Back faces culled: a closed outward part, or one the config says is seen from outside
+    /// only ([`super::scene::Draw::cull`]); not rasterising them is less of what lavapipe
+    /// spends a frame on.
+    cull: bool,
+    /// Its material has a texture.
+    textured: bool,
+}
+
+impl DrawKind {
+    fn of(draw: &super::scene::Draw, scene: &Scene) -> DrawKind {
+        DrawKind {
+            cull: draw.cull,
+            textured: scene.materials[draw.material].texture.is_some(),
+        }
+    }
+}
+
 fn create_pipeline(
     device: &wgpu::Device,
     layout: &wgpu::PipelineLayout,
     shader: &wgpu::ShaderModule,
     format: wgpu::TextureFormat,
     samples: u32,
-    cull_mode: Option<wgpu::Face>,
+    kind: DrawKind,
 ) -> wgpu::RenderPipeline {
+    let flag = |on: bool| if on { 1.0 } else { 0.0 };
+    let constants = [
+        ("TEXTURED", flag(kind.textured)),
+        ("ENCODE_SRGB", flag(!format.is_srgb())),
+    ];
     let dynamic = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3];
     let statics = wgpu::vertex_attr_array![2 => Float32x2, 3 => Float32x3];
     device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
@@ -459,7 +492,7 @@ fn create_pipeline(
         },
         primitive: wgpu::PrimitiveState {
             topology: wgpu::PrimitiveTopology::TriangleList,
-            cull_mode,
+            cull_mode: kind.cull.then_some(wgpu::Face::Back),
             ..Default::default()
         },
         depth_stencil: Some(wgpu::DepthStencilState {
@@ -476,7 +509,10 @@ fn create_pipeline(
         fragment: Some(wgpu::FragmentState {
             module: shader,
             entry_point: Some("fs_main"),
-            compilation_options: Default::default(),
+            compilation_options: wgpu::PipelineCompilationOptions {
+                constants: &constants,
+                ..Default::default()
+            },
             targets: &[Some(wgpu::ColorTargetState {
                 format,
                 blend: None,
@@ -590,12 +626,24 @@ pub struct Offscreen {
     targets: Targets,
     resolved: wgpu::Texture,
     resolved_view: wgpu::TextureView,
-    readback: wgpu::Buffer,
+    /// Two, so that one frame is drawn into one while the other is read.
+    readbacks: [wgpu::Buffer; 2],
+    /// The frames submitted and not yet read, oldest first.
+    in_flight: std::collections::VecDeque<InFlight>,
+    /// The read-back buffer the next frame is copied into.
+    next: usize,
     padded_row: u32,
     width: u32,
     height: u32,
     pixels: Vec<u8>,
     times: DrawTimes,
+}
+
+/// A frame submitted to the GPU, its pixels on their way into a read-back buffer.
+struct InFlight {
+    buffer: usize,
+    submission: wgpu::SubmissionIndex,
+    mapped: std::sync::mpsc::Receiver<Result<(), wgpu::BufferAsyncError>>,
 }
 
 /// Where an offscreen renderer's time went, summed over the frames it drew.
@@ -605,14 +653,19 @@ pub struct DrawTimes {
     pub frames: u32,
     /// Uploading the pose and recording the commands.
     pub upload: Duration,
-    /// Waiting for the GPU: the draw, the MSAA resolve and the copy into the read-back buffer.
+    /// Waiting for the GPU: the draw, the MSAA resolve and the copy into the read-back buffer
+    /// (less what it drew while the caller was busy, when frames are drawn ahead with
+    /// [`Offscreen::render_ahead`]), including a submission's wait for the frame before it.
     pub gpu: Duration,
     /// Copying the mapped pixels out.
     pub read_back: Duration,
 }
 
-/// Colour format of offscreen frames.
-const OFFSCREEN_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
+/// Colour format of offscreen frames: linear (UNORM), the shader writing sRGB values itself,
+/// once per fragment, which on lavapipe costs less than an sRGB target's conversion per
+/// sample. The multisampled edges are then resolved between sRGB values rather than linear
+/// ones.
+const OFFSCREEN_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
 
 /// How a frame looks, beyond the face.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -679,11 +732,13 @@ impl Offscreen {
         });
         let padded_row = (width * 4).div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT)
             * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
-        let readback = gpu.device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("readback"),
-            size: u64::from(padded_row) * u64::from(height),
-            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: false,
+        let readbacks = [0, 1].map(|_| {
+            gpu.device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("readback"),
+                size: u64::from(padded_row) * u64::from(height),
+                usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            })
         });
         Ok(Offscreen {
             gpu,
@@ -691,7 +746,9 @@ impl Offscreen {
             targets,
             resolved_view: resolved.create_view(&Default::default()),
             resolved,
-            readback,
+            readbacks,
+            in_flight: std::collections::VecDeque::new(),
+            next: 0,
             padded_row,
             width,
             height,
@@ -732,8 +789,35 @@ impl Offscreen {
         self.renderer.set_colors(&self.gpu, colors);
     }
 
-    /// Draws a pose and returns its pixels: RGBA8, sRGB, rows top to bottom.
+    /// Draws a pose and returns its pixels: RGBA8, sRGB, rows top to bottom. (A frame drawn
+    /// ahead and not yet read is dropped.)
     pub fn render(&mut self, pose: &Pose) -> Result<&[u8], RenderError> {
+        while let Some(frame) = self.in_flight.pop_front() {
+            self.wait_for(&frame)?;
+            self.readbacks[frame.buffer].unmap();
+        }
+        self.submit(pose)?;
+        self.read_oldest()
+    }
+
+    /// Draws `pose` (when given) and returns the pixels of the frame drawn before it, if any: so
+    /// the GPU draws the next frame while the caller encodes this one. `render_ahead(None)`
+    /// returns the last frame. Pixels as [`Offscreen::render`]'s.
+    pub fn render_ahead(&mut self, pose: Option<&Pose>) -> Result<Option<&[u8]>, RenderError> {
+        let drawing = usize::from(pose.is_some());
+        if let Some(pose) = pose {
+            self.submit(pose)?;
+        }
+        if self.in_flight.len() > drawing {
+            self.read_oldest().map(Some)
+        } else {
+            Ok(None)
+        }
+    }
+
+    /// Uploads `pose`, records its draw and the copy into the next read-back buffer, submits
+    /// them and asks for the buffer to be mapped when they are done.
+    fn submit(&mut self, pose: &Pose) -> Result<(), RenderError> {
         let started = Instant::now();
         let aspect = self.width as f32 / self.height as f32;
         self.renderer.update(&self.gpu, pose, aspect);
@@ -752,6 +836,8 @@ impl Offscreen {
                 .renderer
                 .encode(&mut encoder, view, None, &self.targets.depth),
         }
+        let buffer = self.next;
+        self.next = 1 - self.next;
         encoder.copy_texture_to_buffer(
             wgpu::TexelCopyTextureInfo {
                 texture: &self.resolved,
@@ -760,7 +846,7 @@ impl Offscreen {
                 aspect: wgpu::TextureAspect::All,
             },
             wgpu::TexelCopyBufferInfo {
-                buffer: &self.readback,
+                buffer: &self.readbacks[buffer],
                 layout: wgpu::TexelCopyBufferLayout {
                     offset: 0,
                     bytes_per_row: Some(self.padded_row),
@@ -773,24 +859,56 @@ impl Offscreen {
                 depth_or_array_layers: 1,
             },
         );
-        self.gpu.queue.submit([encoder.finish()]);
-        let submitted = Instant::now();
-        let slice = self.readback.slice(..);
-        let (sender, receiver) = std::sync::mpsc::channel();
-        slice.map_async(wgpu::MapMode::Read, move |result| {
-            let _ = sender.send(result);
+        let commands = encoder.finish();
+        self.times.upload += started.elapsed();
+        // On lavapipe a submission waits while the one before it is drawn: GPU time.
+        let submitting = Instant::now();
+        let submission = self.gpu.queue.submit([commands]);
+        self.times.gpu += submitting.elapsed();
+        let (sender, mapped) = std::sync::mpsc::channel();
+        self.readbacks[buffer]
+            .slice(..)
+            .map_async(wgpu::MapMode::Read, move |result| {
+                let _ = sender.send(result);
+            });
+        self.in_flight.push_back(InFlight {
+            buffer,
+            submission,
+            mapped,
         });
+        Ok(())
+    }
+
+    /// Waits until `frame` is drawn and its buffer mapped.
+    fn wait_for(&self, frame: &InFlight) -> Result<(), RenderError> {
+        let failed = |e: &dyn std::fmt::Display| RenderError::Readback(e.to_string());
         self.gpu
             .device
-            .poll(wgpu::PollType::wait_indefinitely())
-            .map_err(|e| RenderError::Readback(e.to_string()))?;
-        receiver
+            .poll(wgpu::PollType::Wait {
+                submission_index: Some(frame.submission.clone()),
+                timeout: None,
+            })
+            .map_err(|e| failed(&e))?;
+        frame
+            .mapped
             .recv()
-            .map_err(|e| RenderError::Readback(e.to_string()))?
-            .map_err(|e| RenderError::Readback(e.to_string()))?;
+            .map_err(|e| failed(&e))?
+            .map_err(|e| failed(&e))
+    }
+
+    /// Waits for the oldest frame in flight and copies its pixels out.
+    fn read_oldest(&mut self) -> Result<&[u8], RenderError> {
+        let waiting = Instant::now();
+        let frame = self
+            .in_flight
+            .pop_front()
+            .ok_or_else(|| RenderError::Readback("no frame was drawn".to_owned()))?;
+        self.wait_for(&frame)?;
         let drawn = Instant::now();
+        let readback = &self.readbacks[frame.buffer];
         {
-            let mapped = slice
+            let mapped = readback
+                .slice(..)
                 .get_mapped_range()
                 .map_err(|e| RenderError::Readback(e.to_string()))?;
             let row = (self.width * 4) as usize;
@@ -799,11 +917,10 @@ impl Offscreen {
                 out.copy_from_slice(&mapped[start..start + row]);
             }
         }
-        self.readback.unmap();
+        readback.unmap();
         let times = &mut self.times;
         times.frames += 1;
-        times.upload += submitted - started;
-        times.gpu += drawn - submitted;
+        times.gpu += drawn - waiting;
         times.read_back += drawn.elapsed();
         Ok(&self.pixels)
     }

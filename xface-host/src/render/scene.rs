@@ -59,7 +59,8 @@ pub struct Draw {
     /// Index into [`Scene::materials`].
     pub material: usize,
     /// Whether back faces may be culled: its part is wound consistently and faces outward
-    /// ([`faces_outward`]), so they are never what is seen.
+    /// ([`faces_outward`]), or the config says they are never seen and its triangles face
+    /// outward ([`crate::config::PartConfig::one_sided`]).
     pub cull: bool,
 }
 
@@ -118,7 +119,11 @@ impl Scene {
             };
             let offset = face.mesh_range(part_ref.mesh).start as u32;
             let (role_color, specular, shininess, scatter) = role_look(part_ref.role, &part.name);
-            let cull = faces_outward(part, &mesh.positions);
+            let cull = if part_ref.one_sided {
+                signed_volume(part, &mesh.positions) > 0.0
+            } else {
+                faces_outward(part, &mesh.positions)
+            };
             let surfaces: Vec<(Option<usize>, usize, usize)> = if part.surfaces.is_empty() {
                 vec![(None, 0, part.triangles.len())]
             } else {
@@ -302,15 +307,26 @@ pub fn faces_outward(part: &crate::mesh::Part, positions: &[[f32; 3]]) -> bool {
         }
     }
     let closed = edges.iter().all(|&(a, b)| edges.contains(&(b, a)));
-    let volume: f32 = part
-        .triangles
+    closed && signed_volume(part, positions) > 0.0
+}
+
+/// Six times the signed volume `part`'s triangles enclose with the middle of its bounds:
+/// positive when they face away from it (outward), open or not.
+pub fn signed_volume(part: &crate::mesh::Part, positions: &[[f32; 3]]) -> f32 {
+    let at = |v: u32| Vec3::from(positions.get(v as usize).copied().unwrap_or_default());
+    let (low, high) = bounds(
+        part.vertices
+            .iter()
+            .filter_map(|&v| positions.get(v as usize)),
+    );
+    let middle = (low + high) / 2.0;
+    part.triangles
         .iter()
         .map(|t| {
-            let [a, b, c] = t.map(|local| at(part.vertices[local as usize]));
+            let [a, b, c] = t.map(|local| at(part.vertices[local as usize]) - middle);
             a.dot(b.cross(c))
         })
-        .sum();
-    closed && volume > 0.0
+        .sum()
 }
 
 #[cfg(test)]

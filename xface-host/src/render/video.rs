@@ -92,6 +92,9 @@ pub enum VideoError {
     /// ffmpeg could not run or failed.
     #[error("ffmpeg failed: {0}")]
     Ffmpeg(String),
+    /// A video was asked for and ffmpeg is not installed.
+    #[error("ffmpeg is not installed (sudo apt-get install ffmpeg)")]
+    NoFfmpeg,
 }
 
 /// What was written.
@@ -310,7 +313,8 @@ fn write_frames(
 }
 
 /// Draws every frame of `playback` and hands its pixels to `encode` (which says whether to go
-/// on), timing the pose, the drawing and the encoding.
+/// on), timing the pose, the drawing and the encoding. Each frame is drawn while the one before
+/// it is encoded ([`Offscreen::render_ahead`]).
 fn each_frame(
     playback: &mut Playback,
     offscreen: &mut Offscreen,
@@ -320,18 +324,26 @@ fn each_frame(
     let timing = playback.timing();
     let mut timings = RenderTimings::default();
     progress.start(timing.frame_count());
-    for index in timing.frames() {
+    // Each step draws the next frame (none after the last) and encodes the one before it.
+    let mut previous = None;
+    for next in timing.frames().map(Some).chain([None]) {
         let started = Instant::now();
-        let pose = playback.frame(index)?.pose;
+        let pose = match next {
+            Some(index) => Some(playback.frame(index)?.pose),
+            None => None,
+        };
         timings.pose += started.elapsed();
-        let pixels = offscreen.render(pose)?;
-        let drawn = Instant::now();
-        let go_on = encode(index, pixels)?;
-        timings.encode += drawn.elapsed();
-        if !go_on {
-            break;
+        let pixels = offscreen.render_ahead(pose)?;
+        if let (Some(index), Some(pixels)) = (previous, pixels) {
+            let started = Instant::now();
+            let go_on = encode(index, pixels)?;
+            timings.encode += started.elapsed();
+            if !go_on {
+                break;
+            }
+            progress.tick();
         }
-        progress.tick();
+        previous = next;
     }
     progress.finish();
     Ok(timings)
@@ -379,48 +391,84 @@ fn write_video(
     path: &Path,
     progress: &mut dyn Progress,
 ) -> Result<RenderTimings, VideoError> {
-    let (width, height) = offscreen.size();
-    let timing = playback.timing();
-    let mut command = Command::new("ffmpeg");
-    command
-        .args(["-hide_banner", "-loglevel", "error", "-y"])
-        .args(["-f", "rawvideo", "-pix_fmt", "rgba"])
-        .args(["-s", &format!("{width}x{height}")])
-        .args(["-r", &timing.fps().to_string()])
-        .args(["-i", "-"]);
-    if let Some(wav) = playback.audio() {
-        command
-            .arg("-i")
-            .arg(wav)
-            .args(["-c:a", "aac", "-b:a", "128k"]);
-    }
-    command
-        .args(["-c:v", "libx264", "-pix_fmt", "yuv420p"])
-        .args(["-preset", "veryfast", "-crf", "20"])
-        .arg(path)
-        .stdin(Stdio::piped())
-        .stderr(Stdio::piped());
-    let mut child = command
-        .spawn()
-        .map_err(|e| VideoError::Ffmpeg(format!("cannot run it: {e}")))?;
-    let mut timings = RenderTimings::default();
-    if let Some(mut stdin) = child.stdin.take() {
-        // When ffmpeg stops reading, its own message follows from its exit.
-        timings = each_frame(playback, offscreen, progress, |_, pixels| {
-            Ok(stdin.write_all(pixels).is_ok())
-        })?;
-    }
+    let fps = playback.timing().fps();
+    let mut encoder = VideoEncoder::start(path, offscreen.size(), fps, playback.audio())?;
+    let mut timings = each_frame(playback, offscreen, progress, |_, pixels| {
+        Ok(encoder.frame(pixels))
+    })?;
     let finishing = Instant::now();
-    let output = child
-        .wait_with_output()
-        .map_err(|e| VideoError::Ffmpeg(format!("it did not finish: {e}")))?;
-    if !output.status.success() {
-        return Err(VideoError::Ffmpeg(format!(
-            "{}: {}",
-            output.status,
-            String::from_utf8_lossy(&output.stderr).trim()
-        )));
-    }
+    encoder.finish()?;
     timings.finish = finishing.elapsed();
     Ok(timings)
+}
+
+/// A video being written by ffmpeg: RGBA frames in, H.264 (with the soundtrack muxed in as
+/// AAC) out.
+pub struct VideoEncoder {
+    child: std::process::Child,
+    stdin: Option<std::process::ChildStdin>,
+}
+
+impl VideoEncoder {
+    /// Starts ffmpeg writing `path` from frames of `size` pixels (each even, as the encoder's
+    /// colour format needs) at `fps`.
+    pub fn start(
+        path: &Path,
+        (width, height): (u32, u32),
+        fps: f64,
+        audio: Option<&Path>,
+    ) -> Result<VideoEncoder, VideoError> {
+        let mut command = Command::new("ffmpeg");
+        command
+            .args(["-hide_banner", "-loglevel", "error", "-y"])
+            .args(["-f", "rawvideo", "-pix_fmt", "rgba"])
+            .args(["-s", &format!("{width}x{height}")])
+            .args(["-r", &fps.to_string()])
+            .args(["-i", "-"]);
+        if let Some(wav) = audio {
+            command
+                .arg("-i")
+                .arg(wav)
+                .args(["-c:a", "aac", "-b:a", "128k"]);
+        }
+        command
+            .args(["-c:v", "libx264", "-pix_fmt", "yuv420p"])
+            // The renderer needs both cores of a small machine: x264's fastest preset takes
+            // least from it (at CRF 20, joy.fap: 42.2 dB PSNR against the frames, veryfast's
+            // 41.0 dB, in a file about five times as large).
+            .args(["-preset", "ultrafast", "-crf", "20"])
+            .arg(path)
+            .stdin(Stdio::piped())
+            .stderr(Stdio::piped());
+        let mut child = command
+            .spawn()
+            .map_err(|e| VideoError::Ffmpeg(format!("cannot run it: {e}")))?;
+        let stdin = child.stdin.take();
+        Ok(VideoEncoder { child, stdin })
+    }
+
+    /// Hands ffmpeg one frame; `false` once it has stopped reading (its own message follows
+    /// from [`VideoEncoder::finish`]).
+    pub fn frame(&mut self, pixels: &[u8]) -> bool {
+        self.stdin
+            .as_mut()
+            .is_some_and(|stdin| stdin.write_all(pixels).is_ok())
+    }
+
+    /// Closes the input and waits for ffmpeg to finish the file.
+    pub fn finish(mut self) -> Result<(), VideoError> {
+        drop(self.stdin.take());
+        let output = self
+            .child
+            .wait_with_output()
+            .map_err(|e| VideoError::Ffmpeg(format!("it did not finish: {e}")))?;
+        if !output.status.success() {
+            return Err(VideoError::Ffmpeg(format!(
+                "{}: {}",
+                output.status,
+                String::from_utf8_lossy(&output.stderr).trim()
+            )));
+        }
+        Ok(())
+    }
 }
