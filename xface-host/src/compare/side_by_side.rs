@@ -111,7 +111,8 @@ mod tests {
     #[test]
     fn the_frame_holds_the_pictures_between_two_strips_at_even_sizes() {
         let layout = Layout::new(3, 47);
-        assert_eq!((layout.width, layout.height), (142, 47 + 2 * 24));
+        // 47 + 2 · 24 = 95 pixels high, one more to be even.
+        assert_eq!((layout.width, layout.height), (142, 96));
         assert_eq!(layout.corner(2), (94, 24));
         let blank = layout.blank(&["raised-cosine", "rbf", "ffd"]);
         let inked = |xs: std::ops::Range<u32>| {
