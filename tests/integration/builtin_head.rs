@@ -38,11 +38,6 @@ pub fn load_head(config: &Path, preset: Option<&str>) -> Face {
     face.unwrap_or_else(|| panic!("{:#?}", check.problems))
 }
 
-/// The face vertex of feature point `point` on `part`.
-fn vertex_of(face: &Face, point: &str, part: &str) -> usize {
-    vertex_in(face, &config_path(), point, part)
-}
-
 /// The face vertex of feature point `point` on `part`, as `config` places it.
 pub fn vertex_in(face: &Face, config: &Path, point: &str, part: &str) -> usize {
     let file = ConfigFile::read(config).unwrap();
@@ -271,6 +266,27 @@ pub fn widest_open_jaw() -> Option<(FapFrame, f32)> {
     widest
 }
 
+/// `face` (loaded from `config`) posed by `widest`, and how far its lips part (2.2 above 2.3):
+/// asserted to be more than 0.08 MW0.
+pub fn part_the_lips(
+    face: &Face,
+    config: &Path,
+    widest: &FapFrame,
+    label: &str,
+) -> (xface_host::face::Pose, f32) {
+    let file = ConfigFile::read(config).unwrap();
+    let mw0 = check_face(&file).fapu.unwrap().mw0;
+    let mut pose = face.rest_pose();
+    face.deform_positions(widest, &mut pose);
+    let p = &pose.positions;
+    let upper = vertex_in(face, config, "2.2", "skin");
+    let lower = vertex_in(face, config, "2.3", "skin");
+    let gap = p[upper][1] - p[lower][1];
+    assert!(gap > 0.08 * mw0, "{label}: the lips part by {gap}");
+    eprintln!("{label}: the lips part by {gap} ({:.2} MW0)", gap / mw0);
+    (pose, gap)
+}
+
 #[test]
 fn the_widest_open_jaw_in_the_files_opens_the_mouth_and_the_teeth_follow() {
     let Some((widest, value)) = widest_open_jaw() else {
@@ -282,20 +298,10 @@ fn the_widest_open_jaw_in_the_files_opens_the_mouth_and_the_teeth_follow() {
     let fapu = check_face(&file).fapu.unwrap();
     for deformer in DEFORMERS {
         let face = head(deformer);
-        let mut pose = face.rest_pose();
-        face.deform_positions(&widest, &mut pose);
+        // Raised cosine parts the lips by 0.28 MW0; rbf and ffd, which put each lip point exactly
+        // on its own FAP's target without the overlapping zones' sum, by 0.1 MW0.
+        let (pose, _) = part_the_lips(&face, &config_path(), &widest, &format!("{deformer:?}"));
         let p = &pose.positions;
-        let (upper, lower) = (
-            vertex_of(&face, "2.2", "skin"),
-            vertex_of(&face, "2.3", "skin"),
-        );
-        let gap = p[upper][1] - p[lower][1];
-        // Raised cosine parts them by 0.28 MW0; rbf and ffd, which put each lip point exactly on
-        // its own FAP's target without the overlapping zones' sum, by 0.1 MW0.
-        assert!(
-            gap > 0.08 * fapu.mw0,
-            "{deformer:?}: the lips part by {gap} mm"
-        );
         let rest = &face.meshes[0].positions;
         let jaw = value * fapu.mns0 / 1024.0;
         for part in ["lower_teeth", "tongue"] {
@@ -306,10 +312,6 @@ fn the_widest_open_jaw_in_the_files_opens_the_mouth_and_the_teeth_follow() {
                 "{deformer:?}: {part} drops {drop}, the jaw {jaw}"
             );
         }
-        eprintln!(
-            "{deformer:?}: open_jaw {value}: lips part by {gap:.1} mm ({:.2} MW0)",
-            gap / fapu.mw0
-        );
     }
 }
 
@@ -370,14 +372,21 @@ fn under_the_xface_fap_files_the_skin_stays_whole_and_the_lips_apart() {
 
 #[test]
 fn no_morph_target_turns_skin_over_outside_the_lids() {
-    let file = ConfigFile::read(&config_path()).unwrap();
     let built = generate("head", &HeadShape::default()).unwrap();
     let in_lid = |t: &[u32; 3]| {
         t.iter()
             .all(|v| built.upper_lids.iter().any(|lid| lid.contains(v)))
     };
+    assert_morph_targets_turn_over_only(&config_path(), &in_lid);
+}
+
+/// Under each deformer, no morph target of `config` (all given as FAPs) turns a skin triangle
+/// over, but for those `in_lid` takes under rbf and ffd, which fold a closing lid's inner end
+/// as they do under the FAP files.
+pub fn assert_morph_targets_turn_over_only(config: &Path, in_lid: &dyn Fn(&[u32; 3]) -> bool) {
+    let file = ConfigFile::read(config).unwrap();
     for deformer in DEFORMERS {
-        let face = head(deformer);
+        let face = load_head(config, deformer);
         let mut pose = face.rest_pose();
         for target in &file.config.morph_targets {
             let MorphSource::Faps(faps) = &target.source else {
@@ -385,15 +394,12 @@ fn no_morph_target_turns_skin_over_outside_the_lids() {
             };
             face.deform_positions(&fap_frame(faps), &mut pose);
             let flipped = flipped_triangles(&face, 0, &pose);
-            if deformer.is_none() {
-                assert!(flipped.is_empty(), "{}: {flipped:?}", target.name);
-            } else {
-                assert!(
-                    flipped.iter().all(in_lid),
-                    "{deformer:?} {}: {flipped:?}",
-                    target.name
-                );
-            }
+            let allowed = deformer.is_some() && flipped.iter().all(in_lid);
+            assert!(
+                flipped.is_empty() || allowed,
+                "{deformer:?} {}: {flipped:?}",
+                target.name
+            );
         }
     }
 }

@@ -16,11 +16,11 @@ use xface_tests::shared_file;
 
 use super::builtin_head::{
     DEFORMERS, assert_config_holds_what_the_generator_places,
-    assert_has_every_viseme_expression_and_modifier, assert_open_jaw_carries_the_jaw, fap_frame,
-    load_head, part_vertices, vertex_in, widest_open_jaw,
+    assert_has_every_viseme_expression_and_modifier, assert_morph_targets_turn_over_only,
+    assert_open_jaw_carries_the_jaw, load_head, part_the_lips, part_vertices, widest_open_jaw,
 };
 use super::deformers::frame;
-use super::quality::{flipped_triangles, sweep};
+use super::quality::sweep;
 
 const MESH: &str = "makehuman-head";
 
@@ -30,10 +30,6 @@ fn config_path() -> PathBuf {
 
 fn head(preset: Option<&str>) -> Face {
     load_head(&config_path(), preset)
-}
-
-fn vertex_of(face: &Face, point: &str, part: &str) -> usize {
-    vertex_in(face, &config_path(), point, part)
 }
 
 fn built() -> builtin::BuiltinMesh {
@@ -217,22 +213,11 @@ fn the_widest_open_jaw_in_the_files_opens_the_mouth_and_the_teeth_stay_inside() 
     let Some((widest, value)) = widest_open_jaw() else {
         return;
     };
-    let file = ConfigFile::read(&config_path()).unwrap();
-    let fapu = check_face(&file).fapu.unwrap();
     for deformer in DEFORMERS {
         let face = head(deformer);
-        let mut pose = face.rest_pose();
-        face.deform_positions(&widest, &mut pose);
+        let label = format!("{deformer:?}, open_jaw {value}");
+        let (pose, _) = part_the_lips(&face, &config_path(), &widest, &label);
         let p = &pose.positions;
-        let (upper, lower) = (
-            vertex_of(&face, "2.2", "skin"),
-            vertex_of(&face, "2.3", "skin"),
-        );
-        let gap = p[upper][1] - p[lower][1];
-        assert!(
-            gap > 0.08 * fapu.mw0,
-            "{deformer:?}: the lips part by {gap} dm"
-        );
         // The lower teeth and the tongue, carried down by the jaw, stay inside the cavity's
         // sides and above its floor; the upper teeth inside its roof.
         let cavity = bounds(&face, "mouth", p);
@@ -253,11 +238,6 @@ fn the_widest_open_jaw_in_the_files_opens_the_mouth_and_the_teeth_stay_inside() 
                 high[0]
             );
         }
-        eprintln!(
-            "{deformer:?}: open_jaw {value}: lips part by {:.1} mm ({:.2} MW0)",
-            100.0 * gap,
-            gap / fapu.mw0
-        );
     }
 }
 
@@ -330,26 +310,8 @@ fn near_a_lid(mesh: &Mesh, t: &[u32; 3]) -> bool {
 
 #[test]
 fn no_morph_target_turns_skin_over_outside_the_lids() {
-    let file = ConfigFile::read(&config_path()).unwrap();
     let built = built();
-    for deformer in DEFORMERS {
-        let face = head(deformer);
-        let mut pose = face.rest_pose();
-        for target in &file.config.morph_targets {
-            let MorphSource::Faps(faps) = &target.source else {
-                panic!("{} is not given as FAPs", target.name);
-            };
-            face.deform_positions(&fap_frame(faps), &mut pose);
-            let flipped = flipped_triangles(&face, 0, &pose);
-            // rbf and ffd fold a closing lid's inner end, as under the FAP files.
-            let allowed = deformer.is_some() && flipped.iter().all(|t| near_a_lid(&built.mesh, t));
-            assert!(
-                flipped.is_empty() || allowed,
-                "{deformer:?} {}: {flipped:?}",
-                target.name
-            );
-        }
-    }
+    assert_morph_targets_turn_over_only(&config_path(), &|t| near_a_lid(&built.mesh, t));
 }
 
 #[test]

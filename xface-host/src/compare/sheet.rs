@@ -33,28 +33,52 @@ fn distance(a: &[f32; 3], b: &[f32; 3]) -> f32 {
     Vec3::from(*a).distance(Vec3::from(*b))
 }
 
-/// Five frames of `states` under each face (rows), then the difference from the face at
-/// `reference` of each other face as a heat map (rows), `size` pixels a picture, into `path`.
-pub fn contact_sheet(
-    faces: &[&Face],
-    labels: &[&str],
-    states: &[FaceState],
-    fps: f64,
-    reference: usize,
-    size: u32,
-    path: &Path,
-) -> Result<(), RenderError> {
+/// What the pictures of a comparison show: each contender's face, labelled, playing the same
+/// states, in square pictures framed as the reference's face is by default (brows to chin).
+pub struct Pictures<'a> {
+    /// One face per contender.
+    pub faces: Vec<&'a Face>,
+    /// Their labels, in the same order.
+    pub labels: Vec<&'a str>,
+    /// The states every face plays, one per frame.
+    pub states: &'a [FaceState],
+    /// Their frame rate.
+    pub fps: f64,
+    /// The face the others are measured against, an index into `faces`.
+    pub reference: usize,
+    /// Width and height of each picture, in pixels.
+    pub size: u32,
+}
+
+impl Pictures<'_> {
+    /// A renderer of the pictures.
+    pub(super) fn offscreen(&self) -> Result<Offscreen, RenderError> {
+        let view = View {
+            width: self.size,
+            height: self.size,
+            ..View::default()
+        };
+        Offscreen::new(self.faces[self.reference], view)
+    }
+}
+
+/// Five frames under each face (rows), then the difference from the reference's face of each
+/// other face as a heat map (rows), into `path`.
+pub fn contact_sheet(pictures: &Pictures, path: &Path) -> Result<(), RenderError> {
+    let Pictures {
+        faces,
+        labels,
+        states,
+        fps,
+        reference,
+        size,
+    } = pictures;
+    let (fps, reference, size) = (*fps, *reference, *size);
     let columns: Vec<usize> = COLUMNS
         .iter()
         .map(|f| ((states.len() as f64 - 1.0) * f).round() as usize)
         .collect();
-    let view = View {
-        width: size,
-        height: size,
-        ..View::default()
-    };
-    // The default framing: the face from brows to chin fills each picture.
-    let mut offscreen = Offscreen::new(faces[reference], view)?;
+    let mut offscreen = pictures.offscreen()?;
     let poses: Vec<Vec<Pose>> = faces
         .iter()
         .map(|face| {

@@ -4,12 +4,9 @@
 
 use std::path::Path;
 
-use xface_plugin_api::FaceState;
-
-use super::sheet::{BACKGROUND, Margins, paste_picture};
-use crate::face::{Face, Pose};
+use super::sheet::{BACKGROUND, Margins, Pictures, paste_picture};
+use crate::face::Pose;
 use crate::render::video::{VideoEncoder, VideoError, has_ffmpeg};
-use crate::render::{Offscreen, View};
 
 /// The frame of the video: the pictures in a row between a strip of labels on top and a strip
 /// for the time below, rounded up to even sizes (what H.264's colour format needs).
@@ -58,17 +55,10 @@ impl Layout {
     }
 }
 
-/// Every frame of `states` (at `fps`) under each face, side by side in `labels`' order, each
-/// picture `size` pixels and framed as the face at `reference` is by default, into the video
-/// `path` with `audio` muxed in; `progress(done, total)` counts the pictures drawn.
-#[allow(clippy::too_many_arguments)]
+/// Every frame under each face, side by side in the pictures' order, into the video `path`
+/// with `audio` muxed in; `progress(done, total)` counts the pictures drawn.
 pub fn side_by_side(
-    faces: &[&Face],
-    labels: &[&str],
-    states: &[FaceState],
-    fps: f64,
-    reference: usize,
-    size: u32,
+    pictures: &Pictures,
     audio: Option<&Path>,
     path: &Path,
     progress: &(dyn Fn(u64, u64) + Sync),
@@ -76,27 +66,30 @@ pub fn side_by_side(
     if !has_ffmpeg() {
         return Err(VideoError::NoFfmpeg);
     }
-    let view = View {
-        width: size,
-        height: size,
-        ..View::default()
-    };
-    let mut offscreen = Offscreen::new(faces[reference], view)?;
-    let layout = Layout::new(faces.len(), size);
+    let Pictures {
+        faces,
+        labels,
+        states,
+        fps,
+        size,
+        ..
+    } = pictures;
+    let mut offscreen = pictures.offscreen()?;
+    let layout = Layout::new(faces.len(), *size);
     let blank = layout.blank(labels);
     let mut frame = blank.clone();
     let mut poses: Vec<Pose> = faces.iter().map(|face| face.rest_pose()).collect();
-    let mut encoder = VideoEncoder::start(path, (layout.width, layout.height), fps, audio)?;
+    let mut encoder = VideoEncoder::start(path, (layout.width, layout.height), *fps, audio)?;
     let total = (states.len() * faces.len()) as u64;
     for (index, state) in states.iter().enumerate() {
         frame.clone_from(&blank);
         for (column, (face, pose)) in faces.iter().zip(&mut poses).enumerate() {
             face.deform_state(state, pose);
             let pixels = offscreen.render(pose)?;
-            paste_picture(&mut frame, layout.corner(column), size, pixels);
+            paste_picture(&mut frame, layout.corner(column), *size, pixels);
             progress((index * faces.len() + column + 1) as u64, total);
         }
-        layout.time(&mut frame, index as f64 / fps);
+        layout.time(&mut frame, index as f64 / *fps);
         if !encoder.frame(frame.as_raw()) {
             break;
         }

@@ -9,14 +9,13 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use super::report::{
     InputFile, Summary, read_csv, summarise, table, write_csv, write_html, write_plots,
 };
-use super::sheet::contact_sheet;
+use super::sheet::{Pictures, contact_sheet};
 use super::side_by_side::side_by_side;
 use super::viewer::write_viewer;
 use super::{CompareError, Contender, compare, load_contenders};
 use crate::animation::context_of;
 use crate::animation::inputs::{AnimationSpec, Spoken};
 use crate::config::{ConfigFile, DeformerChoice};
-use crate::face::Face;
 use crate::plugins::{Origin, Registry, split_choice};
 
 /// A comparison to run: plain data.
@@ -219,38 +218,25 @@ impl Study {
             Ok(_) => None,
             Err(reason) => Some(reason),
         };
-        let faces: Vec<&Face> = results.iter().map(|r| &r.face).collect();
-        let labels: Vec<&str> = results.iter().map(|r| r.contender.label.as_str()).collect();
-        let sheet_path = out.join("contact-sheet.png");
-        let no_sheet = contact_sheet(
-            &faces,
-            &labels,
-            &states,
-            summary.fps,
-            self.reference,
-            self.sheet_size,
-            &sheet_path,
-        )
-        .err()
-        .map(|e| e.to_string());
+        let pictures = Pictures {
+            faces: results.iter().map(|r| &r.face).collect(),
+            labels: results.iter().map(|r| r.contender.label.as_str()).collect(),
+            states: &states,
+            fps: summary.fps,
+            reference: self.reference,
+            size: self.sheet_size,
+        };
+        let no_sheet = contact_sheet(&pictures, &out.join("contact-sheet.png"))
+            .err()
+            .map(|e| e.to_string());
         let sheet = no_sheet.is_none().then_some("contact-sheet.png");
         let no_viewer = write_viewer(out, &results, &states, summary.fps, &summary.reference).err();
         let no_video = if self.no_video {
             Some("left out (--no-video)".to_owned())
         } else {
-            side_by_side(
-                &faces,
-                &labels,
-                &states,
-                summary.fps,
-                self.reference,
-                self.sheet_size,
-                audio.as_deref(),
-                &out.join(VIDEO_FILE),
-                progress,
-            )
-            .err()
-            .map(|e| e.to_string())
+            side_by_side(&pictures, audio.as_deref(), &out.join(VIDEO_FILE), progress)
+                .err()
+                .map(|e| e.to_string())
         };
         let html = out.join("index.html");
         write_html(

@@ -390,7 +390,12 @@ impl FaceRenderer {
                 resolve_target: resolve,
                 ops: wgpu::Operations {
                     load: wgpu::LoadOp::Clear(self.background),
-                    store: wgpu::StoreOp::Store,
+                    // The multisampled samples are needed only to resolve them.
+                    store: if resolve.is_some() {
+                        wgpu::StoreOp::Discard
+                    } else {
+                        wgpu::StoreOp::Store
+                    },
                 },
             })],
             depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
