@@ -179,6 +179,31 @@ fn frames_drawn_ahead_are_the_frames_drawn_one_at_a_time() {
 }
 
 #[test]
+fn a_frame_size_the_adapter_cannot_draw_is_an_error_not_a_panic() {
+    if !has_adapter() {
+        return;
+    }
+    let face = head(None);
+    for (width, height) in [(0, 64), (64, 0), (1_000_000, 64)] {
+        let view = View {
+            width,
+            height,
+            ..View::default()
+        };
+        let Err(error) = Offscreen::new(&face, view) else {
+            panic!("{width}×{height} was drawn");
+        };
+        let message = error.to_string();
+        assert!(
+            message.starts_with(&format!(
+                "cannot draw {width}×{height} pixels: each side must be from 1 to "
+            )),
+            "{message}"
+        );
+    }
+}
+
+#[test]
 fn a_frame_renders_the_same_twice() {
     let face = head(None);
     let Some(mut offscreen) = offscreen(&face, 128) else {

@@ -39,8 +39,9 @@ pub struct CompareArgs {
     /// Length in seconds, for animations that do not end.
     #[arg(long)]
     duration: Option<f64>,
-    /// Size of each picture of the contact sheet and the side-by-side video, in pixels.
-    #[arg(long, default_value_t = 256)]
+    /// Size of each picture of the contact sheet and the side-by-side video, in pixels (16 to
+    /// 2048).
+    #[arg(long, default_value_t = 256, value_parser = clap::value_parser!(u32).range(16..=2048))]
     sheet_size: u32,
     /// Leave out the side-by-side video (side-by-side.mp4: every frame drawn once per
     /// deformer).

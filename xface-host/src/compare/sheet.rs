@@ -118,12 +118,18 @@ pub fn contact_sheet(pictures: &Pictures, path: &Path) -> Result<(), RenderError
     );
     for (row, label) in row_labels.enumerate() {
         let middle = margin.top + row as u32 * size + size / 2;
-        margin.text(&mut sheet, &label, 6, middle, margin.left - 8);
+        margin.text(&mut sheet, &label, 6, middle, margin.left.saturating_sub(8));
     }
     for (column, &k) in columns.iter().enumerate() {
         let label = format!("{:.2} s", k as f64 / fps);
         let x = margin.left + column as u32 * size + 6;
-        margin.text(&mut sheet, &label, x, margin.top / 2, size - 12);
+        margin.text(
+            &mut sheet,
+            &label,
+            x,
+            margin.top / 2,
+            size.saturating_sub(12),
+        );
     }
     let mut paste = |row: usize, column: usize, pixels: &[u8]| {
         let x = margin.left + column as u32 * size;

@@ -37,7 +37,7 @@ impl Layout {
             let x = column as u32 * self.size + 6;
             let middle = self.margin.top / 2;
             self.margin
-                .text(&mut frame, label, x, middle, self.size - 12);
+                .text(&mut frame, label, x, middle, self.size.saturating_sub(12));
         }
         frame
     }
@@ -51,7 +51,8 @@ impl Layout {
     fn time(&self, frame: &mut image::RgbaImage, seconds: f64) {
         let middle = self.height - self.margin.top / 2;
         let label = format!("{seconds:.2} s");
-        self.margin.text(frame, &label, 6, middle, self.width - 12);
+        self.margin
+            .text(frame, &label, 6, middle, self.width.saturating_sub(12));
     }
 }
 

@@ -36,6 +36,18 @@ pub enum RenderError {
     /// Reading the frame back failed.
     #[error("reading the frame back failed: {0}")]
     Readback(String),
+    /// A frame size the adapter cannot draw.
+    #[error(
+        "cannot draw {width}×{height} pixels: each side must be from 1 to {largest} on this adapter"
+    )]
+    Size {
+        /// The width asked for.
+        width: u32,
+        /// The height asked for.
+        height: u32,
+        /// The adapter's largest side.
+        largest: u32,
+    },
 }
 
 /// An adapter with its device and queue.
@@ -710,6 +722,14 @@ impl Offscreen {
             camera,
         } = view;
         let gpu = Gpu::headless()?;
+        let largest = gpu.device.limits().max_texture_dimension_2d;
+        if !(1..=largest).contains(&width) || !(1..=largest).contains(&height) {
+            return Err(RenderError::Size {
+                width,
+                height,
+                largest,
+            });
+        }
         let aspect = width as f32 / height as f32;
         let renderer = FaceRenderer::new(
             &gpu,
