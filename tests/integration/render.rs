@@ -630,6 +630,76 @@ fn without_ffmpeg_an_mp4_becomes_png_frames_and_the_wav() {
     assert!(frames.join("a.wav").exists());
 }
 
+#[test]
+fn an_mp4_of_odd_size_is_refused_before_anything_is_written() {
+    let dir = tempfile::tempdir().unwrap();
+    let (ok, stdout, stderr) = xface(
+        &[
+            "render",
+            "--fap",
+            &hello_fap(),
+            "--size",
+            "33x32",
+            "-o",
+            "odd.mp4",
+        ],
+        dir.path(),
+    )
+    .parts();
+    assert!(!ok, "{stdout}");
+    assert!(
+        stderr.contains(
+            "a video's width and height must be even (H.264 in 4:2:0 colour), found 33x32"
+        ),
+        "{stderr}"
+    );
+    assert!(!dir.path().join("odd.mp4").exists());
+}
+
+#[test]
+fn a_video_ffmpeg_fails_to_finish_leaves_no_file_behind() {
+    if !has_adapter() {
+        return;
+    }
+    // An ffmpeg that writes part of its output, reads the frames, then fails.
+    let dir = tempfile::tempdir().unwrap();
+    let fake = dir.path().join("ffmpeg");
+    std::fs::write(
+        &fake,
+        "#!/bin/sh\nfor last; do :; done\necho partial > \"$last\"\ncat > /dev/null\necho 'simulated failure' >&2\nexit 1\n",
+    )
+    .unwrap();
+    let mut permissions = std::fs::metadata(&fake).unwrap().permissions();
+    std::os::unix::fs::PermissionsExt::set_mode(&mut permissions, 0o755);
+    std::fs::set_permissions(&fake, permissions).unwrap();
+    let output = Command::new(xface_binary())
+        .current_dir(dir.path())
+        .env("PATH", format!("{}:/usr/bin:/bin", dir.path().display()))
+        .args([
+            "render",
+            "--fap",
+            &hello_fap(),
+            "--fps",
+            "5",
+            "--size",
+            "32x32",
+            "-o",
+            "v.mp4",
+        ])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(!output.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("ffmpeg failed: exit status: 1: simulated failure"),
+        "{stderr}"
+    );
+    assert!(
+        !dir.path().join("v.mp4").exists(),
+        "the unfinished video is removed"
+    );
+}
+
 /// Runs `xface ARGS` in `dir` without `XDG_RUNTIME_DIR` (as root on a fresh machine) and without
 /// a choice of the user's about Mesa's device-selection layer; its success and standard error.
 fn without_runtime_dir(args: &[&str], dir: &Path) -> (bool, String) {

@@ -6,7 +6,7 @@ use std::path::Path;
 
 use super::sheet::{BACKGROUND, Margins, Pictures, paste_picture};
 use crate::face::Pose;
-use crate::render::video::{VideoEncoder, VideoError, has_ffmpeg};
+use crate::render::video::{VideoEncoder, VideoError};
 
 /// The frame of the video: the pictures in a row between a strip of labels on top and a strip
 /// for the time below, rounded up to even sizes (what H.264's colour format needs).
@@ -64,9 +64,6 @@ pub fn side_by_side(
     path: &Path,
     progress: &(dyn Fn(u64, u64) + Sync),
 ) -> Result<(), VideoError> {
-    if !has_ffmpeg() {
-        return Err(VideoError::NoFfmpeg);
-    }
     let Pictures {
         faces,
         labels,
@@ -75,12 +72,13 @@ pub fn side_by_side(
         size,
         ..
     } = pictures;
-    let mut offscreen = pictures.offscreen()?;
     let layout = Layout::new(faces.len(), *size);
+    // ffmpeg starts first: it loads its libraries while the renderer is made.
+    let mut encoder = VideoEncoder::start(path, (layout.width, layout.height), *fps, audio)?;
+    let mut offscreen = pictures.offscreen()?;
     let blank = layout.blank(labels);
     let mut frame = blank.clone();
     let mut poses: Vec<Pose> = faces.iter().map(|face| face.rest_pose()).collect();
-    let mut encoder = VideoEncoder::start(path, (layout.width, layout.height), *fps, audio)?;
     let total = (states.len() * faces.len()) as u64;
     for (index, state) in states.iter().enumerate() {
         frame.clone_from(&blank);

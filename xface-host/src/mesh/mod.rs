@@ -134,14 +134,7 @@ impl Part {
         if center as usize >= count {
             return (best, previous);
         }
-        let mut neighbours: Vec<Vec<(u32, f32)>> = vec![Vec::new(); count];
-        for (a, b) in self.edges() {
-            if let (Some(pa), Some(pb)) = (self.position(mesh, a), self.position(mesh, b)) {
-                let length = distance(pa, pb);
-                neighbours[a as usize].push((b, length));
-                neighbours[b as usize].push((a, length));
-            }
-        }
+        let neighbours = self.neighbours(mesh);
         let mut queue = BinaryHeap::new();
         best[center as usize] = 0.0;
         queue.push(Reverse((OrderedDistance(0.0), center)));
@@ -149,7 +142,7 @@ impl Part {
             if d > best[v as usize] {
                 continue;
             }
-            for &(next, length) in &neighbours[v as usize] {
+            for &(next, length) in neighbours.of(v) {
                 let through = d + length;
                 if through <= limit && through < best[next as usize] {
                     best[next as usize] = through;
@@ -186,6 +179,41 @@ impl Part {
             .collect()
     }
 
+    /// Each local vertex's neighbours along the triangles' edges, with the edges' lengths at
+    /// the rest positions of `mesh`. Built straight from the triangles (an edge between two
+    /// triangles is listed twice, which a shortest-path search does not mind): sorting the
+    /// unique [`Part::edges`] for every search took most of a face's load time, its geodesic
+    /// zones searching a 4,000-vertex skin once per feature point.
+    fn neighbours(&self, mesh: &Mesh) -> Neighbours {
+        let count = self.vertices.len();
+        let edges = || {
+            self.triangles
+                .iter()
+                .flat_map(|t| [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])])
+                .filter_map(|(a, b)| {
+                    let (pa, pb) = (self.position(mesh, a)?, self.position(mesh, b)?);
+                    Some((a, b, distance(pa, pb)))
+                })
+        };
+        let mut starts = vec![0u32; count + 1];
+        for (a, b, _) in edges() {
+            starts[a as usize + 1] += 1;
+            starts[b as usize + 1] += 1;
+        }
+        for v in 0..count {
+            starts[v + 1] += starts[v];
+        }
+        let mut filled = starts.clone();
+        let mut list = vec![(0u32, 0.0f32); starts[count] as usize];
+        for (a, b, length) in edges() {
+            for (from, to) in [(a, b), (b, a)] {
+                list[filled[from as usize] as usize] = (to, length);
+                filled[from as usize] += 1;
+            }
+        }
+        Neighbours { starts, list }
+    }
+
     /// The part's edges as pairs of local indices, each once, smaller index first.
     pub fn edges(&self) -> BTreeSet<(u32, u32)> {
         self.triangles
@@ -193,6 +221,20 @@ impl Part {
             .flat_map(|t| [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])])
             .map(|(a, b)| (a.min(b), a.max(b)))
             .collect()
+    }
+}
+
+/// A part's vertex adjacency in one block: vertex `v`'s neighbours are
+/// `list[starts[v]..starts[v + 1]]`, each with the edge's length.
+struct Neighbours {
+    starts: Vec<u32>,
+    list: Vec<(u32, f32)>,
+}
+
+impl Neighbours {
+    fn of(&self, v: u32) -> &[(u32, f32)] {
+        let v = v as usize;
+        &self.list[self.starts[v] as usize..self.starts[v + 1] as usize]
     }
 }
 

@@ -9,10 +9,15 @@
 override TEXTURED: bool = true;
 override ENCODE_SRGB: bool = false;
 
+// The fit of linear_to_srgb (coefficients of c^(1/2), c^(1/4), c^(1/8), c, then the constant).
+const SRGB_FIT = vec4<f32>(0.6539996, 0.6886784, -0.31844494, -0.02019043);
+const SRGB_FIT_CONSTANT: f32 = -0.00407405;
+
 struct Frame {
     view_projection: mat4x4<f32>,
     model: mat4x4<f32>,
     eye: vec4<f32>,
+    // Unit vectors towards the lights.
     key_direction: vec4<f32>,
     fill_direction: vec4<f32>,
     // x: key strength, y: fill strength, z: ambient.
@@ -20,7 +25,7 @@ struct Frame {
 };
 
 struct Material {
-    // x: specular strength, y: shininess, z: unused, w: scatter (how far light wraps).
+    // x: specular strength, y: shininess, z: 1 / (1 + scatter), w: scatter (how far light wraps).
     params: vec4<f32>,
 };
 
@@ -56,14 +61,16 @@ fn vs_main(v: VertexIn) -> VertexOut {
     return out;
 }
 
-fn blinn_phong(n: vec3<f32>, v: vec3<f32>, l: vec3<f32>, base: vec3<f32>, strength: f32) -> vec3<f32> {
-    let lambert = dot(n, l);
+// One light's diffuse (wrapped) and specular terms. `lambert` is dot(n, l), `nv` dot(n, v),
+// all three unit vectors: the half vector's dot(n, h) follows from them, since
+// |l + v|^2 = 2 + 2 dot(l, v), without normalising l + v.
+fn blinn_phong(lambert: f32, nv: f32, lv: f32, base: vec3<f32>, strength: f32) -> vec3<f32> {
     let wrap = material.params.w;
     let diffuse_term = max(lambert, 0.0);
-    let wrapped = max((lambert + wrap) / (1.0 + wrap), 0.0);
+    let wrapped = max((lambert + wrap) * material.params.z, 0.0);
     let scattered = base * (vec3<f32>(wrapped) + (wrapped - diffuse_term) * vec3<f32>(0.5, -0.1, -0.2));
-    let h = normalize(l + v);
-    let specular_term = select(0.0, pow(max(dot(n, h), 0.0), material.params.y), diffuse_term > 0.0);
+    let nh = (lambert + nv) * inverseSqrt(2.0 + 2.0 * lv);
+    let specular_term = select(0.0, pow(max(nh, 0.0), material.params.y), diffuse_term > 0.0);
     return strength * (scattered + vec3<f32>(material.params.x * specular_term));
 }
 
@@ -75,21 +82,31 @@ fn fs_main(in: VertexOut) -> @location(0) vec4<f32> {
     }
     let v = normalize(frame.eye.xyz - in.world);
     var n = normalize(in.normal);
-    if (dot(n, v) < 0.0) {
+    let facing = dot(n, v);
+    if (facing < 0.0) {
         n = -n;
     }
+    let nv = abs(facing);
+    let key = frame.key_direction.xyz;
+    let fill = frame.fill_direction.xyz;
     var color = frame.lights.z * base;
-    color += blinn_phong(n, v, normalize(frame.key_direction.xyz), base, frame.lights.x);
-    color += blinn_phong(n, v, normalize(frame.fill_direction.xyz), base, frame.lights.y);
+    color += blinn_phong(dot(n, key), nv, dot(key, v), base, frame.lights.x);
+    color += blinn_phong(dot(n, fill), nv, dot(fill, v), base, frame.lights.y);
     if (ENCODE_SRGB) {
         color = linear_to_srgb(color);
     }
     return vec4<f32>(color, 1.0);
 }
 
-// The sRGB transfer function (IEC 61966-2-1), as an sRGB target applies it.
+// The sRGB transfer function (IEC 61966-2-1), as an sRGB target applies it. Its curved part,
+// 1.055 c^(1/2.4) - 0.055, is fitted in c^(1/2), c^(1/4), c^(1/8) and c to within 0.012 of an
+// 8-bit step (render::gpu::tests checks the fit): three square roots cost lavapipe less than the
+// logarithm and exponential of a pow, per colour channel of every fragment.
 fn linear_to_srgb(c: vec3<f32>) -> vec3<f32> {
     let linear = c * 12.92;
-    let curved = 1.055 * pow(max(c, vec3<f32>(0.0031308)), vec3<f32>(1.0 / 2.4)) - 0.055;
+    let s1 = sqrt(max(c, vec3<f32>(0.0031308)));
+    let s2 = sqrt(s1);
+    let s3 = sqrt(s2);
+    let curved = SRGB_FIT.x * s1 + SRGB_FIT.y * s2 + SRGB_FIT.z * s3 + SRGB_FIT.w * c + SRGB_FIT_CONSTANT;
     return select(curved, linear, c <= vec3<f32>(0.0031308));
 }

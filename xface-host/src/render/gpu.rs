@@ -257,7 +257,12 @@ impl FaceRenderer {
                 Some(path) => load_texture(gpu, path)?,
                 None => white_texture(gpu),
             };
-            let params = [material.specular, material.shininess, 0.0, material.scatter];
+            let params = [
+                material.specular,
+                material.shininess,
+                1.0 / (1.0 + material.scatter),
+                material.scatter,
+            ];
             let buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
                 label: Some("material"),
                 contents: bytemuck::cast_slice(&params),
@@ -377,8 +382,14 @@ impl FaceRenderer {
             view_projection: self.view_projection(aspect).to_cols_array_2d(),
             model: model.to_cols_array_2d(),
             eye: self.camera.eye.extend(1.0).to_array(),
-            key_direction: [-0.45, 0.55, 0.75, 0.0],
-            fill_direction: [0.7, 0.05, 0.55, 0.0],
+            key_direction: Vec3::new(-0.45, 0.55, 0.75)
+                .normalize()
+                .extend(0.0)
+                .to_array(),
+            fill_direction: Vec3::new(0.7, 0.05, 0.55)
+                .normalize()
+                .extend(0.0)
+                .to_array(),
             lights: [0.85, 0.3, 0.12, 0.0],
         };
         gpu.queue
@@ -948,5 +959,46 @@ impl Offscreen {
         times.gpu += drawn - waiting;
         times.read_back += drawn.elapsed();
         Ok(&self.pixels)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    /// The shader's fitted sRGB curve, its coefficients read from the shader's source.
+    fn shader_srgb_fit() -> impl Fn(f64) -> f64 {
+        let source = include_str!("face.wgsl");
+        let after = |name: &str| {
+            let start = source.find(name).expect("the fit is in the shader") + name.len();
+            source[start..]
+                .split(';')
+                .next()
+                .unwrap_or_default()
+                .to_owned()
+        };
+        let vector = after("const SRGB_FIT = vec4<f32>(");
+        let numbers: Vec<f64> = vector
+            .trim_end_matches(')')
+            .split(',')
+            .map(|n| n.trim().parse().expect("a number"))
+            .collect();
+        let constant: f64 = after("const SRGB_FIT_CONSTANT: f32 = ")
+            .trim()
+            .parse()
+            .expect("a number");
+        assert_eq!(numbers.len(), 4);
+        move |c: f64| {
+            let (s1, s2, s3) = (c.sqrt(), c.sqrt().sqrt(), c.sqrt().sqrt().sqrt());
+            numbers[0] * s1 + numbers[1] * s2 + numbers[2] * s3 + numbers[3] * c + constant
+        }
+    }
+
+    #[test]
+    fn the_shaders_srgb_curve_is_within_0_012_of_an_8_bit_step() {
+        let fit = shader_srgb_fit();
+        let worst = (0..=100_000)
+            .map(|i| 0.0031308 + (1.0 - 0.0031308) * f64::from(i) / 100_000.0)
+            .map(|c| (fit(c) - (1.055 * c.powf(1.0 / 2.4) - 0.055)).abs() * 255.0)
+            .fold(0.0, f64::max);
+        assert!(worst < 0.012, "off by {worst} of an 8-bit step");
     }
 }

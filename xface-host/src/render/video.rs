@@ -92,6 +92,16 @@ pub enum VideoError {
     /// ffmpeg could not run or failed.
     #[error("ffmpeg failed: {0}")]
     Ffmpeg(String),
+    /// A video's frame size the encoder's colour format (4:2:0) cannot take.
+    #[error(
+        "a video's width and height must be even (H.264 in 4:2:0 colour), found {width}x{height}"
+    )]
+    OddSize {
+        /// Width asked for.
+        width: u32,
+        /// Height asked for.
+        height: u32,
+    },
     /// A video was asked for and ffmpeg is not installed.
     #[error("ffmpeg is not installed (sudo apt-get install ffmpeg)")]
     NoFfmpeg,
@@ -207,8 +217,20 @@ pub fn write(
     if let Some(path) = output.file() {
         refuse_existing(path, options.force)?;
     }
-    let mut offscreen = Offscreen::new(playback.face(), view)?;
     let timing = playback.timing();
+    // ffmpeg starts first: it loads its libraries while the renderer is made.
+    let encoder = match output {
+        VideoOutput::Video(path) => {
+            let size = (view.width, view.height);
+            match VideoEncoder::start(path, size, timing.fps(), playback.audio()) {
+                Ok(encoder) => Some(encoder),
+                Err(VideoError::NoFfmpeg) => None,
+                Err(e) => return Err(e),
+            }
+        }
+        _ => None,
+    };
+    let mut offscreen = Offscreen::new(playback.face(), view)?;
     let mut written = Written {
         output: WrittenKind::Frames(PathBuf::new()),
         frames: timing.frame_count(),
@@ -236,20 +258,22 @@ pub fn write(
             written.audio = None;
             WrittenKind::Gif(path.clone())
         }
-        VideoOutput::Video(path) if !has_ffmpeg() => {
-            let folder = path.with_extension("frames");
-            progress.notice(&format!(
-                "ffmpeg is not installed (sudo apt-get install ffmpeg): writing the PNG frames and the WAV into {} instead",
-                folder.display()
-            ));
-            written.timings =
-                write_frames(playback, &mut offscreen, &folder, options.force, progress)?;
-            WrittenKind::FramesInstead(folder)
-        }
-        VideoOutput::Video(path) => {
-            written.timings = write_video(playback, &mut offscreen, path, progress)?;
-            WrittenKind::Video(path.clone())
-        }
+        VideoOutput::Video(path) => match encoder {
+            Some(encoder) => {
+                written.timings = write_video(playback, &mut offscreen, encoder, progress)?;
+                WrittenKind::Video(path.clone())
+            }
+            None => {
+                let folder = path.with_extension("frames");
+                progress.notice(&format!(
+                    "ffmpeg is not installed (sudo apt-get install ffmpeg): writing the PNG frames and the WAV into {} instead",
+                    folder.display()
+                ));
+                written.timings =
+                    write_frames(playback, &mut offscreen, &folder, options.force, progress)?;
+                WrittenKind::FramesInstead(folder)
+            }
+        },
     };
     written.timings.draw = offscreen.times();
     Ok(written)
@@ -263,11 +287,6 @@ pub fn save_png(path: &Path, (width, height): (u32, u32), pixels: &[u8]) -> Resu
             reason: e.to_string(),
         }
     })
-}
-
-/// Whether ffmpeg runs here.
-pub fn has_ffmpeg() -> bool {
-    Command::new("ffmpeg").arg("-version").output().is_ok()
 }
 
 /// The name of frame `index` in a folder of frames.
@@ -388,11 +407,9 @@ fn write_gif(
 fn write_video(
     playback: &mut Playback,
     offscreen: &mut Offscreen,
-    path: &Path,
+    mut encoder: VideoEncoder,
     progress: &mut dyn Progress,
 ) -> Result<RenderTimings, VideoError> {
-    let fps = playback.timing().fps();
-    let mut encoder = VideoEncoder::start(path, offscreen.size(), fps, playback.audio())?;
     let mut timings = each_frame(playback, offscreen, progress, |_, pixels| {
         Ok(encoder.frame(pixels))
     })?;
@@ -403,21 +420,27 @@ fn write_video(
 }
 
 /// A video being written by ffmpeg: RGBA frames in, H.264 (with the soundtrack muxed in as
-/// AAC) out.
+/// AAC) out. Dropped before [`VideoEncoder::finish`] (an error on the way), it stops ffmpeg and
+/// removes the unfinished file.
 pub struct VideoEncoder {
-    child: std::process::Child,
+    child: Option<std::process::Child>,
     stdin: Option<std::process::ChildStdin>,
+    path: PathBuf,
 }
 
 impl VideoEncoder {
     /// Starts ffmpeg writing `path` from frames of `size` pixels (each even, as the encoder's
-    /// colour format needs) at `fps`.
+    /// colour format needs: [`VideoError::OddSize`]) at `fps`; [`VideoError::NoFfmpeg`] when it
+    /// is not installed.
     pub fn start(
         path: &Path,
         (width, height): (u32, u32),
         fps: f64,
         audio: Option<&Path>,
     ) -> Result<VideoEncoder, VideoError> {
+        if width % 2 != 0 || height % 2 != 0 {
+            return Err(VideoError::OddSize { width, height });
+        }
         let mut command = Command::new("ffmpeg");
         command
             .args(["-hide_banner", "-loglevel", "error", "-y"])
@@ -440,11 +463,16 @@ impl VideoEncoder {
             .arg(path)
             .stdin(Stdio::piped())
             .stderr(Stdio::piped());
-        let mut child = command
-            .spawn()
-            .map_err(|e| VideoError::Ffmpeg(format!("cannot run it: {e}")))?;
+        let mut child = command.spawn().map_err(|e| match e.kind() {
+            std::io::ErrorKind::NotFound => VideoError::NoFfmpeg,
+            _ => VideoError::Ffmpeg(format!("cannot run it: {e}")),
+        })?;
         let stdin = child.stdin.take();
-        Ok(VideoEncoder { child, stdin })
+        Ok(VideoEncoder {
+            child: Some(child),
+            stdin,
+            path: path.to_owned(),
+        })
     }
 
     /// Hands ffmpeg one frame; `false` once it has stopped reading (its own message follows
@@ -458,11 +486,14 @@ impl VideoEncoder {
     /// Closes the input and waits for ffmpeg to finish the file.
     pub fn finish(mut self) -> Result<(), VideoError> {
         drop(self.stdin.take());
-        let output = self
-            .child
+        let Some(child) = self.child.take() else {
+            return Ok(());
+        };
+        let output = child
             .wait_with_output()
             .map_err(|e| VideoError::Ffmpeg(format!("it did not finish: {e}")))?;
         if !output.status.success() {
+            let _ = std::fs::remove_file(&self.path);
             return Err(VideoError::Ffmpeg(format!(
                 "{}: {}",
                 output.status,
@@ -470,5 +501,16 @@ impl VideoEncoder {
             )));
         }
         Ok(())
+    }
+}
+
+impl Drop for VideoEncoder {
+    fn drop(&mut self) {
+        if let Some(mut child) = self.child.take() {
+            drop(self.stdin.take());
+            let _ = child.kill();
+            let _ = child.wait();
+            let _ = std::fs::remove_file(&self.path);
+        }
     }
 }
