@@ -631,6 +631,29 @@ fn without_ffmpeg_an_mp4_becomes_png_frames_and_the_wav() {
 }
 
 #[test]
+fn a_video_encoder_refuses_a_frame_of_another_size_and_removes_its_unfinished_file() {
+    use xface_host::render::video::{VideoEncoder, VideoError};
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("v.mp4");
+    let mut encoder = match VideoEncoder::start(&path, (32, 16), 10.0, None) {
+        Ok(encoder) => encoder,
+        Err(VideoError::NoFfmpeg) => {
+            skip("ffmpeg is not installed (apt-get install ffmpeg; CI installs it)");
+            return;
+        }
+        Err(e) => panic!("{e}"),
+    };
+    assert!(encoder.frame(&[128; 32 * 16 * 4]).unwrap());
+    let refused = encoder.frame(&[128; 100]).unwrap_err();
+    assert_eq!(
+        refused.to_string(),
+        "a video frame must be 32x16 RGBA8 (2048 bytes), found 100 bytes"
+    );
+    drop(encoder);
+    assert!(!path.exists(), "a video dropped unfinished is removed");
+}
+
+#[test]
 fn an_mp4_of_odd_size_is_refused_before_anything_is_written() {
     let dir = tempfile::tempdir().unwrap();
     let (ok, stdout, stderr) = xface(

@@ -89,7 +89,7 @@ pub fn side_by_side(
             progress((index * faces.len() + column + 1) as u64, total);
         }
         layout.time(&mut frame, index as f64 / *fps);
-        if !encoder.frame(frame.as_raw()) {
+        if !encoder.frame(frame.as_raw())? {
             break;
         }
     }

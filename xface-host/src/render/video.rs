@@ -102,6 +102,16 @@ pub enum VideoError {
         /// Height asked for.
         height: u32,
     },
+    /// A frame handed to a video encoder is not of the video's size.
+    #[error("a video frame must be {width}x{height} RGBA8 ({} bytes), found {found} bytes", *width as usize * *height as usize * 4)]
+    FrameSize {
+        /// The video's width.
+        width: u32,
+        /// Its height.
+        height: u32,
+        /// Bytes handed over.
+        found: usize,
+    },
     /// A video was asked for and ffmpeg is not installed.
     #[error("ffmpeg is not installed (sudo apt-get install ffmpeg)")]
     NoFfmpeg,
@@ -411,7 +421,7 @@ fn write_video(
     progress: &mut dyn Progress,
 ) -> Result<RenderTimings, VideoError> {
     let mut timings = each_frame(playback, offscreen, progress, |_, pixels| {
-        Ok(encoder.frame(pixels))
+        encoder.frame(pixels)
     })?;
     let finishing = Instant::now();
     encoder.finish()?;
@@ -426,6 +436,8 @@ pub struct VideoEncoder {
     child: Option<std::process::Child>,
     stdin: Option<std::process::ChildStdin>,
     path: PathBuf,
+    /// The frame being piped, in the encoder's colour format.
+    planes: yuv::YuvPlanarImageMut<'static, u8>,
 }
 
 impl VideoEncoder {
@@ -444,7 +456,7 @@ impl VideoEncoder {
         let mut command = Command::new("ffmpeg");
         command
             .args(["-hide_banner", "-loglevel", "error", "-y"])
-            .args(["-f", "rawvideo", "-pix_fmt", "rgba"])
+            .args(["-f", "rawvideo", "-pix_fmt", "yuv420p"])
             .args(["-s", &format!("{width}x{height}")])
             .args(["-r", &fps.to_string()])
             .args(["-i", "-"]);
@@ -455,7 +467,7 @@ impl VideoEncoder {
                 .args(["-c:a", "aac", "-b:a", "128k"]);
         }
         command
-            .args(["-c:v", "libx264", "-pix_fmt", "yuv420p"])
+            .args(["-c:v", "libx264"])
             // The renderer needs both cores of a small machine: x264's fastest preset takes
             // least from it (at CRF 20, joy.fap: 42.2 dB PSNR against the frames, veryfast's
             // 41.0 dB, in a file about five times as large).
@@ -472,15 +484,44 @@ impl VideoEncoder {
             child: Some(child),
             stdin,
             path: path.to_owned(),
+            planes: yuv::YuvPlanarImageMut::alloc(width, height, yuv::YuvChromaSubsampling::Yuv420),
         })
     }
 
-    /// Hands ffmpeg one frame; `false` once it has stopped reading (its own message follows
-    /// from [`VideoEncoder::finish`]).
-    pub fn frame(&mut self, pixels: &[u8]) -> bool {
-        self.stdin
-            .as_mut()
-            .is_some_and(|stdin| stdin.write_all(pixels).is_ok())
+    /// Hands ffmpeg one frame of RGBA8 rows (sRGB, top to bottom, of the size it was started
+    /// with: [`VideoError::FrameSize`] otherwise); `false` once ffmpeg has stopped reading (its
+    /// own message follows from [`VideoEncoder::finish`]).
+    ///
+    /// The frame is converted to YUV 4:2:0 here (BT.601, limited range: what ffmpeg's own
+    /// conversion of RGBA gave), by SIMD code several times faster than ffmpeg's, so that the
+    /// pipe carries 2.7 times fewer bytes and ffmpeg takes less of a small machine's CPU from
+    /// the renderer.
+    pub fn frame(&mut self, pixels: &[u8]) -> Result<bool, VideoError> {
+        let planes = &mut self.planes;
+        let (width, height) = (planes.width, planes.height);
+        let wrong_size = || VideoError::FrameSize {
+            width,
+            height,
+            found: pixels.len(),
+        };
+        if pixels.len() != width as usize * height as usize * 4 {
+            return Err(wrong_size());
+        }
+        yuv::rgba_to_yuv420(
+            planes,
+            pixels,
+            width * 4,
+            yuv::YuvRange::Limited,
+            yuv::YuvStandardMatrix::Bt601,
+            yuv::YuvConversionMode::Balanced,
+        )
+        .map_err(|_| wrong_size())?;
+        let Some(stdin) = self.stdin.as_mut() else {
+            return Ok(false);
+        };
+        Ok([&planes.y_plane, &planes.u_plane, &planes.v_plane]
+            .into_iter()
+            .all(|plane| stdin.write_all(plane.borrow()).is_ok()))
     }
 
     /// Closes the input and waits for ffmpeg to finish the file.
