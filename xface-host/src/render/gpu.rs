@@ -146,8 +146,11 @@ struct FrameUniforms {
     lights: [f32; 4],
 }
 
-/// Depth format of every target.
-const DEPTH: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
+/// Depth format of every target. 16 bits are enough between the near and far planes the
+/// camera puts around the face (`Camera::view_projection`: a step of about 1e-4 of the face's
+/// radius at its distance, far finer than the gap between a lid and its eyeball), and half the
+/// memory a software renderer clears, tests and writes for each of the four samples a pixel.
+const DEPTH: wgpu::TextureFormat = wgpu::TextureFormat::Depth16Unorm;
 
 /// Draws a face's scene with one pipeline.
 pub struct FaceRenderer {
