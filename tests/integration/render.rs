@@ -597,24 +597,11 @@ fn without_ffmpeg_an_mp4_becomes_png_frames_and_the_wav() {
     let mut writer = hound::WavWriter::create(dir.path().join("a.wav"), spec).unwrap();
     (0..800).for_each(|_| writer.write_sample(0i16).unwrap());
     writer.finalize().unwrap();
-    let output = Command::new(xface_binary())
-        .current_dir(dir.path())
-        .env("PATH", dir.path())
-        .args([
-            "render",
-            "--fap",
-            &hello_fap(),
-            "--fps",
-            "5",
-            "--size",
-            "32x32",
-            "--wav",
-            "a.wav",
-            "-o",
-            "v.mp4",
-        ])
-        .output()
-        .unwrap();
+    let output = render_small_video(
+        dir.path(),
+        dir.path().display().to_string(),
+        &["--wav", "a.wav"],
+    );
     let stderr = String::from_utf8_lossy(&output.stderr);
     assert!(output.status.success(), "{stderr}");
     assert!(
@@ -695,22 +682,8 @@ fn a_video_ffmpeg_fails_to_finish_leaves_no_file_behind() {
     let mut permissions = std::fs::metadata(&fake).unwrap().permissions();
     std::os::unix::fs::PermissionsExt::set_mode(&mut permissions, 0o755);
     std::fs::set_permissions(&fake, permissions).unwrap();
-    let output = Command::new(xface_binary())
-        .current_dir(dir.path())
-        .env("PATH", format!("{}:/usr/bin:/bin", dir.path().display()))
-        .args([
-            "render",
-            "--fap",
-            &hello_fap(),
-            "--fps",
-            "5",
-            "--size",
-            "32x32",
-            "-o",
-            "v.mp4",
-        ])
-        .output()
-        .unwrap();
+    let path = format!("{}:/usr/bin:/bin", dir.path().display());
+    let output = render_small_video(dir.path(), path, &[]);
     let stderr = String::from_utf8_lossy(&output.stderr);
     assert!(!output.status.success(), "{stderr}");
     assert!(
@@ -721,6 +694,22 @@ fn a_video_ffmpeg_fails_to_finish_leaves_no_file_behind() {
         !dir.path().join("v.mp4").exists(),
         "the unfinished video is removed"
     );
+}
+
+/// Runs `xface render` of hello.fap at 5 fps, 32×32, into `dir/v.mp4` (with `extra` arguments)
+/// with `PATH` set to `path`: what the tests of a missing or failing ffmpeg change.
+fn render_small_video(dir: &Path, path: String, extra: &[&str]) -> std::process::Output {
+    let fap = hello_fap();
+    let args = [
+        "render", "--fap", &fap, "--fps", "5", "--size", "32x32", "-o", "v.mp4",
+    ];
+    Command::new(xface_binary())
+        .current_dir(dir)
+        .env("PATH", path)
+        .args(args)
+        .args(extra)
+        .output()
+        .unwrap()
 }
 
 /// Runs `xface ARGS` in `dir` without `XDG_RUNTIME_DIR` (as root on a fresh machine) and without
