@@ -9,9 +9,10 @@
 override TEXTURED: bool = true;
 override ENCODE_SRGB: bool = false;
 
-// The fit of linear_to_srgb (coefficients of c^(1/2), c^(1/4), c^(1/8), c, then the constant).
-const SRGB_FIT = vec4<f32>(0.6539996, 0.6886784, -0.31844494, -0.02019043);
-const SRGB_FIT_CONSTANT: f32 = -0.00407405;
+// The fit of linear_to_srgb's curve: a ratio of cubics in sqrt(c), numerator's coefficients
+// then the denominator's (whose constant is 1).
+const SRGB_NUMERATOR = vec4<f32>(-0.04893506, 1.17493727, 17.83925911, 17.92932516);
+const SRGB_DENOMINATOR = vec3<f32>(14.46291601, 20.54775972, 0.88403621);
 
 struct Frame {
     view_projection: mat4x4<f32>,
@@ -99,14 +100,14 @@ fn fs_main(in: VertexOut) -> @location(0) vec4<f32> {
 }
 
 // The sRGB transfer function (IEC 61966-2-1), as an sRGB target applies it. Its curved part,
-// 1.055 c^(1/2.4) - 0.055, is fitted in c^(1/2), c^(1/4), c^(1/8) and c to within 0.012 of an
-// 8-bit step (render::gpu::tests checks the fit): three square roots cost lavapipe less than the
-// logarithm and exponential of a pow, per colour channel of every fragment.
+// 1.055 c^(1/2.4) - 0.055, is a ratio of cubics in sqrt(c) to within 0.001 of an 8-bit step
+// (render::gpu::tests checks the fit): a square root and a division cost lavapipe less than
+// the logarithm and exponential of a pow, per colour channel of every fragment.
 fn linear_to_srgb(c: vec3<f32>) -> vec3<f32> {
     let linear = c * 12.92;
-    let s1 = sqrt(max(c, vec3<f32>(0.0031308)));
-    let s2 = sqrt(s1);
-    let s3 = sqrt(s2);
-    let curved = SRGB_FIT.x * s1 + SRGB_FIT.y * s2 + SRGB_FIT.z * s3 + SRGB_FIT.w * c + SRGB_FIT_CONSTANT;
+    let s = sqrt(max(c, vec3<f32>(0.0031308)));
+    let n = SRGB_NUMERATOR;
+    let d = SRGB_DENOMINATOR;
+    let curved = (n.x + s * (n.y + s * (n.z + s * n.w))) / (1.0 + s * (d.x + s * (d.y + s * d.z)));
     return select(curved, linear, c <= vec3<f32>(0.0031308));
 }

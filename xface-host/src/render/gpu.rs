@@ -967,41 +967,34 @@ impl Offscreen {
 
 #[cfg(test)]
 mod tests {
-    /// The shader's fitted sRGB curve, its coefficients read from the shader's source.
-    fn shader_srgb_fit() -> impl Fn(f64) -> f64 {
+    /// The numbers of a `const NAME = vecN<f32>(…);` in the shader.
+    fn shader_constant(name: &str) -> Vec<f64> {
         let source = include_str!("face.wgsl");
-        let after = |name: &str| {
-            let start = source.find(name).expect("the fit is in the shader") + name.len();
-            source[start..]
-                .split(';')
-                .next()
-                .unwrap_or_default()
-                .to_owned()
-        };
-        let vector = after("const SRGB_FIT = vec4<f32>(");
-        let numbers: Vec<f64> = vector
-            .trim_end_matches(')')
+        let start = source
+            .find(&format!("const {name} = vec"))
+            .expect("in the shader");
+        let inside = source[start..].split(['(', ')']).nth(1).unwrap_or_default();
+        inside
             .split(',')
             .map(|n| n.trim().parse().expect("a number"))
-            .collect();
-        let constant: f64 = after("const SRGB_FIT_CONSTANT: f32 = ")
-            .trim()
-            .parse()
-            .expect("a number");
-        assert_eq!(numbers.len(), 4);
-        move |c: f64| {
-            let (s1, s2, s3) = (c.sqrt(), c.sqrt().sqrt(), c.sqrt().sqrt().sqrt());
-            numbers[0] * s1 + numbers[1] * s2 + numbers[2] * s3 + numbers[3] * c + constant
-        }
+            .collect()
     }
 
     #[test]
-    fn the_shaders_srgb_curve_is_within_0_012_of_an_8_bit_step() {
-        let fit = shader_srgb_fit();
+    fn the_shaders_srgb_curve_is_within_a_thousandth_of_an_8_bit_step() {
+        let (n, d) = (
+            shader_constant("SRGB_NUMERATOR"),
+            shader_constant("SRGB_DENOMINATOR"),
+        );
+        assert_eq!((n.len(), d.len()), (4, 3));
+        let fit = |c: f64| {
+            let s = c.sqrt();
+            (n[0] + s * (n[1] + s * (n[2] + s * n[3]))) / (1.0 + s * (d[0] + s * (d[1] + s * d[2])))
+        };
         let worst = (0..=100_000)
             .map(|i| 0.0031308 + (1.0 - 0.0031308) * f64::from(i) / 100_000.0)
             .map(|c| (fit(c) - (1.055 * c.powf(1.0 / 2.4) - 0.055)).abs() * 255.0)
             .fold(0.0, f64::max);
-        assert!(worst < 0.012, "off by {worst} of an 8-bit step");
+        assert!(worst < 0.001, "off by {worst} of an 8-bit step");
     }
 }
