@@ -8,7 +8,7 @@
 use std::hint::black_box;
 use std::path::Path;
 
-use criterion::{Criterion, criterion_group, criterion_main};
+use criterion::{Criterion, criterion_group};
 use xface_host::config::ConfigFile;
 use xface_host::face::load_face;
 use xface_host::formats::fap::{FapReader, FapSequence};
@@ -83,4 +83,13 @@ criterion_group! {
     config = Criterion::default().sample_size(20);
     targets = render
 }
-criterion_main!(benches);
+
+fn main() {
+    // SAFETY: before criterion or wgpu starts a thread.
+    #[allow(unsafe_code)]
+    unsafe {
+        xface_host::render::gpu::quiet_mesa_device_select()
+    };
+    benches();
+    Criterion::default().configure_from_args().final_summary();
+}

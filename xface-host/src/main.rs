@@ -21,11 +21,9 @@ fn main() -> ExitCode {
 /// Keeps Mesa's Vulkan device-selection layer from printing a Wayland error on machines without
 /// a Wayland session (see `mesa_device_select_is_noisy`): a newcomer reads it as ours.
 fn quiet_mesa_device_select() {
-    if xface_host::render::gpu::mesa_device_select_is_noisy() {
-        // SAFETY: the first thing `main` does, before any thread exists to read the environment.
-        #[allow(unsafe_code)]
-        unsafe {
-            std::env::set_var(xface_host::render::gpu::MESA_DEVICE_SELECT_OFF, "1")
-        };
-    }
+    // SAFETY: the first thing `main` does, before any thread exists to read the environment.
+    #[allow(unsafe_code)]
+    unsafe {
+        xface_host::render::gpu::quiet_mesa_device_select()
+    };
 }

@@ -81,6 +81,19 @@ pub fn mesa_device_select_is_noisy() -> bool {
         && std::env::var_os("MESA_VK_DEVICE_SELECT").is_none()
 }
 
+/// Turns Mesa's device-selection layer off where it would print its Wayland error
+/// ([`mesa_device_select_is_noisy`]): for a program's `main` (the `xface` binary's, a bench's).
+///
+/// # Safety
+/// It sets an environment variable: call it before the program starts any thread.
+#[allow(unsafe_code)]
+pub unsafe fn quiet_mesa_device_select() {
+    if mesa_device_select_is_noisy() {
+        // SAFETY: no other thread reads the environment yet (this function's contract).
+        unsafe { std::env::set_var(MESA_DEVICE_SELECT_OFF, "1") };
+    }
+}
+
 impl Gpu {
     /// An instance of `backends`, or those `WGPU_BACKEND` names when it is set.
     pub fn instance(backends: wgpu::Backends) -> wgpu::Instance {
