@@ -641,6 +641,21 @@ fn a_video_encoder_refuses_a_frame_of_another_size_and_removes_its_unfinished_fi
 }
 
 #[test]
+fn a_video_encoder_refuses_a_size_of_zero_before_starting_ffmpeg() {
+    use xface_host::render::video::VideoEncoder;
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("v.mp4");
+    let refused = VideoEncoder::start(&path, (0, 64), 25.0, None)
+        .err()
+        .unwrap();
+    assert_eq!(
+        refused.to_string(),
+        "a video's width and height must be even and at least 2 (H.264 in 4:2:0 colour), found 0x64"
+    );
+    assert!(!path.exists());
+}
+
+#[test]
 fn an_mp4_of_odd_size_is_refused_before_anything_is_written() {
     let dir = tempfile::tempdir().unwrap();
     let (ok, stdout, stderr) = xface(
@@ -659,7 +674,7 @@ fn an_mp4_of_odd_size_is_refused_before_anything_is_written() {
     assert!(!ok, "{stdout}");
     assert!(
         stderr.contains(
-            "a video's width and height must be even (H.264 in 4:2:0 colour), found 33x32"
+            "a video's width and height must be even and at least 2 (H.264 in 4:2:0 colour), found 33x32"
         ),
         "{stderr}"
     );

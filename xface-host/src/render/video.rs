@@ -92,9 +92,9 @@ pub enum VideoError {
     /// ffmpeg could not run or failed.
     #[error("ffmpeg failed: {0}")]
     Ffmpeg(String),
-    /// A video's frame size the encoder's colour format (4:2:0) cannot take.
+    /// A video's frame size the encoder's colour format (4:2:0) cannot take: odd, or zero.
     #[error(
-        "a video's width and height must be even (H.264 in 4:2:0 colour), found {width}x{height}"
+        "a video's width and height must be even and at least 2 (H.264 in 4:2:0 colour), found {width}x{height}"
     )]
     OddSize {
         /// Width asked for.
@@ -450,7 +450,7 @@ impl VideoEncoder {
         fps: f64,
         audio: Option<&Path>,
     ) -> Result<VideoEncoder, VideoError> {
-        if width % 2 != 0 || height % 2 != 0 {
+        if width < 2 || height < 2 || width % 2 != 0 || height % 2 != 0 {
             return Err(VideoError::OddSize { width, height });
         }
         let mut command = Command::new("ffmpeg");
@@ -469,8 +469,8 @@ impl VideoEncoder {
         command
             .args(["-c:v", "libx264"])
             // The renderer needs both cores of a small machine: x264's fastest preset takes
-            // least from it (at CRF 20, joy.fap: 42.2 dB PSNR against the frames, veryfast's
-            // 41.0 dB, in a file about five times as large).
+            // least from it (at CRF 20, joy.fap's video is 41.6 dB PSNR against its frames in
+            // RGB, in a file about five times as large as veryfast's).
             .args(["-preset", "ultrafast", "-crf", "20"])
             .arg(path)
             .stdin(Stdio::piped())
@@ -515,6 +515,7 @@ impl VideoEncoder {
             yuv::YuvStandardMatrix::Bt601,
             yuv::YuvConversionMode::Balanced,
         )
+        // With the size checked here and at the start, what is left to refuse is the size.
         .map_err(|_| wrong_size())?;
         let Some(stdin) = self.stdin.as_mut() else {
             return Ok(false);
