@@ -11,7 +11,7 @@ use std::process::Command;
 
 use xface_host::animation::FaceState;
 use xface_host::face::Face;
-use xface_host::render::{Offscreen, RenderError, View};
+use xface_host::render::{Offscreen, PixelRect, RenderError, View};
 
 use super::builtin_head::head;
 use xface_tests::{skip, write_wav, xface, xface_binary};
@@ -817,8 +817,9 @@ fn render_timings_account_for_the_command_s_time_by_stage() {
         })
         .collect();
     let stages: Vec<&str> = shares.iter().map(|(l, _)| l.as_str()).collect();
-    assert_eq!(shares.len(), 7, "six stages and the rest: {stdout}");
+    assert_eq!(shares.len(), 8, "seven stages and the rest: {stdout}");
     for (stage, line) in [
+        "bounds (what the frames cover)",
         "pose (animation, deformers, normals)",
         "upload and commands",
         "GPU: draw, MSAA resolve, copy",
@@ -838,7 +839,7 @@ fn render_timings_account_for_the_command_s_time_by_stage() {
         "the shares add up: {total}\n{stdout}"
     );
     // 4 s at 5 fps: 20 frames drawn, each with a GPU wait.
-    assert!(shares[2].1 > 0.0, "{stdout}");
+    assert!(shares[3].1 > 0.0, "{stdout}");
     assert!(stdout.starts_with("wrote look.gif (20 frames,"), "{stdout}");
 }
 
@@ -947,4 +948,105 @@ fn makehuman_head() -> Option<Face> {
     let config = Path::new(env!("CARGO_MANIFEST_DIR")).join("data/makehuman-head.face.ron");
     let registry = xface_host::plugins::Registry::with_builtins();
     Some(super::deformers::load(&config, &registry, None))
+}
+
+/// The default head at rest, smiling, with the mouth open and turned (FAP 49, head yaw).
+fn poses_of_the_default_head(face: &Face) -> Vec<xface_host::face::Pose> {
+    let mut poses = Vec::new();
+    for target in [None, Some("joy"), Some("A")] {
+        let mut state = FaceState::new();
+        if let Some(target) = target {
+            state.set_weight(target, 1.0);
+        }
+        let mut pose = face.rest_pose();
+        face.deform_state(&state, &mut pose);
+        poses.push(pose);
+    }
+    let mut turned = face.rest_pose();
+    face.deform(&super::deformers::frame(&[(49, 40_000.0)]), &mut turned);
+    poses.push(turned);
+    poses
+}
+
+#[test]
+fn drawing_only_what_the_face_covers_gives_the_whole_frames_pixels() {
+    let face = default_head();
+    let size = 200;
+    let Some(mut offscreen) = offscreen(&face, size) else {
+        return;
+    };
+    let poses = poses_of_the_default_head(&face);
+    let whole: Vec<Vec<u8>> = poses
+        .iter()
+        .map(|pose| offscreen.render(pose).unwrap().to_vec())
+        .collect();
+    assert!(whole[0] != whole[3], "the head turns");
+    let region = poses
+        .iter()
+        .map(|pose| offscreen.pixel_bounds(pose).expect("the face is in front"))
+        .reduce(|a, b| a.union(b))
+        .unwrap();
+    let inside = |i: usize| {
+        let (x, y) = ((i as u32) % size, (i as u32) / size);
+        (region.x..region.x + region.width).contains(&x)
+            && (region.y..region.y + region.height).contains(&y)
+    };
+    // A smaller part of the frame, yet all the face drawn in the whole frame.
+    let area = f64::from(region.width * region.height) / f64::from(size * size);
+    assert!(
+        area < 0.9,
+        "{region:?} is {:.0} % of the frame",
+        area * 100.0
+    );
+    let background = &whole[0][..4];
+    for (k, pixels) in whole.iter().enumerate() {
+        let outside_face = pixels
+            .chunks_exact(4)
+            .enumerate()
+            .filter(|&(i, p)| !inside(i) && p != background)
+            .count();
+        assert_eq!(outside_face, 0, "pose {k}: face pixels outside {region:?}");
+    }
+    offscreen.draw_only(Some(region)).unwrap();
+    assert_eq!(offscreen.drawn_region(), region);
+    for (k, (pose, expected)) in poses.iter().zip(&whole).enumerate() {
+        let pixels = offscreen.render(pose).unwrap();
+        let differing: Vec<u8> = pixels
+            .chunks_exact(4)
+            .zip(expected.chunks_exact(4))
+            .filter(|(a, b)| a != b)
+            .map(|(a, b)| a.iter().zip(b).map(|(x, y)| x.abs_diff(*y)).max().unwrap())
+            .collect();
+        // Shifting the viewport rounds a vertex's position differently now and then: a step of
+        // a colour somewhere, rarely an edge's sample.
+        let far_off = differing.iter().filter(|&&d| d > CHANNEL_TOLERANCE).count();
+        assert!(
+            differing.len() <= 20 && far_off <= 2,
+            "pose {k}: {} pixels differ, {far_off} by more than {CHANNEL_TOLERANCE}",
+            differing.len()
+        );
+    }
+    offscreen.draw_only(None).unwrap();
+    assert_eq!(offscreen.drawn_region(), PixelRect::whole((size, size)));
+    assert!(offscreen.render(&poses[1]).unwrap() == whole[1].as_slice());
+}
+
+#[test]
+fn a_face_reaching_behind_the_camera_has_no_pixel_bounds() {
+    use xface_host::render::Camera;
+    let face = default_head();
+    let Some(mut offscreen) = offscreen(&face, 64) else {
+        return;
+    };
+    let pose = face.rest_pose();
+    let bounds = offscreen.pixel_bounds(&pose).expect("framed, in front");
+    assert!(bounds.width < 64 && bounds.height <= 64, "{bounds:?}");
+    // The eye inside the head: some of it is behind the eye.
+    let framed = offscreen.camera();
+    offscreen.set_camera(Camera {
+        eye: framed.target,
+        target: framed.target - glam::Vec3::Z,
+        fov_y: framed.fov_y,
+    });
+    assert_eq!(offscreen.pixel_bounds(&pose), None);
 }

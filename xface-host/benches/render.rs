@@ -1,18 +1,21 @@
 //! Headless rendering throughput: one frame of the default head at 512², 640² (what `xface
 //! render` writes) and 1024², with the animation step (FAP frame → deformation → normals),
 //! without it (the pose only drawn and read back), and drawn ahead (each frame drawn while the
-//! one before it is read, as `xface render` does); after each size, where a frame's time went
-//! (upload, GPU, read-back) is printed. `cargo bench -p xface-host --bench render`; needs a
+//! one before it is read), and drawn ahead into only the part of the frame the animation covers
+//! (as `xface render` does); after each size, where a frame's time went (upload, GPU, read-back)
+//! is printed, for the whole frame and for the part. `cargo bench -p xface-host --bench render`; needs a
 //! graphics adapter (lavapipe on a machine without a GPU).
 
 use std::hint::black_box;
 use std::path::Path;
+use std::time::Duration;
 
 use criterion::{Criterion, criterion_group};
 use xface_host::config::ConfigFile;
 use xface_host::face::load_face;
 use xface_host::formats::fap::{FapReader, FapSequence};
 use xface_host::plugins::Registry;
+use xface_host::render::gpu::DrawTimes;
 use xface_host::render::{Offscreen, View};
 
 fn render(c: &mut Criterion) {
@@ -62,20 +65,50 @@ fn render(c: &mut Criterion) {
                 )
             })
         });
-        let times = offscreen.times();
-        if times.frames == 0 {
-            continue; // filtered out
-        }
-        let each =
-            |d: std::time::Duration| d.as_secs_f64() * 1000.0 / f64::from(times.frames.max(1));
-        eprintln!(
-            "render/default-head/{name}: per frame, upload {:.2} ms, GPU {:.2} ms, read-back {:.2} ms ({} frames)",
-            each(times.upload),
-            each(times.gpu),
-            each(times.read_back),
-            times.frames
+        let whole = offscreen.times();
+        let covered = frames
+            .iter()
+            .map(|frame| {
+                face.deform(frame, &mut pose);
+                offscreen.pixel_bounds(&pose)
+            })
+            .reduce(|a, b| Some(a?.union(b?)))
+            .flatten();
+        offscreen.draw_only(covered).expect("region");
+        c.bench_function(
+            &format!("render/default-head/{name}/draw-ahead-covered"),
+            |b| {
+                b.iter(|| {
+                    black_box(
+                        offscreen
+                            .render_ahead(Some(&pose))
+                            .expect("frame")
+                            .map(<[u8]>::len),
+                    )
+                })
+            },
         );
+        let all = offscreen.times();
+        print_times(&format!("{name} whole frame"), whole, DrawTimes::default());
+        let region = offscreen.drawn_region();
+        let part = format!("{name} {}x{} of it", region.width, region.height);
+        print_times(&part, all, whole);
     }
+}
+
+/// Where the frames drawn between `before` and `after` spent their time, per frame.
+fn print_times(what: &str, after: DrawTimes, before: DrawTimes) {
+    let frames = after.frames - before.frames;
+    if frames == 0 {
+        return; // filtered out
+    }
+    let each = |a: Duration, b: Duration| (a - b).as_secs_f64() * 1000.0 / f64::from(frames);
+    eprintln!(
+        "render/default-head/{what}: per frame, upload {:.2} ms, GPU {:.2} ms, read-back {:.2} ms ({frames} frames)",
+        each(after.upload, before.upload),
+        each(after.gpu, before.gpu),
+        each(after.read_back, before.read_back),
+    );
 }
 
 criterion_group! {

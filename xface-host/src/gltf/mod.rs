@@ -514,7 +514,9 @@ fn materials(
             Some(path) => Some(texture(builder, path)?),
             None => None,
         };
-        let roughness = (2.0 / (material.shininess + 2.0)).sqrt().clamp(0.05, 1.0);
+        let roughness = (2.0 / (material.shininess as f32 + 2.0))
+            .sqrt()
+            .clamp(0.05, 1.0);
         out.push(builder.root.push(json::Material {
             name: Some(format!("material_{i}")),
             pbr_metallic_roughness: json::material::PbrMetallicRoughness {

@@ -6,8 +6,12 @@
 // TEXTURED samples the diffuse texture; ENCODE_SRGB writes sRGB values into a linear (UNORM)
 // target, once per fragment, instead of leaving the conversion to an sRGB target, which
 // lavapipe does per sample (a fifth of its time on a 4x multisampled frame).
+// SHININESS is the material's Blinn-Phong exponent, a whole number below 256: the highlight is
+// raised to it by squaring (a few multiplications, exact), not by a pow (a logarithm and an
+// exponential, per light, per fragment: a tenth of a frame's time on lavapipe).
 override TEXTURED: bool = true;
 override ENCODE_SRGB: bool = false;
+override SHININESS: u32 = 16u;
 
 // The fit of linear_to_srgb's curve: a ratio of cubics in sqrt(c), numerator's coefficients
 // then the denominator's (whose constant is 1).
@@ -26,7 +30,7 @@ struct Frame {
 };
 
 struct Material {
-    // x: specular strength, y: shininess, z: 1 / (1 + scatter), w: scatter (how far light wraps).
+    // x: specular strength, y: unused, z: 1 / (1 + scatter), w: scatter (how far light wraps).
     params: vec4<f32>,
 };
 
@@ -44,7 +48,8 @@ struct VertexIn {
 
 struct VertexOut {
     @builtin(position) clip: vec4<f32>,
-    @location(0) world: vec3<f32>,
+    // From the surface to the eye: affine in the position, so interpolating it is exact.
+    @location(0) to_eye: vec3<f32>,
     @location(1) normal: vec3<f32>,
     @location(2) uv: vec2<f32>,
     @location(3) color: vec3<f32>,
@@ -55,24 +60,39 @@ fn vs_main(v: VertexIn) -> VertexOut {
     var out: VertexOut;
     let world = frame.model * vec4<f32>(v.position, 1.0);
     out.clip = frame.view_projection * world;
-    out.world = world.xyz;
+    out.to_eye = frame.eye.xyz - world.xyz;
     out.normal = (frame.model * vec4<f32>(v.normal, 0.0)).xyz;
     out.uv = v.uv;
     out.color = v.color;
     return out;
 }
 
-// One light's diffuse (wrapped) and specular terms. `lambert` is dot(n, l), `nv` dot(n, v),
-// all three unit vectors: the half vector's dot(n, h) follows from them, since
-// |l + v|^2 = 2 + 2 dot(l, v), without normalising l + v.
-fn blinn_phong(lambert: f32, nv: f32, lv: f32, base: vec3<f32>, strength: f32) -> vec3<f32> {
-    let wrap = material.params.w;
+// One light's Blinn-Phong terms times its strength: x the diffuse wrapped past the terminator,
+// y how much of that is more than the plain diffuse (light scattered under the skin, reddened
+// when coloured), z the specular. `lambert` is dot(n, l), `nv` dot(n, v), `lv` dot(l, v), all
+// unit vectors: the half vector's dot(n, h) follows from them, since |l + v|^2 = 2 + 2 dot(l, v),
+// without normalising l + v. The lights' terms are summed before the colour is applied: one
+// colour product for both.
+fn light_terms(lambert: f32, nv: f32, lv: f32, strength: f32) -> vec3<f32> {
     let diffuse_term = max(lambert, 0.0);
-    let wrapped = max((lambert + wrap) * material.params.z, 0.0);
-    let scattered = base * (vec3<f32>(wrapped) + (wrapped - diffuse_term) * vec3<f32>(0.5, -0.1, -0.2));
+    let wrapped = max((lambert + material.params.w) * material.params.z, 0.0);
     let nh = (lambert + nv) * inverseSqrt(2.0 + 2.0 * lv);
-    let specular_term = select(0.0, pow(max(nh, 0.0), material.params.y), diffuse_term > 0.0);
-    return strength * (scattered + vec3<f32>(material.params.x * specular_term));
+    let specular_term = select(0.0, specular_power(max(nh, 0.0)), diffuse_term > 0.0);
+    return strength * vec3<f32>(wrapped, wrapped - diffuse_term, specular_term);
+}
+
+// x to the material's shininess. SHININESS being a constant, the loop unrolls and its tests
+// fold away, leaving only the multiplications its bits ask for.
+fn specular_power(x: f32) -> f32 {
+    var result = 1.0;
+    var square = x;
+    for (var bit = 0u; bit < 8u; bit++) {
+        if (((SHININESS >> bit) & 1u) != 0u) {
+            result *= square;
+        }
+        square *= square;
+    }
+    return result;
 }
 
 @fragment
@@ -81,7 +101,7 @@ fn fs_main(in: VertexOut) -> @location(0) vec4<f32> {
     if (TEXTURED) {
         base = base * textureSample(diffuse, diffuse_sampler, in.uv).rgb;
     }
-    let v = normalize(frame.eye.xyz - in.world);
+    let v = normalize(in.to_eye);
     var n = normalize(in.normal);
     let facing = dot(n, v);
     if (facing < 0.0) {
@@ -90,9 +110,10 @@ fn fs_main(in: VertexOut) -> @location(0) vec4<f32> {
     let nv = abs(facing);
     let key = frame.key_direction.xyz;
     let fill = frame.fill_direction.xyz;
-    var color = frame.lights.z * base;
-    color += blinn_phong(dot(n, key), nv, dot(key, v), base, frame.lights.x);
-    color += blinn_phong(dot(n, fill), nv, dot(fill, v), base, frame.lights.y);
+    let terms = light_terms(dot(n, key), nv, dot(key, v), frame.lights.x)
+        + light_terms(dot(n, fill), nv, dot(fill, v), frame.lights.y);
+    let scattered = vec3<f32>(frame.lights.z + terms.x) + terms.y * vec3<f32>(0.5, -0.1, -0.2);
+    var color = base * scattered + vec3<f32>(material.params.x * terms.z);
     if (ENCODE_SRGB) {
         color = linear_to_srgb(color);
     }

@@ -8,10 +8,10 @@
 use std::path::Path;
 use std::time::{Duration, Instant};
 
-use glam::{Mat4, Vec3};
+use glam::{Mat4, Vec2, Vec3};
 use wgpu::util::DeviceExt;
 
-use super::scene::{Camera, DynamicVertex, Scene, StaticVertex, srgb_to_linear};
+use super::scene::{Camera, DynamicVertex, MAX_SHININESS, Scene, StaticVertex, srgb_to_linear};
 use crate::face::{Face, Pose};
 
 /// Why rendering could not start or a frame could not be drawn.
@@ -275,7 +275,7 @@ impl FaceRenderer {
             };
             let params = [
                 material.specular,
-                material.shininess,
+                0.0,
                 1.0 / (1.0 + material.scatter),
                 material.scatter,
             ];
@@ -385,18 +385,9 @@ impl FaceRenderer {
         self.scene.gather(pose, &mut self.dynamic);
         gpu.queue
             .write_buffer(&self.dynamic_buffer, 0, bytemuck::cast_slice(&self.dynamic));
-        let model = match pose.head {
-            Some((rotation, pivot)) => {
-                let pivot = Vec3::from(pivot);
-                Mat4::from_translation(pivot)
-                    * Mat4::from_mat3(rotation)
-                    * Mat4::from_translation(-pivot)
-            }
-            None => Mat4::IDENTITY,
-        };
         let uniforms = FrameUniforms {
             view_projection: self.view_projection(aspect).to_cols_array_2d(),
-            model: model.to_cols_array_2d(),
+            model: head_transform(pose).to_cols_array_2d(),
             eye: self.camera.eye.extend(1.0).to_array(),
             key_direction: Vec3::new(-0.45, 0.55, 0.75)
                 .normalize()
@@ -412,14 +403,56 @@ impl FaceRenderer {
             .write_buffer(&self.frame_buffer, 0, bytemuck::bytes_of(&uniforms));
     }
 
+    /// The pixels of a `width`×`height` frame that `pose` can cover, a pixel to spare on each
+    /// side; `None` when some of the face is at or behind the eye (its projection is unbounded).
+    pub fn pixel_bounds(&self, pose: &Pose, (width, height): (u32, u32)) -> Option<PixelRect> {
+        let transform = self.view_projection(width as f32 / height as f32) * head_transform(pose);
+        let mut lo = Vec2::INFINITY;
+        let mut hi = Vec2::NEG_INFINITY;
+        for &vertex in &self.scene.corners {
+            let position = Vec3::from(*pose.positions.get(vertex as usize)?);
+            let clip = transform * position.extend(1.0);
+            if clip.w.is_nan() || clip.w <= 0.0 {
+                return None;
+            }
+            let ndc = clip.truncate().truncate() / clip.w;
+            lo = lo.min(ndc);
+            hi = hi.max(ndc);
+        }
+        // Normalised device coordinates to pixels, y down; a sample at (x, y) is in pixel
+        // (floor x, floor y).
+        let size = Vec2::new(width as f32, height as f32);
+        let to_pixels = |ndc: Vec2| Vec2::new(ndc.x + 1.0, 1.0 - ndc.y) * 0.5 * size;
+        let (first, last) = (
+            to_pixels(Vec2::new(lo.x, hi.y)),
+            to_pixels(Vec2::new(hi.x, lo.y)),
+        );
+        let span = |first: f32, last: f32, side: u32| {
+            let start = (first.floor() - 1.0).clamp(0.0, (side - 1) as f32) as u32;
+            let end = (last.floor() + 2.0).clamp((start + 1) as f32, side as f32) as u32;
+            (start, end - start)
+        };
+        let (x, width) = span(first.x, last.x, width);
+        let (y, height) = span(first.y, last.y, height);
+        Some(PixelRect {
+            x,
+            y,
+            width,
+            height,
+        })
+    }
+
     /// Records the draw: clears `color` (resolving into `resolve` when multisampled) and
-    /// `depth`, then draws every surface.
+    /// `depth`, then draws every surface. `viewport` is where the whole frame lies in the
+    /// targets (x, y, width, height): off their corner when they hold only a part of it;
+    /// `None` when they are the frame.
     pub fn encode(
         &self,
         encoder: &mut wgpu::CommandEncoder,
         color: &wgpu::TextureView,
         resolve: Option<&wgpu::TextureView>,
         depth: &wgpu::TextureView,
+        viewport: Option<[f32; 4]>,
     ) {
         let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
             label: Some("face"),
@@ -447,6 +480,9 @@ impl FaceRenderer {
             }),
             ..Default::default()
         });
+        if let Some([x, y, width, height]) = viewport {
+            pass.set_viewport(x, y, width, height, 0.0, 1.0);
+        }
         pass.set_bind_group(0, &self.frame_group, &[]);
         pass.set_vertex_buffer(0, self.dynamic_buffer.slice(..));
         pass.set_vertex_buffer(1, self.static_buffer.slice(..));
@@ -462,6 +498,69 @@ impl FaceRenderer {
             }
             pass.set_bind_group(1, &self.material_groups[draw.material], &[]);
             pass.draw_indexed(draw.first..draw.first + draw.count, 0, 0..1);
+        }
+    }
+}
+
+/// Where `pose` puts the head: turned about its pivot, or where it is.
+fn head_transform(pose: &Pose) -> Mat4 {
+    match pose.head {
+        Some((rotation, pivot)) => {
+            let pivot = Vec3::from(pivot);
+            Mat4::from_translation(pivot)
+                * Mat4::from_mat3(rotation)
+                * Mat4::from_translation(-pivot)
+        }
+        None => Mat4::IDENTITY,
+    }
+}
+
+/// A rectangle of a frame's pixels, from its top-left corner.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct PixelRect {
+    /// Its left column.
+    pub x: u32,
+    /// Its top row.
+    pub y: u32,
+    /// Columns.
+    pub width: u32,
+    /// Rows.
+    pub height: u32,
+}
+
+impl PixelRect {
+    /// The whole of a frame of `width`×`height` pixels.
+    pub fn whole((width, height): (u32, u32)) -> PixelRect {
+        PixelRect {
+            x: 0,
+            y: 0,
+            width,
+            height,
+        }
+    }
+
+    /// The smallest rectangle holding both.
+    pub fn union(self, other: PixelRect) -> PixelRect {
+        let (x, y) = (self.x.min(other.x), self.y.min(other.y));
+        let right = (self.x + self.width).max(other.x + other.width);
+        let bottom = (self.y + self.height).max(other.y + other.height);
+        PixelRect {
+            x,
+            y,
+            width: right - x,
+            height: bottom - y,
+        }
+    }
+
+    /// Its part inside a frame of `width`×`height` pixels (at least one pixel).
+    fn within(self, (width, height): (u32, u32)) -> PixelRect {
+        let x = self.x.min(width - 1);
+        let y = self.y.min(height - 1);
+        PixelRect {
+            x,
+            y,
+            width: self.width.clamp(1, width - x),
+            height: self.height.clamp(1, height - y),
         }
     }
 }
@@ -488,13 +587,18 @@ struct DrawKind {
     cull: bool,
     /// Its material has a texture.
     textured: bool,
+    /// Its material's shininess, a constant of the shader: raising to it takes a few
+    /// multiplications where a `pow` of a uniform took a tenth of a frame's time on lavapipe.
+    shininess: u32,
 }
 
 impl DrawKind {
     fn of(draw: &super::scene::Draw, scene: &Scene) -> DrawKind {
+        let material = &scene.materials[draw.material];
         DrawKind {
             cull: draw.cull,
-            textured: scene.materials[draw.material].texture.is_some(),
+            textured: material.texture.is_some(),
+            shininess: material.shininess.min(MAX_SHININESS),
         }
     }
 }
@@ -511,6 +615,7 @@ fn create_pipeline(
     let constants = [
         ("TEXTURED", flag(kind.textured)),
         ("ENCODE_SRGB", flag(!format.is_srgb())),
+        ("SHININESS", f64::from(kind.shininess)),
     ];
     let dynamic = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3];
     let statics = wgpu::vertex_attr_array![2 => Float32x2, 3 => Float32x3];
@@ -667,20 +772,63 @@ pub struct Offscreen {
     /// The GPU.
     pub gpu: Gpu,
     renderer: FaceRenderer,
-    targets: Targets,
-    resolved: wgpu::Texture,
-    resolved_view: wgpu::TextureView,
-    /// Two, so that one frame is drawn into one while the other is read.
+    /// The part of the frame drawn, and the targets of its size.
+    drawn: Drawn,
+    /// Two, each of a whole frame, so that one frame is drawn into one while the other is read.
     readbacks: [wgpu::Buffer; 2],
     /// The frames submitted and not yet read, oldest first.
     in_flight: std::collections::VecDeque<InFlight>,
     /// The read-back buffer the next frame is copied into.
     next: usize,
-    padded_row: u32,
     width: u32,
     height: u32,
+    /// The background as the frame's bytes (the clear colour of its linear target).
+    background: [u8; 4],
+    /// The last frame read; outside the drawn part, the background.
     pixels: Vec<u8>,
     times: DrawTimes,
+}
+
+/// The rectangle of the frame an offscreen renderer draws, with targets of its size.
+struct Drawn {
+    region: PixelRect,
+    targets: Targets,
+    resolved: wgpu::Texture,
+    resolved_view: wgpu::TextureView,
+    /// Bytes per row of a read-back: the region's width, padded as a copy needs.
+    padded_row: u32,
+}
+
+impl Drawn {
+    fn new(device: &wgpu::Device, region: PixelRect, samples: u32) -> Drawn {
+        let PixelRect { width, height, .. } = region;
+        let resolved = device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("frame"),
+            size: wgpu::Extent3d {
+                width,
+                height,
+                depth_or_array_layers: 1,
+            },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: OFFSCREEN_FORMAT,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+            view_formats: &[],
+        });
+        Drawn {
+            region,
+            targets: Targets::new(device, width, height, OFFSCREEN_FORMAT, samples),
+            resolved_view: resolved.create_view(&Default::default()),
+            resolved,
+            padded_row: padded_row(width),
+        }
+    }
+}
+
+/// Bytes per row of `width` RGBA8 pixels copied into a buffer (rows start 256-byte aligned).
+fn padded_row(width: u32) -> u32 {
+    (width * 4).div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT
 }
 
 /// A frame submitted to the GPU, its pixels on their way into a read-back buffer.
@@ -767,46 +915,58 @@ impl Offscreen {
             background,
             aspect,
         )?;
-        let targets = Targets::new(&gpu.device, width, height, OFFSCREEN_FORMAT, samples);
-        let resolved = gpu.device.create_texture(&wgpu::TextureDescriptor {
-            label: Some("frame"),
-            size: wgpu::Extent3d {
-                width,
-                height,
-                depth_or_array_layers: 1,
-            },
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: OFFSCREEN_FORMAT,
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
-            view_formats: &[],
-        });
-        let padded_row = (width * 4).div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT)
-            * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
+        let drawn = Drawn::new(&gpu.device, PixelRect::whole((width, height)), samples);
         let readbacks = [0, 1].map(|_| {
             gpu.device.create_buffer(&wgpu::BufferDescriptor {
                 label: Some("readback"),
-                size: u64::from(padded_row) * u64::from(height),
+                size: u64::from(padded_row(width)) * u64::from(height),
                 usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
                 mapped_at_creation: false,
             })
         });
+        // What a clear to the background leaves in the linear target: each sRGB value, to the
+        // nearest of 255 steps.
+        let [r, g, b] = background.map(|c| (c.clamp(0.0, 1.0) * 255.0).round() as u8);
         Ok(Offscreen {
             gpu,
             renderer,
-            targets,
-            resolved_view: resolved.create_view(&Default::default()),
-            resolved,
+            drawn,
             readbacks,
             in_flight: std::collections::VecDeque::new(),
             next: 0,
-            padded_row,
             width,
             height,
+            background: [r, g, b, 255],
             pixels: vec![0; (width * height * 4) as usize],
             times: DrawTimes::default(),
         })
+    }
+
+    /// The pixels `pose` can cover in this renderer's frame ([`FaceRenderer::pixel_bounds`]).
+    pub fn pixel_bounds(&self, pose: &Pose) -> Option<PixelRect> {
+        self.renderer.pixel_bounds(pose, (self.width, self.height))
+    }
+
+    /// Draws only `region` of each frame from now on, the rest of it background: the same
+    /// pixels (but for the odd rounding of an edge) as long as the face stays inside it, with
+    /// less for a software renderer to clear, resolve and read back. `None`: the whole frame.
+    /// Frames drawn ahead and not yet read are dropped.
+    pub fn draw_only(&mut self, region: Option<PixelRect>) -> Result<(), RenderError> {
+        self.drop_in_flight()?;
+        let size = (self.width, self.height);
+        let region = region.map_or(PixelRect::whole(size), |r| r.within(size));
+        if region != self.drawn.region {
+            self.drawn = Drawn::new(&self.gpu.device, region, self.renderer.samples);
+        }
+        for pixel in self.pixels.chunks_exact_mut(4) {
+            pixel.copy_from_slice(&self.background);
+        }
+        Ok(())
+    }
+
+    /// The part of the frame drawn ([`Offscreen::draw_only`]).
+    pub fn drawn_region(&self) -> PixelRect {
+        self.drawn.region
     }
 
     /// Where the time of the frames drawn so far went.
@@ -844,12 +1004,18 @@ impl Offscreen {
     /// Draws a pose and returns its pixels: RGBA8, sRGB, rows top to bottom. (A frame drawn
     /// ahead and not yet read is dropped.)
     pub fn render(&mut self, pose: &Pose) -> Result<&[u8], RenderError> {
+        self.drop_in_flight()?;
+        self.submit(pose)?;
+        self.read_oldest()
+    }
+
+    /// Waits for the frames in flight and drops them unread.
+    fn drop_in_flight(&mut self) -> Result<(), RenderError> {
         while let Some(frame) = self.in_flight.pop_front() {
             self.wait_for(&frame)?;
             self.readbacks[frame.buffer].unmap();
         }
-        self.submit(pose)?;
-        self.read_oldest()
+        Ok(())
     }
 
     /// Draws `pose` (when given) and returns the pixels of the frame drawn before it, if any: so
@@ -873,26 +1039,38 @@ impl Offscreen {
         let started = Instant::now();
         let aspect = self.width as f32 / self.height as f32;
         self.renderer.update(&self.gpu, pose, aspect);
-        let view = &self.resolved_view;
+        let drawn = &self.drawn;
+        let view = &drawn.resolved_view;
+        let region = drawn.region;
+        // The whole frame's viewport, shifted so that the region's corner is the targets'.
+        let viewport = (region != PixelRect::whole((self.width, self.height))).then(|| {
+            [
+                -(region.x as f32),
+                -(region.y as f32),
+                self.width as f32,
+                self.height as f32,
+            ]
+        });
         let mut encoder = self
             .gpu
             .device
             .create_command_encoder(&wgpu::CommandEncoderDescriptor {
                 label: Some("frame"),
             });
-        match &self.targets.msaa {
+        let depth = &drawn.targets.depth;
+        match &drawn.targets.msaa {
             Some(msaa) => self
                 .renderer
-                .encode(&mut encoder, msaa, Some(view), &self.targets.depth),
+                .encode(&mut encoder, msaa, Some(view), depth, viewport),
             None => self
                 .renderer
-                .encode(&mut encoder, view, None, &self.targets.depth),
+                .encode(&mut encoder, view, None, depth, viewport),
         }
         let buffer = self.next;
         self.next = 1 - self.next;
         encoder.copy_texture_to_buffer(
             wgpu::TexelCopyTextureInfo {
-                texture: &self.resolved,
+                texture: &drawn.resolved,
                 mip_level: 0,
                 origin: wgpu::Origin3d::ZERO,
                 aspect: wgpu::TextureAspect::All,
@@ -901,13 +1079,13 @@ impl Offscreen {
                 buffer: &self.readbacks[buffer],
                 layout: wgpu::TexelCopyBufferLayout {
                     offset: 0,
-                    bytes_per_row: Some(self.padded_row),
-                    rows_per_image: Some(self.height),
+                    bytes_per_row: Some(drawn.padded_row),
+                    rows_per_image: Some(region.height),
                 },
             },
             wgpu::Extent3d {
-                width: self.width,
-                height: self.height,
+                width: region.width,
+                height: region.height,
                 depth_or_array_layers: 1,
             },
         );
@@ -963,10 +1141,18 @@ impl Offscreen {
                 .slice(..)
                 .get_mapped_range()
                 .map_err(|e| RenderError::Readback(e.to_string()))?;
-            let row = (self.width * 4) as usize;
-            for (y, out) in self.pixels.chunks_exact_mut(row).enumerate() {
-                let start = y * self.padded_row as usize;
-                out.copy_from_slice(&mapped[start..start + row]);
+            let PixelRect {
+                x,
+                y,
+                width,
+                height,
+            } = self.drawn.region;
+            let frame_row = (self.width * 4) as usize;
+            let (row, padded_row) = (width as usize * 4, self.drawn.padded_row as usize);
+            let rows = self.pixels.chunks_exact_mut(frame_row);
+            for (k, out) in rows.skip(y as usize).take(height as usize).enumerate() {
+                let start = k * padded_row;
+                out[x as usize * 4..][..row].copy_from_slice(&mapped[start..start + row]);
             }
         }
         readback.unmap();
@@ -980,6 +1166,33 @@ impl Offscreen {
 
 #[cfg(test)]
 mod tests {
+    use super::PixelRect;
+
+    fn rect(x: u32, y: u32, width: u32, height: u32) -> PixelRect {
+        PixelRect {
+            x,
+            y,
+            width,
+            height,
+        }
+    }
+
+    #[test]
+    fn pixel_rects_join_and_stay_inside_the_frame() {
+        assert_eq!(
+            rect(10, 20, 5, 5).union(rect(2, 22, 4, 10)),
+            rect(2, 20, 13, 12)
+        );
+        assert_eq!(rect(3, 4, 5, 6).union(rect(3, 4, 5, 6)), rect(3, 4, 5, 6));
+        assert_eq!(rect(0, 0, 700, 20).within((640, 480)), rect(0, 0, 640, 20));
+        assert_eq!(
+            rect(600, 470, 100, 100).within((640, 480)),
+            rect(600, 470, 40, 10)
+        );
+        // Nothing of it inside: one pixel at the nearest edge, so targets are never empty.
+        assert_eq!(rect(900, 10, 5, 0).within((640, 480)), rect(639, 10, 1, 1));
+    }
+
     /// The numbers of a `const NAME = vecN<f32>(…);` in the shader.
     fn shader_constant(name: &str) -> Vec<f64> {
         let source = include_str!("face.wgsl");

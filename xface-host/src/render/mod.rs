@@ -16,7 +16,7 @@ pub mod video;
 #[cfg(feature = "window")]
 pub mod window;
 
-pub use gpu::{FaceRenderer, Gpu, Offscreen, RenderError, Targets, View};
+pub use gpu::{FaceRenderer, Gpu, Offscreen, PixelRect, RenderError, Targets, View};
 pub use scene::{Camera, Scene};
 
 /// The background of renders and windows when none is chosen: `#26282e`.

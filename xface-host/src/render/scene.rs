@@ -40,8 +40,9 @@ pub struct DynamicVertex {
 pub struct MaterialDesc {
     /// Blinn-Phong specular strength.
     pub specular: f32,
-    /// Blinn-Phong exponent.
-    pub shininess: f32,
+    /// Blinn-Phong exponent, a whole number (the shader raises to it by squaring), at most
+    /// [`MAX_SHININESS`].
+    pub shininess: u32,
     /// How far light wraps past the terminator, reddened (0: not at all): light scattered
     /// under the skin, which softens its shading.
     pub scatter: f32,
@@ -93,16 +94,20 @@ pub fn srgb_to_linear(c: f32) -> f32 {
     }
 }
 
+/// The largest [`MaterialDesc::shininess`]: the shader squares the highlight for each of its
+/// eight bits.
+pub const MAX_SHININESS: u32 = 255;
+
 /// Default look of a part role: sRGB colour, specular strength, shininess, scatter.
-fn role_look(role: PartRole, name: &str) -> ([f32; 3], f32, f32, f32) {
+fn role_look(role: PartRole, name: &str) -> ([f32; 3], f32, u32, f32) {
     match role {
-        PartRole::Skin => ([0.87, 0.68, 0.57], 0.1, 16.0, 0.35),
-        PartRole::LeftEye | PartRole::RightEye => ([0.95, 0.95, 0.93], 0.7, 90.0, 0.0),
-        PartRole::UpperTeeth | PartRole::LowerTeeth => ([0.93, 0.90, 0.82], 0.4, 40.0, 0.2),
-        PartRole::Tongue => ([0.76, 0.36, 0.38], 0.3, 30.0, 0.3),
-        PartRole::Hair => ([0.22, 0.15, 0.10], 0.15, 12.0, 0.0),
-        PartRole::Other if name.contains("mouth") => ([0.30, 0.08, 0.09], 0.05, 8.0, 0.0),
-        PartRole::Other => ([0.70, 0.70, 0.70], 0.2, 20.0, 0.0),
+        PartRole::Skin => ([0.87, 0.68, 0.57], 0.1, 16, 0.35),
+        PartRole::LeftEye | PartRole::RightEye => ([0.95, 0.95, 0.93], 0.7, 90, 0.0),
+        PartRole::UpperTeeth | PartRole::LowerTeeth => ([0.93, 0.90, 0.82], 0.4, 40, 0.2),
+        PartRole::Tongue => ([0.76, 0.36, 0.38], 0.3, 30, 0.3),
+        PartRole::Hair => ([0.22, 0.15, 0.10], 0.15, 12, 0.0),
+        PartRole::Other if name.contains("mouth") => ([0.30, 0.08, 0.09], 0.05, 8, 0.0),
+        PartRole::Other => ([0.70, 0.70, 0.70], 0.2, 20, 0.0),
     }
 }
 

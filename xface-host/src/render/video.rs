@@ -15,7 +15,7 @@ use std::time::{Duration, Instant};
 use xface_plugin_api::SourceError;
 
 use super::gpu::DrawTimes;
-use super::{Offscreen, RenderError, View};
+use super::{Offscreen, PixelRect, RenderError, View};
 use crate::animation::playback::Playback;
 pub use crate::animation::playback::Progress;
 use crate::files::{WriteError, refuse_existing};
@@ -139,6 +139,9 @@ pub struct Written {
 /// Where the time of a render went, summed over its frames.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct RenderTimings {
+    /// Finding the part of the frame the animation covers: each frame posed an extra time and
+    /// projected ([`animation_bounds`]).
+    pub bounds: Duration,
     /// Making each frame's pose: the animation, the deformers, the normals.
     pub pose: Duration,
     /// Drawing and reading back ([`Offscreen::times`]).
@@ -152,8 +155,9 @@ pub struct RenderTimings {
 
 impl RenderTimings {
     /// Each stage, named, in the order a frame goes through them.
-    pub fn stages(&self) -> [(&'static str, Duration); 6] {
+    pub fn stages(&self) -> [(&'static str, Duration); 7] {
         [
+            ("bounds (what the frames cover)", self.bounds),
             ("pose (animation, deformers, normals)", self.pose),
             ("upload and commands", self.draw.upload),
             ("GPU: draw, MSAA resolve, copy", self.draw.gpu),
@@ -341,9 +345,27 @@ fn write_frames(
     Ok(timings)
 }
 
+/// The part of `offscreen`'s frame that `playback`'s face covers in any of its frames (each
+/// posed once, [`Offscreen::pixel_bounds`]); `None` when that is not bounded.
+pub fn animation_bounds(
+    playback: &mut Playback,
+    offscreen: &Offscreen,
+) -> Result<Option<PixelRect>, VideoError> {
+    let mut covered: Option<PixelRect> = None;
+    for index in playback.timing().frames() {
+        let Some(bounds) = offscreen.pixel_bounds(playback.frame(index)?.pose) else {
+            return Ok(None);
+        };
+        covered = Some(covered.map_or(bounds, |c| c.union(bounds)));
+    }
+    Ok(covered)
+}
+
 /// Draws every frame of `playback` and hands its pixels to `encode` (which says whether to go
-/// on), timing the pose, the drawing and the encoding. Each frame is drawn while the one before
-/// it is encoded ([`Offscreen::render_ahead`]).
+/// on), timing the pose, the drawing and the encoding. Only the part of the frame the
+/// animation covers is drawn ([`animation_bounds`], [`Offscreen::draw_only`]), so each frame
+/// is the same whatever was drawn before it; each is drawn while the one before it is encoded
+/// ([`Offscreen::render_ahead`]).
 fn each_frame(
     playback: &mut Playback,
     offscreen: &mut Offscreen,
@@ -352,6 +374,9 @@ fn each_frame(
 ) -> Result<RenderTimings, VideoError> {
     let timing = playback.timing();
     let mut timings = RenderTimings::default();
+    let started = Instant::now();
+    offscreen.draw_only(animation_bounds(playback, offscreen)?)?;
+    timings.bounds = started.elapsed();
     progress.start(timing.frame_count());
     // Each step draws the next frame (none after the last) and encodes the one before it.
     let mut previous = None;

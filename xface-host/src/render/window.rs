@@ -174,11 +174,11 @@ impl Screen {
         match &self.targets.msaa {
             Some(msaa) => {
                 self.renderer
-                    .encode(&mut encoder, msaa, Some(&view), &self.targets.depth)
+                    .encode(&mut encoder, msaa, Some(&view), &self.targets.depth, None)
             }
             None => self
                 .renderer
-                .encode(&mut encoder, &view, None, &self.targets.depth),
+                .encode(&mut encoder, &view, None, &self.targets.depth, None),
         }
         self.gpu.queue.submit([encoder.finish()]);
         self.gpu.queue.present(frame);
