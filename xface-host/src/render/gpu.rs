@@ -404,8 +404,12 @@ impl FaceRenderer {
     }
 
     /// The pixels of a `width`×`height` frame that `pose` can cover, a pixel to spare on each
-    /// side; `None` when some of the face is at or behind the eye (its projection is unbounded).
+    /// side; `None` when some of the face is at or behind the eye (its projection is unbounded),
+    /// when `pose` is not of this face, or when the frame has no pixels.
     pub fn pixel_bounds(&self, pose: &Pose, (width, height): (u32, u32)) -> Option<PixelRect> {
+        if width == 0 || height == 0 {
+            return None;
+        }
         let transform = self.view_projection(width as f32 / height as f32) * head_transform(pose);
         let mut lo = Vec2::INFINITY;
         let mut hi = Vec2::NEG_INFINITY;
@@ -542,8 +546,8 @@ impl PixelRect {
     /// The smallest rectangle holding both.
     pub fn union(self, other: PixelRect) -> PixelRect {
         let (x, y) = (self.x.min(other.x), self.y.min(other.y));
-        let right = (self.x + self.width).max(other.x + other.width);
-        let bottom = (self.y + self.height).max(other.y + other.height);
+        let right = (self.x.saturating_add(self.width)).max(other.x.saturating_add(other.width));
+        let bottom = (self.y.saturating_add(self.height)).max(other.y.saturating_add(other.height));
         PixelRect {
             x,
             y,
@@ -1184,6 +1188,8 @@ mod tests {
             rect(2, 20, 13, 12)
         );
         assert_eq!(rect(3, 4, 5, 6).union(rect(3, 4, 5, 6)), rect(3, 4, 5, 6));
+        let far = rect(u32::MAX - 1, 0, 5, 1).union(rect(0, 0, 1, 1));
+        assert_eq!(far, rect(0, 0, u32::MAX, 1), "no overflow");
         assert_eq!(rect(0, 0, 700, 20).within((640, 480)), rect(0, 0, 640, 20));
         assert_eq!(
             rect(600, 470, 100, 100).within((640, 480)),
