@@ -12,7 +12,7 @@ use std::time::Duration;
 
 use criterion::{Criterion, criterion_group};
 use xface_host::config::ConfigFile;
-use xface_host::face::load_face;
+use xface_host::face::{Pose, load_face};
 use xface_host::formats::fap::{FapReader, FapSequence};
 use xface_host::plugins::Registry;
 use xface_host::render::gpu::DrawTimes;
@@ -55,16 +55,7 @@ fn render(c: &mut Criterion) {
         c.bench_function(&format!("render/default-head/{name}/draw"), |b| {
             b.iter(|| black_box(offscreen.render(&pose).expect("frame").len()))
         });
-        c.bench_function(&format!("render/default-head/{name}/draw-ahead"), |b| {
-            b.iter(|| {
-                black_box(
-                    offscreen
-                        .render_ahead(Some(&pose))
-                        .expect("frame")
-                        .map(<[u8]>::len),
-                )
-            })
-        });
+        draw_ahead(c, &format!("{name}/draw-ahead"), &mut offscreen, &pose);
         let whole = offscreen.times();
         let covered = frames
             .iter()
@@ -75,18 +66,11 @@ fn render(c: &mut Criterion) {
             .reduce(|a, b| Some(a?.union(b?)))
             .flatten();
         offscreen.draw_only(covered).expect("region");
-        c.bench_function(
-            &format!("render/default-head/{name}/draw-ahead-covered"),
-            |b| {
-                b.iter(|| {
-                    black_box(
-                        offscreen
-                            .render_ahead(Some(&pose))
-                            .expect("frame")
-                            .map(<[u8]>::len),
-                    )
-                })
-            },
+        draw_ahead(
+            c,
+            &format!("{name}/draw-ahead-covered"),
+            &mut offscreen,
+            &pose,
         );
         let all = offscreen.times();
         print_times(&format!("{name} whole frame"), whole, DrawTimes::default());
@@ -94,6 +78,20 @@ fn render(c: &mut Criterion) {
         let part = format!("{name} {}x{} of it", region.width, region.height);
         print_times(&part, all, whole);
     }
+}
+
+/// Benchmarks drawing `pose` with the frame before it read meanwhile.
+fn draw_ahead(c: &mut Criterion, name: &str, offscreen: &mut Offscreen, pose: &Pose) {
+    c.bench_function(&format!("render/default-head/{name}"), |b| {
+        b.iter(|| {
+            black_box(
+                offscreen
+                    .render_ahead(Some(pose))
+                    .expect("frame")
+                    .map(<[u8]>::len),
+            )
+        })
+    });
 }
 
 /// Where the frames drawn between `before` and `after` spent their time, per frame.

@@ -709,24 +709,41 @@ fn load_texture(gpu: &Gpu, path: &Path) -> Result<wgpu::TextureView, RenderError
 fn texture_from_rgba(gpu: &Gpu, width: u32, height: u32, rgba: &[u8]) -> wgpu::TextureView {
     let texture = gpu.device.create_texture_with_data(
         &gpu.queue,
-        &wgpu::TextureDescriptor {
-            label: Some("diffuse"),
-            size: wgpu::Extent3d {
-                width,
-                height,
-                depth_or_array_layers: 1,
-            },
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: wgpu::TextureFormat::Rgba8UnormSrgb,
-            usage: wgpu::TextureUsages::TEXTURE_BINDING,
-            view_formats: &[],
-        },
+        &texture_2d(
+            "diffuse",
+            (width, height),
+            1,
+            wgpu::TextureFormat::Rgba8UnormSrgb,
+            wgpu::TextureUsages::TEXTURE_BINDING,
+        ),
         wgpu::util::TextureDataOrder::LayerMajor,
         rgba,
     );
     texture.create_view(&Default::default())
+}
+
+/// A 2D texture of one mip level.
+fn texture_2d(
+    label: &'static str,
+    (width, height): (u32, u32),
+    samples: u32,
+    format: wgpu::TextureFormat,
+    usage: wgpu::TextureUsages,
+) -> wgpu::TextureDescriptor<'static> {
+    wgpu::TextureDescriptor {
+        label: Some(label),
+        size: wgpu::Extent3d {
+            width,
+            height,
+            depth_or_array_layers: 1,
+        },
+        mip_level_count: 1,
+        sample_count: samples,
+        dimension: wgpu::TextureDimension::D2,
+        format,
+        usage,
+        view_formats: &[],
+    }
 }
 
 /// A colour/depth target pair of one size (multisampled colour when `samples > 1`).
@@ -748,20 +765,13 @@ impl Targets {
     ) -> Targets {
         let texture = |format, usage| {
             device
-                .create_texture(&wgpu::TextureDescriptor {
-                    label: Some("target"),
-                    size: wgpu::Extent3d {
-                        width,
-                        height,
-                        depth_or_array_layers: 1,
-                    },
-                    mip_level_count: 1,
-                    sample_count: samples,
-                    dimension: wgpu::TextureDimension::D2,
+                .create_texture(&texture_2d(
+                    "target",
+                    (width, height),
+                    samples,
                     format,
                     usage,
-                    view_formats: &[],
-                })
+                ))
                 .create_view(&Default::default())
         };
         Targets {
@@ -806,20 +816,13 @@ struct Drawn {
 impl Drawn {
     fn new(device: &wgpu::Device, region: PixelRect, samples: u32) -> Drawn {
         let PixelRect { width, height, .. } = region;
-        let resolved = device.create_texture(&wgpu::TextureDescriptor {
-            label: Some("frame"),
-            size: wgpu::Extent3d {
-                width,
-                height,
-                depth_or_array_layers: 1,
-            },
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: OFFSCREEN_FORMAT,
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
-            view_formats: &[],
-        });
+        let resolved = device.create_texture(&texture_2d(
+            "frame",
+            (width, height),
+            1,
+            OFFSCREEN_FORMAT,
+            wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+        ));
         Drawn {
             region,
             targets: Targets::new(device, width, height, OFFSCREEN_FORMAT, samples),
