@@ -272,6 +272,30 @@ fn render_to_a_folder_writes_duration_times_fps_frames() {
     assert_eq!((frame.width(), frame.height()), (64, 64));
 }
 
+#[test]
+fn render_from_a_fap_stream_on_stdin_draws_every_frame() {
+    if !has_adapter() {
+        return;
+    }
+    // A stream cannot go back: the frames are sampled once, for their bounds and their drawing.
+    let dir = tempfile::tempdir().unwrap();
+    let output = xface_tests::xface_command(dir.path())
+        .args(["render", "--fap", "-", "--fps", "10", "--size", "48x48"])
+        .args(["-o", "frames"])
+        .stdin(std::fs::File::open(hello_fap()).unwrap())
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(output.status.success(), "{stderr}");
+    let count = std::fs::read_dir(dir.path().join("frames"))
+        .unwrap()
+        .count();
+    assert_eq!(count, 40, "hello.fap's 4 s at 10 fps");
+    // The jaw moves on the stream as it does from the file.
+    let frame = |k: u32| image::open(dir.path().join(format!("frames/frame_{k:05}.png"))).unwrap();
+    assert!(frame(0) != frame(20), "the frames are not all one picture");
+}
+
 /// ffprobe's value of `entry` for each stream, as `codec_type=value` lines.
 fn probe(path: &Path) -> Vec<(String, f64)> {
     let output = Command::new("ffprobe")
@@ -819,7 +843,7 @@ fn render_timings_account_for_the_command_s_time_by_stage() {
     let stages: Vec<&str> = shares.iter().map(|(l, _)| l.as_str()).collect();
     assert_eq!(shares.len(), 8, "seven stages and the rest: {stdout}");
     for (stage, line) in [
-        "bounds (what the frames cover)",
+        "bounds (sampling, what frames cover)",
         "pose (animation, deformers, normals)",
         "upload and commands",
         "GPU: draw, MSAA resolve, copy",

@@ -371,6 +371,12 @@ impl Playback {
         Ok(&self.pose)
     }
 
+    /// The face in `state` (one sampled before: [`Sampler::states`]).
+    pub fn pose_of(&mut self, state: &FaceState) -> &Pose {
+        self.face.deform_state(state, &mut self.pose);
+        &self.pose
+    }
+
     /// Frame `index`.
     pub fn frame(&mut self, index: u32) -> Result<Frame<'_>, SourceError> {
         let time = self.timing().time_of(index);

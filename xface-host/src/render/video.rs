@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use xface_plugin_api::SourceError;
+use xface_plugin_api::{FaceState, SourceError};
 
 use super::gpu::DrawTimes;
 use super::{Offscreen, PixelRect, RenderError, View};
@@ -139,8 +139,8 @@ pub struct Written {
 /// Where the time of a render went, summed over its frames.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct RenderTimings {
-    /// Finding the part of the frame the animation covers: each frame posed an extra time and
-    /// projected ([`animation_bounds`]).
+    /// Finding the part of the frame the animation covers: the animation sampled (once, kept),
+    /// each frame posed an extra time and projected ([`animation_bounds`]).
     pub bounds: Duration,
     /// Making each frame's pose: the animation, the deformers, the normals.
     pub pose: Duration,
@@ -157,7 +157,7 @@ impl RenderTimings {
     /// Each stage, named, in the order a frame goes through them.
     pub fn stages(&self) -> [(&'static str, Duration); 7] {
         [
-            ("bounds (what the frames cover)", self.bounds),
+            ("bounds (sampling, what frames cover)", self.bounds),
             ("pose (animation, deformers, normals)", self.pose),
             ("upload and commands", self.draw.upload),
             ("GPU: draw, MSAA resolve, copy", self.draw.gpu),
@@ -345,27 +345,31 @@ fn write_frames(
     Ok(timings)
 }
 
-/// The part of `offscreen`'s frame that `playback`'s face covers in any of its frames (each
-/// posed once, [`Offscreen::pixel_bounds`]); `None` when that is not bounded.
+/// The longest animation (in frames) whose states [`each_frame`] keeps, to draw only the part
+/// of the frame they cover: a state is a few hundred bytes (more with many morph weights), so
+/// some megabytes; a longer one is drawn whole, sampled as it plays.
+pub const MOST_FRAMES_KEPT: u32 = 15_000;
+
+/// The part of `offscreen`'s frame that `playback`'s face covers in any of `states` (each posed,
+/// [`Offscreen::pixel_bounds`]); `None` when that is not bounded.
 pub fn animation_bounds(
     playback: &mut Playback,
     offscreen: &Offscreen,
-) -> Result<Option<PixelRect>, VideoError> {
-    let mut covered: Option<PixelRect> = None;
-    for index in playback.timing().frames() {
-        let Some(bounds) = offscreen.pixel_bounds(playback.frame(index)?.pose) else {
-            return Ok(None);
-        };
-        covered = Some(covered.map_or(bounds, |c| c.union(bounds)));
-    }
-    Ok(covered)
+    states: &[FaceState],
+) -> Option<PixelRect> {
+    states
+        .iter()
+        .map(|state| offscreen.pixel_bounds(playback.pose_of(state)))
+        .reduce(|a, b| Some(a?.union(b?)))
+        .flatten()
 }
 
 /// Draws every frame of `playback` and hands its pixels to `encode` (which says whether to go
-/// on), timing the pose, the drawing and the encoding. Only the part of the frame the
-/// animation covers is drawn ([`animation_bounds`], [`Offscreen::draw_only`]), so each frame
-/// is the same whatever was drawn before it; each is drawn while the one before it is encoded
-/// ([`Offscreen::render_ahead`]).
+/// on), timing the pose, the drawing and the encoding. The animation is sampled once, in order
+/// (a stream cannot go back), and only the part of the frame it covers is drawn
+/// ([`animation_bounds`], [`Offscreen::draw_only`]), so each frame is the same whatever was
+/// drawn before it; past [`MOST_FRAMES_KEPT`] frames it is sampled as it plays and drawn whole.
+/// Each frame is drawn while the one before it is encoded ([`Offscreen::render_ahead`]).
 fn each_frame(
     playback: &mut Playback,
     offscreen: &mut Offscreen,
@@ -375,16 +379,29 @@ fn each_frame(
     let timing = playback.timing();
     let mut timings = RenderTimings::default();
     let started = Instant::now();
-    offscreen.draw_only(animation_bounds(playback, offscreen)?)?;
+    let kept = if timing.frame_count() <= MOST_FRAMES_KEPT {
+        let states = playback.sampler_mut().states()?;
+        offscreen.draw_only(animation_bounds(playback, offscreen, &states))?;
+        Some(states)
+    } else {
+        offscreen.draw_only(None)?;
+        None
+    };
     timings.bounds = started.elapsed();
     progress.start(timing.frame_count());
     // Each step draws the next frame (none after the last) and encodes the one before it.
     let mut previous = None;
     for next in timing.frames().map(Some).chain([None]) {
         let started = Instant::now();
-        let pose = match next {
-            Some(index) => Some(playback.frame(index)?.pose),
-            None => None,
+        let pose = match (next, &kept) {
+            (Some(index), Some(states)) => {
+                let state = states.get(index as usize).ok_or_else(|| {
+                    SourceError::Input(format!("no state sampled for frame {index}"))
+                })?;
+                Some(playback.pose_of(state))
+            }
+            (Some(index), None) => Some(playback.frame(index)?.pose),
+            (None, _) => None,
         };
         timings.pose += started.elapsed();
         let pixels = offscreen.render_ahead(pose)?;
