@@ -345,9 +345,9 @@ fn write_frames(
     Ok(timings)
 }
 
-/// The longest animation (in frames) whose states a render of frames keeps ([`write`]), to draw only the part
-/// of the frame they cover: a state is a few hundred bytes (more with many morph weights), so
-/// some megabytes; a longer one is drawn whole, sampled as it plays.
+/// The longest animation (in frames) whose states a render of frames keeps ([`write()`]), to
+/// draw only the part of the frame they cover: a state is a few hundred bytes (more with many
+/// morph weights), so some megabytes; a longer one is drawn whole, sampled as it plays.
 pub const MOST_FRAMES_KEPT: u32 = 15_000;
 
 /// The part of `offscreen`'s frame that `playback`'s face covers in any of `states` (each posed,
