@@ -70,12 +70,24 @@ fn sample_between(
 pub struct FapFileSource {
     sequence: FapSequence,
     sampling: Sampling,
+    /// What the file holds and is not played, said once.
+    notices: Vec<String>,
 }
 
 impl FapFileSource {
     /// A source playing `sequence`.
     pub fn new(sequence: FapSequence, sampling: Sampling) -> FapFileSource {
-        FapFileSource { sequence, sampling }
+        FapFileSource::named(sequence, sampling, "the FAP file")
+    }
+
+    /// A source playing `sequence`, read from `file` (named in its notices).
+    pub fn named(sequence: FapSequence, sampling: Sampling, file: &str) -> FapFileSource {
+        let notices = sequence.ignored.notices(file);
+        FapFileSource {
+            sequence,
+            sampling,
+            notices,
+        }
     }
 }
 
@@ -99,6 +111,10 @@ impl AnimationSource for FapFileSource {
         );
         Ok(())
     }
+
+    fn notices(&mut self) -> Vec<String> {
+        std::mem::take(&mut self.notices)
+    }
 }
 
 fn timing(header: &FapHeader) -> SourceTiming {
@@ -117,6 +133,8 @@ pub struct FapStreamSource<R> {
     read_up_to: usize,
     pending: Option<FapRecord>,
     ended: bool,
+    /// What the stream held and was not played has been said (once it ended).
+    told_ignored: bool,
     sampling: Sampling,
 }
 
@@ -130,6 +148,7 @@ impl<R: BufRead> FapStreamSource<R> {
             read_up_to: 0,
             pending: None,
             ended: false,
+            told_ignored: false,
             sampling,
         }
     }
@@ -209,6 +228,13 @@ impl<R: BufRead + Send> AnimationSource for FapStreamSource<R> {
         let (k, _) = frame_position(time, header.fps, header.frame_count as usize);
         self.advance_to(k)
     }
+
+    fn notices(&mut self) -> Vec<String> {
+        if !self.ended || std::mem::replace(&mut self.told_ignored, true) {
+            return Vec::new();
+        }
+        self.reader.ignored().notices(self.reader.file())
+    }
 }
 
 fn input_error(e: FapError) -> SourceError {
@@ -265,7 +291,7 @@ pub fn open_fap(file: &str, sampling: Sampling) -> Result<Box<dyn AnimationSourc
         }
         path => {
             let sequence = FapSequence::read_file(Path::new(path)).map_err(input_error)?;
-            Ok(Box::new(FapFileSource::new(sequence, sampling)))
+            Ok(Box::new(FapFileSource::named(sequence, sampling, path)))
         }
     }
 }

@@ -8,7 +8,7 @@ use anyhow::Context;
 use clap::Subcommand;
 use serde_json::json;
 
-use xface_host::formats::fap::{FapReader, FapSummary};
+use xface_host::formats::fap::{FapReader, FapSummary, FrameNumbers};
 use xface_host::mpeg4::{FapUnit, fap_info};
 
 #[derive(Subcommand, Debug)]
@@ -71,14 +71,44 @@ fn missing_text(summary: &FapSummary) -> String {
     ranges.join(", ")
 }
 
+/// What the frame numbers of the file count, in words.
+fn numbering_text(numbering: FrameNumbers) -> String {
+    match numbering {
+        FrameNumbers::Frames => "frames".to_owned(),
+        FrameNumbers::FramesAtAssumedRate => {
+            "frames, at 25 fps (the stream names no rate; Greta and SEMAINE play at 25)".to_owned()
+        }
+        FrameNumbers::Milliseconds {
+            first_ms,
+            period_ms,
+        } => format!("milliseconds, from {first_ms}, {period_ms} ms apart"),
+    }
+}
+
 fn info_text(file: &str, summary: &FapSummary) -> String {
     let h = &summary.header;
+    let format = summary.format;
     let mut out = format!("{file}\n");
-    out += &format!("  version     {}\n", h.version);
-    out += &format!("  name        {}\n", h.name);
-    out += &format!("  frame rate  {} fps\n", h.fps);
     out += &format!(
-        "  frames      {} (header), {} in the file\n",
+        "  dialect     {} ({} mask entries)\n",
+        format.dialect.name(),
+        format.mask_entries
+    );
+    if h.version.is_empty() {
+        out += "  version     (no header)\n";
+    } else {
+        out += &format!("  version     {}\n", h.version);
+    }
+    out += &format!("  name        {}\n", h.name);
+    out += &format!("  numbers     {}\n", numbering_text(format.numbering));
+    out += &format!("  frame rate  {} fps\n", h.fps);
+    let counted = if h.version.is_empty() {
+        "spanned"
+    } else {
+        "header"
+    };
+    out += &format!(
+        "  frames      {} ({counted}), {} in the file\n",
         h.frame_count, summary.records
     );
     if !summary.missing.is_empty() {
@@ -97,6 +127,10 @@ fn info_text(file: &str, summary: &FapSummary) -> String {
     };
     out += &format!("  FAP 1 viseme      {}\n", usage(summary.viseme_frames));
     out += &format!("  FAP 2 expression  {}\n", usage(summary.expression_frames));
+    for notice in summary.ignored.notices("  ignored") {
+        out += &notice.replacen("  ignored: ", "  ignored     ", 1);
+        out.push('\n');
+    }
     out += &format!("  non-zero FAPs ({}):\n", summary.nonzero.len());
     out += "      FAP  name                    unit        min        max\n";
     for range in &summary.nonzero {
@@ -123,8 +157,23 @@ fn info_json(file: &str, summary: &FapSummary) -> serde_json::Value {
             json!({"fap": r.fap.number(), "name": info.name, "unit": unit_name(info.unit), "min": r.min, "max": r.max})
         })
         .collect();
+    let (numbers, period_ms) = match summary.format.numbering {
+        FrameNumbers::Frames => ("frames", None),
+        FrameNumbers::FramesAtAssumedRate => ("frames-at-assumed-rate", None),
+        FrameNumbers::Milliseconds { period_ms, .. } => ("milliseconds", Some(period_ms)),
+    };
+    let ignored = summary.ignored;
     json!({
         "file": file,
+        "dialect": summary.format.dialect.name(),
+        "mask_entries": summary.format.mask_entries,
+        "frame_numbers": numbers,
+        "period_ms": period_ms,
+        "ignored": {
+            "single_value_fap1_frames": ignored.single_value_visemes,
+            "single_value_fap2_frames": ignored.single_value_expressions,
+            "greta_slot_69_values": ignored.extra_slot_values,
+        },
         "version": h.version,
         "name": h.name,
         "fps": h.fps,
