@@ -1,24 +1,116 @@
-//! ARKit blendshape streams from CSV, as face-capture apps export them: a timecode column, then
-//! one column per blendshape (`EyeBlinkLeft`, `JawOpen`, …; names match the face's morph
-//! targets ignoring case), optionally `HeadYaw`/`HeadPitch`/`HeadRoll` in radians (played as
-//! FAPs 49/48/50). Timecodes are `HH:MM:SS:FF[.sub]` at the capture's frame rate, or plain
-//! seconds; times count from the first row. Between rows the weights interpolate linearly.
-//! Columns that match nothing (e.g. `BlendShapeCount`, eye angles) are reported once.
+//! Blendshape takes from CSV, as face-capture apps export them: Live Link Face's ARKit takes
+//! (a `Timecode` column, `BlendshapeCount` or `BlendShapeCount`, one column per blendshape:
+//! `EyeBlinkLeft`, `JawOpen`, …, then `HeadYaw`/`HeadPitch`/`HeadRoll` and
+//! `LeftEyeYaw`/`…Pitch`/`…Roll`, `RightEye…`) and MediaPipe's face blendshapes (camelCase
+//! category names, `_neutral` among them). Blendshape columns drive the face's morph targets of
+//! the same names, ignoring case.
+//!
+//! Head and eye angles are the app's radians, read as turns about ARKit's face axes (which are
+//! MPEG-4's) and converted by [`crate::mpeg4::angles`]: the head drives FAPs 48–50 and the eyes
+//! 23–26 on every face, so a face with eyeballs looks where the take looks; MPEG-4 has no eye
+//! roll, so `…EyeRoll` drives nothing.
+//!
+//! The first column is the time: `HH:MM:SS:FF[.sub]` timecodes at the capture's frame rate, or
+//! seconds; a column named `…_ms` or `…(ms)` holds milliseconds, `…_us` microseconds, and
+//! `frame` frame numbers at the frame rate. Times count from the first row; between rows the
+//! weights interpolate linearly. When the app loses the face it writes a row of the timecode
+//! alone (`timecode,0`): such rows hold the last tracked pose and are counted in one notice.
+//! Columns that match nothing are reported once.
 
 use std::path::Path;
 
 use serde::Deserialize;
 use xface_plugin_api::{
-    AnimationSource, FaceState, FapId, PluginInfo, SourceContext, SourceError, SourceFactory,
+    AnimationSource, FaceState, PluginInfo, SourceContext, SourceError, SourceFactory,
     SourceTiming, parse_params,
 };
+
+use crate::mpeg4::angles::{Eye, Turn, eye_faps, head_faps};
+
+/// One of a turn's angles.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Angle {
+    Yaw,
+    Pitch,
+    Roll,
+}
 
 /// What a CSV column drives.
 #[derive(Clone, Debug, PartialEq)]
 enum Column {
     Target(String),
-    /// A head angle in radians, as this FAP (AU = 1e-5 rad).
-    Head(FapId),
+    /// An angle of the head's turn, in radians.
+    Head(Angle),
+    /// An angle of an eye's turn, in radians.
+    Eye(Eye, Angle),
+}
+
+/// The head and eye column of a name (`HeadYaw`, `LeftEyePitch`, …), ignoring case.
+fn angle_column(name: &str) -> Option<Column> {
+    let name = name.to_ascii_lowercase();
+    let (part, angle) = [("yaw", Angle::Yaw), ("pitch", Angle::Pitch), ("roll", Angle::Roll)]
+        .into_iter()
+        .find_map(|(suffix, angle)| name.strip_suffix(suffix).map(|part| (part.to_owned(), angle)))?;
+    match part.as_str() {
+        "head" => Some(Column::Head(angle)),
+        "lefteye" => Some(Column::Eye(Eye::Left, angle)),
+        "righteye" => Some(Column::Eye(Eye::Right, angle)),
+        _ => None,
+    }
+}
+
+/// Columns that describe a row rather than drive the face: the apps' blendshape count and
+/// MediaPipe's `_neutral` (the weight of no expression).
+fn is_metadata(name: &str) -> bool {
+    matches!(
+        name.to_ascii_lowercase().as_str(),
+        "blendshapecount" | "_neutral" | "neutral"
+    )
+}
+
+/// The unit of the time column, from its name.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum TimeUnit {
+    /// `HH:MM:SS:FF[.sub]` at the frame rate, or seconds.
+    Timecode,
+    Milliseconds,
+    Microseconds,
+    /// Frame numbers at the frame rate.
+    Frames,
+}
+
+impl TimeUnit {
+    fn of_header(name: &str) -> TimeUnit {
+        let name = name.trim().to_ascii_lowercase().replace(' ', "");
+        if name.ends_with("_ms") || name.ends_with("(ms)") {
+            TimeUnit::Milliseconds
+        } else if name.ends_with("_us") || name.ends_with("(us)") {
+            TimeUnit::Microseconds
+        } else if matches!(name.as_str(), "frame" | "frame_index" | "frameindex") {
+            TimeUnit::Frames
+        } else {
+            TimeUnit::Timecode
+        }
+    }
+
+    fn seconds(self, text: &str, frame_rate: f64) -> Option<f64> {
+        let number = |s: &str| s.parse::<f64>().ok().filter(|v| v.is_finite() && *v >= 0.0);
+        match self {
+            TimeUnit::Timecode => timecode(text, frame_rate),
+            TimeUnit::Milliseconds => number(text).map(|ms| ms / 1e3),
+            TimeUnit::Microseconds => number(text).map(|us| us / 1e6),
+            TimeUnit::Frames => number(text).map(|frame| frame / frame_rate),
+        }
+    }
+
+    fn expected(self) -> &'static str {
+        match self {
+            TimeUnit::Timecode => "a timecode HH:MM:SS:FF[.sub] or seconds",
+            TimeUnit::Milliseconds => "a time in milliseconds",
+            TimeUnit::Microseconds => "a time in microseconds",
+            TimeUnit::Frames => "a frame number",
+        }
+    }
 }
 
 /// A blendshape take.
@@ -52,27 +144,30 @@ impl ArkitSource {
     ) -> Result<ArkitSource, SourceError> {
         let mut reader = csv::ReaderBuilder::new()
             .trim(csv::Trim::All)
+            .flexible(true)
             .from_reader(bytes);
         let headers = reader
             .headers()
             .map_err(|e| SourceError::Input(format!("{file}: {e}")))?
             .clone();
+        let unit = TimeUnit::of_header(headers.get(0).unwrap_or(""));
         let mut columns = Vec::new();
         let mut used = Vec::new();
         let mut ignored = Vec::new();
         for (i, header) in headers.iter().enumerate().skip(1) {
-            let head = match header.to_ascii_lowercase().as_str() {
-                "headyaw" => FapId::new(49),
-                "headpitch" => FapId::new(48),
-                "headroll" => FapId::new(50),
-                _ => None,
-            };
+            if is_metadata(header) {
+                continue;
+            }
             let target = context
                 .morph_targets
                 .iter()
                 .find(|t| t.eq_ignore_ascii_case(header));
-            match (head, target) {
-                (Some(fap), _) => columns.push(Column::Head(fap)),
+            match (angle_column(header), target) {
+                (Some(Column::Eye(_, Angle::Roll)), _) => {
+                    ignored.push(format!("{header} (MPEG-4 has no eye roll)"));
+                    continue;
+                }
+                (Some(column), _) => columns.push(column),
                 (None, Some(t)) => columns.push(Column::Target(t.clone())),
                 (None, None) => {
                     ignored.push(header.to_owned());
@@ -89,13 +184,22 @@ impl ArkitSource {
             ));
         }
         let (mut times, mut values) = (Vec::new(), Vec::new());
+        let mut untracked = 0usize;
         for (row, record) in reader.records().enumerate() {
             let line = row + 2;
             let record = record.map_err(|e| SourceError::Input(format!("{file}: {e}")))?;
+            if record.len() > headers.len() {
+                return Err(SourceError::Input(format!(
+                    "{file}:{line}: expected at most {} fields (as the header has), found {}",
+                    headers.len(),
+                    record.len()
+                )));
+            }
             let stamp = record.get(0).unwrap_or("");
-            let time = timecode(stamp, frame_rate).ok_or_else(|| {
+            let time = unit.seconds(stamp, frame_rate).ok_or_else(|| {
                 SourceError::Input(format!(
-                    "{file}:{line}: expected a timecode HH:MM:SS:FF[.sub] or seconds, found `{stamp}`"
+                    "{file}:{line}: expected {}, found `{stamp}`",
+                    unit.expected()
                 ))
             })?;
             if let Some(&previous) = times.last()
@@ -106,6 +210,16 @@ impl ArkitSource {
                 )));
             }
             times.push(time);
+            // A row cut short is the app's "no face tracked": it holds the last pose.
+            if record.len() < headers.len() {
+                untracked += 1;
+                let held = values.len().checked_sub(used.len());
+                for k in 0..used.len() {
+                    let value = held.map_or(0.0, |start| values[start + k]);
+                    values.push(value);
+                }
+                continue;
+            }
             for &i in &used {
                 let text = record.get(i).unwrap_or("");
                 let value: f32 = text
@@ -120,6 +234,11 @@ impl ArkitSource {
                     })?;
                 values.push(value);
             }
+        }
+        if untracked > 0 {
+            notices.push(format!(
+                "{file}: {untracked} row(s) without a tracked face (fewer fields than the header) hold the last tracked pose"
+            ));
         }
         if let Some(&first) = times.first() {
             times.iter_mut().for_each(|t| *t -= first);
@@ -172,12 +291,38 @@ impl AnimationSource for ArkitSource {
                 (i - 1, i, ((time - t0) / (t1 - t0)) as f32)
             }
         };
+        let mut head = Turn::default();
+        let mut eyes = [(Turn::default(), false); 2];
+        let mut head_angles = [false; 3];
         for (c, column) in self.columns.iter().enumerate() {
             let (va, vb) = (self.values[a * n + c], self.values[b * n + c]);
             let value = va + (vb - va) * f;
             match column {
                 Column::Target(name) => state.add_weight(name, value),
-                Column::Head(fap) => state.faps.set(*fap, value / 1e-5),
+                Column::Head(angle) => {
+                    head_angles[*angle as usize] = true;
+                    set_angle(&mut head, *angle, value);
+                }
+                Column::Eye(eye, angle) => {
+                    let (turn, used) = &mut eyes[*eye as usize];
+                    *used = true;
+                    set_angle(turn, *angle, value);
+                }
+            }
+        }
+        // Only the FAPs the take has columns for are set: a take without head angles leaves
+        // the head to the other layers.
+        let present = [Angle::Pitch, Angle::Yaw, Angle::Roll].map(|a| head_angles[a as usize]);
+        for ((fap, value), present) in head_faps(head).into_iter().zip(present) {
+            if present {
+                state.faps.set(fap, value);
+            }
+        }
+        for (eye, (turn, used)) in [Eye::Left, Eye::Right].into_iter().zip(eyes) {
+            if used {
+                for (fap, value) in eye_faps(eye, turn.yaw, turn.pitch) {
+                    state.faps.set(fap, value);
+                }
             }
         }
         Ok(())
@@ -185,6 +330,15 @@ impl AnimationSource for ArkitSource {
 
     fn notices(&mut self) -> Vec<String> {
         std::mem::take(&mut self.notices)
+    }
+}
+
+fn set_angle(turn: &mut Turn, angle: Angle, radians: f32) {
+    let radians = f64::from(radians);
+    match angle {
+        Angle::Yaw => turn.yaw = radians,
+        Angle::Pitch => turn.pitch = radians,
+        Angle::Roll => turn.roll = radians,
     }
 }
 
@@ -242,6 +396,7 @@ impl SourceFactory for ArkitSourceFactory {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use xface_plugin_api::FapId;
 
     #[test]
     fn the_listed_param_defaults_are_the_defaults_arkitparams() {
@@ -267,8 +422,8 @@ mod tests {
         let path = dir.path().join("take.csv");
         std::fs::write(
             &path,
-            "Timecode,BlendShapeCount,JawOpen,EyeBlinkLeft,HeadYaw\n\
-             10:00:00:00.0,61,0.0,1.0,0.1\n10:00:00:30.0,61,0.5,0.0,0.0\n",
+            "Timecode,BlendShapeCount,JawOpen,EyeBlinkLeft,HeadYaw,Frown\n\
+             10:00:00:00.0,61,0.0,1.0,0.1,0\n10:00:00:30.0,61,0.5,0.0,0.0,0\n",
         )
         .unwrap();
         let context = SourceContext {
@@ -286,7 +441,7 @@ mod tests {
         assert_eq!(
             take.notices(),
             [format!(
-                "{}: columns that drive nothing on this face: BlendShapeCount",
+                "{}: columns that drive nothing on this face: Frown",
                 path.display()
             )]
         );
@@ -298,6 +453,70 @@ mod tests {
                 "{}:2: column `JawOpen`: expected a number, found `abc`",
                 path.display()
             )
+        );
+    }
+
+    fn context() -> SourceContext {
+        SourceContext {
+            morph_targets: vec!["jawOpen".into()],
+            ..SourceContext::default()
+        }
+    }
+
+    #[test]
+    fn rows_without_tracking_hold_the_last_pose_with_one_notice() {
+        let text = "Timecode,BlendshapeCount,JawOpen,HeadPitch\n\
+                    00:00:00:00,61,0.2,0.0\n00:00:00:01,0\n00:00:00:02,0\n00:00:00:03,61,0.6,0.1\n";
+        let mut take = ArkitSource::parse(text.as_bytes(), "t.csv", 60.0, &context()).unwrap();
+        let mut state = FaceState::new();
+        take.sample(2.0 / 60.0, &mut state).unwrap();
+        assert_eq!(state.weight("jawOpen"), 0.2, "held while untracked");
+        let mut state = FaceState::new();
+        take.sample(2.5 / 60.0, &mut state).unwrap();
+        assert!((state.weight("jawOpen") - 0.4).abs() < 1e-6);
+        assert_eq!(
+            take.notices(),
+            ["t.csv: 2 row(s) without a tracked face (fewer fields than the header) hold the last tracked pose"]
+        );
+        let long = "Timecode,JawOpen\n0,0.5,7\n";
+        let err = ArkitSource::parse(long.as_bytes(), "t.csv", 60.0, &context()).err().unwrap();
+        assert_eq!(
+            err.to_string(),
+            "t.csv:2: expected at most 2 fields (as the header has), found 3"
+        );
+    }
+
+    #[test]
+    fn eye_angles_drive_the_eyeball_faps_and_eye_roll_nothing() {
+        let text = "Timecode,LeftEyeYaw,LeftEyePitch,LeftEyeRoll,RightEyeYaw,RightEyePitch\n\
+                    0,0.1,-0.05,0.3,0.1,-0.05\n";
+        let mut take = ArkitSource::parse(text.as_bytes(), "t.csv", 60.0, &context()).unwrap();
+        let mut state = FaceState::new();
+        take.sample(0.0, &mut state).unwrap();
+        let fap = |n| state.faps.get(xface_plugin_api::FapId::new(n).unwrap());
+        assert_eq!([fap(23), fap(24)], [Some(10_000.0), Some(10_000.0)]);
+        assert_eq!([fap(25), fap(26)], [Some(-5_000.0), Some(-5_000.0)]);
+        assert_eq!(fap(48), None, "no head columns: the head is left alone");
+        assert_eq!(
+            take.notices(),
+            ["t.csv: columns that drive nothing on this face: LeftEyeRoll (MPEG-4 has no eye roll)"]
+        );
+    }
+
+    #[test]
+    fn mediapipe_blendshapes_with_millisecond_times() {
+        let text = "timestamp_ms,_neutral,jawOpen\n1000,0.9,0.1\n1040,0.5,0.5\n";
+        let mut take = ArkitSource::parse(text.as_bytes(), "t.csv", 60.0, &context()).unwrap();
+        assert!((take.timing().duration.unwrap() - 0.04).abs() < 1e-12);
+        let mut state = FaceState::new();
+        take.sample(0.02, &mut state).unwrap();
+        assert!((state.weight("jawOpen") - 0.3).abs() < 1e-6);
+        assert!(take.notices().is_empty(), "_neutral is known and drives nothing");
+        let bad = "timestamp_ms,jawOpen\n00:00:01:00,0.1\n";
+        let err = ArkitSource::parse(bad.as_bytes(), "t.csv", 60.0, &context()).err().unwrap();
+        assert_eq!(
+            err.to_string(),
+            "t.csv:2: expected a time in milliseconds, found `00:00:01:00`"
         );
     }
 }

@@ -13,12 +13,17 @@ use xface_plugin_api::{
 use super::keyframes::{Channel, Shape, Timeline};
 use super::lipsync::{LipSync, LipSyncOptions};
 use crate::formats::anim::{AnimCommand, read_anim};
-use crate::formats::phonemes::{PhonemeFormat, PhonemeTimeline, detect_format, read_phonemes};
+use crate::formats::phonemes::{
+    PhonemeFormat, PhonemeTimeline, UnknownFormat, detect_format, detect_format_or_xface,
+    read_phonemes,
+};
 use crate::limits::MAX_TIMELINE_KEYS;
+use crate::mpeg4::angles::fap_of_radians;
 
-/// The phoneme table for `language` that suits phonemes in `format`: of the tables of that
-/// language, the one whose phoneme set matches the format (Festival → `festival`, MBROLA →
-/// `mbrola…`, Xface `.pho` with numeric symbols → `sapi`), else the first.
+/// The phoneme table for `language` that suits a timeline: of the tables of that language,
+/// the one that knows the most of its symbols; between equals, the one whose phoneme set
+/// matches the format (Festival → `festival`, MBROLA → `mbrola…`, Xface `.pho` with numeric
+/// symbols → `sapi`), else the first.
 pub fn phoneme_map<'a>(
     context: &'a SourceContext,
     language: &str,
@@ -34,12 +39,24 @@ pub fn phoneme_map<'a>(
         .phonemes
         .iter()
         .all(|p| p.symbol.chars().all(|c| c.is_ascii_digit()));
-    let suits = |m: &&&PhonemeMap| match format {
+    let suits = |m: &PhonemeMap| match format {
         PhonemeFormat::Festival => m.phoneme_set == "festival",
         PhonemeFormat::Mbrola => m.phoneme_set.starts_with("mbrola"),
         PhonemeFormat::Xface => (m.phoneme_set == "sapi") == numeric,
+        PhonemeFormat::Seconds | PhonemeFormat::MaryXml | PhonemeFormat::Furhat => false,
     };
-    if let Some(map) = candidates.iter().find(suits).or(candidates.first()) {
+    let known = |m: &PhonemeMap| {
+        let symbols = timeline.phonemes.iter();
+        symbols
+            .filter(|p| m.visemes.iter().any(|(s, _)| *s == p.symbol))
+            .count()
+    };
+    // Later maxima win in `max_by_key`: reversed, the first of equals is kept.
+    let best = candidates
+        .iter()
+        .rev()
+        .max_by_key(|m| (known(m), suits(m)));
+    if let Some(map) = best {
         return Ok(map);
     }
     let languages: BTreeSet<&str> = context
@@ -105,14 +122,52 @@ pub fn lipsync(
     Ok(lips)
 }
 
-/// Reads a phoneme file, guessing its format.
-pub fn read_phoneme_file(path: &Path) -> Result<(PhonemeTimeline, PhonemeFormat), SourceError> {
+/// How a phoneme file's format is chosen.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum FormatChoice {
+    /// As the user named it.
+    Named(PhonemeFormat),
+    /// Told from the contents; a file that fits several readings is an error naming them.
+    #[default]
+    Detected,
+    /// Told from the contents where no format can be named (a server task, an `.anim`
+    /// script): a file that fits several readings is read as Xface's, with a notice.
+    DetectedOrXface,
+}
+
+/// A phoneme file read.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PhonemeFile {
+    /// Its phonemes.
+    pub timeline: PhonemeTimeline,
+    /// The format they were read in.
+    pub format: PhonemeFormat,
+    /// What the user should know about how it was read.
+    pub notices: Vec<String>,
+}
+
+/// Reads a phoneme file in the format `choice` gives.
+pub fn read_phoneme_file(path: &Path, choice: FormatChoice) -> Result<PhonemeFile, SourceError> {
     let text = crate::files::read_input_text(path)
         .map_err(|e| SourceError::Input(format!("{}: {e}", path.display())))?;
-    let format = detect_format(Some(path), &text);
+    let mut notices = Vec::new();
+    let format = match choice {
+        FormatChoice::Named(format) => format,
+        FormatChoice::Detected => detect_format(Some(path), &text)
+            .map_err(|e| SourceError::Input(e.to_string()))?,
+        FormatChoice::DetectedOrXface => {
+            let (format, notice) = detect_format_or_xface(Some(path), &text);
+            notices.extend(notice);
+            format
+        }
+    };
     let timeline = read_phonemes(&text, &path.display().to_string(), format)
         .map_err(|e| SourceError::Input(e.to_string()))?;
-    Ok((timeline, format))
+    Ok(PhonemeFile {
+        timeline,
+        format,
+        notices,
+    })
 }
 
 /// Params of the `phonemes` source.
@@ -120,6 +175,7 @@ pub fn read_phoneme_file(path: &Path) -> Result<(PhonemeTimeline, PhonemeFormat)
 #[serde(deny_unknown_fields, default)]
 struct PhonemeParams {
     file: String,
+    format: String,
     language: String,
     min_hold: f64,
     coarticulation: f64,
@@ -131,6 +187,7 @@ impl Default for PhonemeParams {
         let options = LipSyncOptions::default();
         PhonemeParams {
             file: String::new(),
+            format: String::new(),
             language: "english".into(),
             min_hold: options.min_hold,
             coarticulation: options.coarticulation,
@@ -148,9 +205,10 @@ impl SourceFactory for PhonemeSourceFactory {
         PluginInfo::new(
             "phonemes",
             env!("CARGO_PKG_VERSION"),
-            "lip sync from phoneme timings (Xface/MBROLA .pho, Festival segments) through the face's phoneme maps",
+            "lip sync from phoneme timings (Xface, MBROLA and Greta/MARY .pho, MaryXML, Furhat JSON, Festival segments) through the face's phoneme maps",
         )
         .param("file", "\"\"", "the phoneme file")
+        .param("format", "\"\"", "its format (xface, mbrola, seconds, maryxml, furhat, festival); told from the contents when empty")
         .param("language", "\"english\"", "which of the face's phoneme maps")
         .param("min_hold", &d.min_hold.to_string(), "shortest viseme span (s)")
         .param("coarticulation", &d.coarticulation.to_string(), "how far a viseme reaches into its neighbours (s)")
@@ -171,7 +229,15 @@ impl SourceFactory for PhonemeSourceFactory {
             coarticulation: p.coarticulation,
             intensity: p.intensity,
         };
-        let timeline = phoneme_file_timeline(Path::new(&p.file), &p.language, context, options)?;
+        let choice = match p.format.as_str() {
+            "" => FormatChoice::Detected,
+            name => FormatChoice::Named(
+                name.parse()
+                    .map_err(|e: UnknownFormat| SourceError::param("format", &e.to_string()))?,
+            ),
+        };
+        let timeline =
+            phoneme_file_timeline(Path::new(&p.file), choice, &p.language, context, options)?;
         Ok(Box::new(timeline))
     }
 }
@@ -194,15 +260,19 @@ pub fn lipsync_timeline(
     })
 }
 
-/// The lip-sync timeline of a phoneme file (its format guessed).
+/// The lip-sync timeline of a phoneme file, its format chosen by `choice`; how it was read is
+/// in the timeline's notices.
 pub fn phoneme_file_timeline(
     path: &Path,
+    choice: FormatChoice,
     language: &str,
     context: &SourceContext,
     options: LipSyncOptions,
 ) -> Result<Timeline, SourceError> {
-    let (phonemes, format) = read_phoneme_file(path)?;
-    lipsync_timeline(&phonemes, format, language, context, options)
+    let file = read_phoneme_file(path, choice)?;
+    let mut timeline = lipsync_timeline(&file.timeline, file.format, language, context, options)?;
+    timeline.notices.splice(0..0, file.notices);
+    Ok(timeline)
 }
 
 /// Blink timing of `BlinkEyes` (Xface): closed in 50 ms, open again in 150 ms, the first at
@@ -283,10 +353,11 @@ pub fn anim_timeline_confined(
                 language,
             } => {
                 let file = find_file(file).map_err(|e| SourceError::Input(format!("{at}: {e}")))?;
-                let (phonemes, format) = read_phoneme_file(&file)?;
+                let file = read_phoneme_file(&file, FormatChoice::DetectedOrXface)?;
+                timeline.notices.extend(file.notices);
                 let lips = lipsync(
-                    &phonemes,
-                    format,
+                    &file.timeline,
+                    file.format,
                     language,
                     context,
                     options,
@@ -305,7 +376,7 @@ pub fn anim_timeline_confined(
             } => {
                 let (b, e) = (begin / 1000.0, end / 1000.0);
                 let quarter = (e - b) / 4.0;
-                let au = |degrees: f32| degrees * weight * std::f32::consts::PI / 180.0 / 1e-5;
+                let au = |degrees: f32| fap_of_radians(f64::from(degrees * weight).to_radians());
                 let faps = [(48, *z), (49, *x), (50, *y)]
                     .into_iter()
                     .filter_map(|(n, deg)| FapId::new(n).map(|f| (f, au(deg))))

@@ -3,6 +3,7 @@
 //!
 //! **Invariant:** FAP numbers are 1-based here and everywhere inside the host.
 
+pub mod angles;
 mod faps;
 mod fapu;
 mod feature_points;
