@@ -196,7 +196,7 @@ fn pho_info_reads_festival_segments() {
     let text = output.stdout;
     assert!(
         text.starts_with(&format!(
-            "{} (Festival segments): 3 phonemes, 0.34 s\n",
+            "{}: Festival segments (--pho-format festival), 3 phonemes, 0.34 s\n",
             path.display()
         )),
         "{text}"

@@ -15,7 +15,7 @@ use super::layers::{LayerMode, Layered};
 use super::lipsync::LipSyncOptions;
 use super::playback::{Sampler, TimingError};
 use super::smil::{self, SmilError};
-use super::speech::{anim_timeline, lipsync_timeline, read_phoneme_file};
+use super::speech::{FormatChoice, anim_timeline, lipsync_timeline, read_phoneme_file};
 use super::tts::{TtsEngine, TtsError, synthesise};
 use crate::formats::phonemes::{PhonemeFormat, PhonemeTimeline};
 use crate::plugins::{Registry, UnknownName, split_choice};
@@ -75,8 +75,12 @@ pub struct Inputs {
     pub sampling: Sampling,
     /// An Xface `.anim` script.
     pub anim: Option<PathBuf>,
-    /// Phoneme timings (Xface/MBROLA `.pho`, Festival `.segs`) to lip-sync.
+    /// Phoneme timings (`.pho` of Xface, MBROLA or Greta/MARY, MaryXML, Furhat JSON,
+    /// Festival `.segs`) to lip-sync.
     pub pho: Option<PathBuf>,
+    /// The format of `pho`; told from its contents when `None` (a file that fits several
+    /// readings is then refused).
+    pub pho_format: Option<PhonemeFormat>,
     /// The language of the face's phoneme map for `pho` and speech.
     pub language: String,
     /// Lip-sync options (the shortest viseme hold, …) for `pho` and speech.
@@ -94,6 +98,7 @@ impl Default for Inputs {
             sampling: Sampling::Hold,
             anim: None,
             pho: None,
+            pho_format: None,
             language: "english".to_owned(),
             lipsync: LipSyncOptions::default(),
             arkit: None,
@@ -158,9 +163,12 @@ impl Inputs {
             layers.push(Box::new(timeline), LayerMode::Set);
         }
         if let Some(pho) = &self.pho {
-            let (phonemes, format) = read_phoneme_file(pho)?;
+            let choice = self
+                .pho_format
+                .map_or(FormatChoice::Detected, FormatChoice::Named);
+            let file = read_phoneme_file(pho, choice)?;
             layers.push(
-                Box::new(self.speech(&phonemes, format, context)?),
+                Box::new(self.speech(&file.timeline, file.format, context)?),
                 LayerMode::Set,
             );
         }

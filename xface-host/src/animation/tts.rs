@@ -8,7 +8,9 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use crate::formats::phonemes::{PhonemeFormat, PhonemeTimeline, detect_format, read_phonemes};
+use crate::formats::phonemes::{
+    PhonemeFormat, PhonemeTimeline, Reading, detect_format, read_phonemes,
+};
 
 /// The most characters one synthesis speaks (some twenty minutes of speech).
 pub const MAX_TEXT_CHARS: usize = 20_000;
@@ -144,10 +146,18 @@ pub fn synthesise(text: &str, engine: &TtsEngine, stem: &Path) -> Result<Speech,
     }
     let listing = std::fs::read_to_string(&phonemes_file)
         .map_err(|e| TtsError::Io(format!("{}: {e}", phonemes_file.display())))?;
-    let format = detect_format(Some(&phonemes_file), &listing);
+    let audio_seconds = wav_seconds(&wav)?;
+    // Where the listing fits several readings, the audio says which: the one it lasts as long as.
+    let format = detect_format(Some(&phonemes_file), &listing).unwrap_or_else(|ambiguous| {
+        let off = |r: &Reading| (r.duration - audio_seconds).abs();
+        let nearest = ambiguous
+            .readings
+            .iter()
+            .min_by(|a, b| off(a).total_cmp(&off(b)));
+        nearest.map_or(PhonemeFormat::Xface, |r| r.format)
+    });
     let phonemes = read_phonemes(&listing, &phonemes_file.display().to_string(), format)
         .map_err(|e| TtsError::Phonemes(e.to_string()))?;
-    let audio_seconds = wav_seconds(&wav)?;
     Ok(Speech {
         wav,
         phonemes_file,

@@ -12,6 +12,7 @@ use xface_host::animation::layers::LayerMode;
 use xface_host::animation::lipsync::LipSyncOptions;
 use xface_host::animation::playback::Sampler;
 use xface_host::animation::tts::TtsEngine;
+use xface_host::formats::phonemes::PhonemeFormat;
 use xface_host::plugins::Registry;
 
 use super::{DeformerOverride, open, print_notices, write_file};
@@ -29,9 +30,14 @@ pub struct SourceArgs {
     /// An Xface .anim script.
     #[arg(long)]
     anim: Option<PathBuf>,
-    /// Phoneme timings (Xface/MBROLA .pho, Festival .segs) to lip-sync.
+    /// Phoneme timings to lip-sync (.pho of Xface, MBROLA or Greta/MARY, MaryXML, Furhat
+    /// JSON, Festival .segs).
     #[arg(long)]
     pho: Option<PathBuf>,
+    /// The format of --pho (xface, mbrola, seconds, maryxml, furhat, festival); told from its
+    /// contents by default, and a file that fits two is refused.
+    #[arg(long, value_name = "FORMAT", value_parser = str::parse::<PhonemeFormat>)]
+    pho_format: Option<PhonemeFormat>,
     /// The language of the phoneme map for --pho and speech.
     #[arg(long, default_value = "english")]
     language: String,
@@ -70,6 +76,7 @@ impl SourceArgs {
             },
             anim: self.anim.clone(),
             pho: self.pho.clone(),
+            pho_format: self.pho_format,
             language: self.language.clone(),
             lipsync: LipSyncOptions {
                 min_hold: self.min_hold,

@@ -54,7 +54,7 @@ enum Command {
     /// Face configs (.face.ron).
     #[command(subcommand)]
     Face(face::FaceCommand),
-    /// Phoneme timing files (Xface .pho, MBROLA .pho, Festival segments).
+    /// Phoneme timing files (Xface, MBROLA, Greta/MARY .pho, MaryXML, Furhat JSON, Festival).
     #[command(subcommand)]
     Pho(pho::PhoCommand),
     /// Deformer and animation source plugins.

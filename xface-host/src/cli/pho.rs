@@ -4,20 +4,10 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::Context;
-use clap::{Subcommand, ValueEnum};
+use clap::Subcommand;
 use serde_json::json;
 
 use xface_host::formats::phonemes::{PhonemeFormat, detect_format, read_phonemes};
-
-#[derive(Clone, Copy, Debug, ValueEnum)]
-pub enum Format {
-    /// Xface .pho: `symbol end-seconds`.
-    Xface,
-    /// MBROLA .pho: `phoneme duration-ms [position% pitch]…`.
-    Mbrola,
-    /// Festival segments (`utt.save.segs`).
-    Festival,
-}
 
 #[derive(Subcommand, Debug)]
 pub enum PhoCommand {
@@ -25,9 +15,10 @@ pub enum PhoCommand {
     Info {
         /// The file.
         file: PathBuf,
-        /// Its format (default: guessed from the extension and contents).
-        #[arg(long, value_enum)]
-        format: Option<Format>,
+        /// Its format (xface, mbrola, seconds, maryxml, furhat, festival); told from the
+        /// contents by default, and a file that fits two is refused.
+        #[arg(long, alias = "pho-format", value_name = "FORMAT", value_parser = str::parse::<PhonemeFormat>)]
+        format: Option<PhonemeFormat>,
         /// Print JSON instead of a table.
         #[arg(long)]
         json: bool,
@@ -39,10 +30,8 @@ pub fn run(command: PhoCommand) -> anyhow::Result<ExitCode> {
     let text = xface_host::files::read_input_text(&file)
         .with_context(|| format!("cannot read {}", file.display()))?;
     let format = match format {
-        Some(Format::Xface) => PhonemeFormat::Xface,
-        Some(Format::Mbrola) => PhonemeFormat::Mbrola,
-        Some(Format::Festival) => PhonemeFormat::Festival,
-        None => detect_format(Some(&file), &text),
+        Some(format) => format,
+        None => detect_format(Some(&file), &text)?,
     };
     let timeline = read_phonemes(&text, &file.display().to_string(), format)?;
     if json {
@@ -51,12 +40,13 @@ pub fn run(command: PhoCommand) -> anyhow::Result<ExitCode> {
             .iter()
             .map(|p| json!({"symbol": p.symbol, "start_s": p.start, "end_s": p.end}))
             .collect();
-        let value = json!({"file": file.display().to_string(), "format": format.to_string(), "duration_s": timeline.duration(), "phonemes": phonemes});
+        let value = json!({"file": file.display().to_string(), "format": format.name(), "format_description": format.to_string(), "duration_s": timeline.duration(), "phonemes": phonemes});
         println!("{}", serde_json::to_string_pretty(&value)?);
     } else {
         println!(
-            "{} ({format}): {} phonemes, {} s",
+            "{}: {format} (--pho-format {}), {} phonemes, {} s",
             file.display(),
+            format.name(),
             timeline.phonemes.len(),
             timeline.duration()
         );

@@ -25,6 +25,7 @@ use serde::{Deserialize, Serialize};
 use super::SweepError;
 use crate::compare::Contender;
 use crate::config::DeformerChoice;
+use crate::formats::phonemes::PhonemeFormat;
 
 /// The name a sweep file gives the built-in head.
 pub const BUILTIN_FACE: &str = "builtin";
@@ -46,6 +47,10 @@ pub struct SweepFile {
     /// Switch only these regions (the others keep each face's own deformer); all when empty.
     #[serde(default)]
     pub regions: Vec<String>,
+    /// The format of the `Pho` inputs (`"seconds"`, …); told from each file's contents when
+    /// `None`, and a file that fits two formats is refused.
+    #[serde(default)]
+    pub pho_format: Option<PhonemeFormat>,
     /// Frames per second (each animation's own when `None`).
     #[serde(default)]
     pub fps: Option<f64>,
@@ -67,7 +72,7 @@ pub enum SweepInput {
     Fap(String),
     /// Xface `.anim` scripts.
     Anim(String),
-    /// Phoneme timings (Xface/MBROLA `.pho`, Festival segments), lip-synced.
+    /// Phoneme timings (any format of [`crate::formats::phonemes`]), lip-synced.
     Pho(String),
     /// ARKit blendshape takes (CSV).
     Arkit(String),

@@ -1,5 +1,6 @@
 //! The plan of a study: the sweep expanded into numbered tasks, `STUDY/plan.json`.
 
+use crate::formats::phonemes::PhonemeFormat;
 use crate::builtin::{HEAD_CONFIG, HEAD_CONFIG_NAME};
 use std::path::{Path, PathBuf};
 
@@ -28,6 +29,9 @@ pub struct Plan {
     pub reference: usize,
     /// Regions switched (all when empty).
     pub regions: Vec<String>,
+    /// The format of the phoneme inputs, when named.
+    #[serde(default)]
+    pub pho_format: Option<PhonemeFormat>,
     /// Frames per second asked for.
     pub fps: Option<f64>,
     /// Length in seconds asked for.
@@ -202,6 +206,7 @@ pub fn plan(sweep: &Path, study: &Path, force: bool) -> Result<Planned, SweepErr
             .collect(),
         reference,
         regions: file.regions.clone(),
+        pho_format: file.pho_format,
         fps: file.fps,
         duration: file.duration,
         plugins: file

@@ -258,7 +258,10 @@ fn animation(task: &PlannedTask, plan: &Plan) -> AnimationSpec {
     match &task.input {
         SweepInput::Fap(path) => inputs.fap = Some(path.clone()),
         SweepInput::Anim(path) => inputs.anim = Some(path.into()),
-        SweepInput::Pho(path) => inputs.pho = Some(path.into()),
+        SweepInput::Pho(path) => {
+            inputs.pho = Some(path.into());
+            inputs.pho_format = plan.pho_format;
+        }
         SweepInput::Arkit(path) => inputs.arkit = Some(path.into()),
         SweepInput::Smil(path) => spoken = Spoken::Smil(path.into()),
         SweepInput::Say(text) => spoken = Spoken::Say(text.clone()),
