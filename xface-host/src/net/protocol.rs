@@ -1,9 +1,11 @@
 //! Xface's TCP/XML messages (reference §6): tasks from clients, notifications from the player.
 //!
 //! Every message is XML ended by NUL. Clients end a task with one NUL; the original player
-//! ends a notification with two, and so does this one. Readers here split on NUL and skip
-//! empty or blank frames, so one or two NULs, several messages in one read, a message split
-//! across reads and CRLF line ends are all accepted.
+//! ends a notification with two, and so does this one. Some clients send no NUL at all (HMI's
+//! `XfaceInterface` writes `<task …>…</task><task …/>` back to back; XfacePlayer took a short
+//! read as the end of a message), so a message also ends where its top-level element ends.
+//! Readers here skip empty or blank frames, so one or two NULs or none, several messages in
+//! one read, a message split across reads and CRLF line ends are all accepted.
 
 use std::fmt;
 
@@ -442,17 +444,20 @@ pub enum Frame {
     TooLong(usize),
 }
 
-/// Splits a byte stream into NUL-terminated messages, with a size limit. Linear in the bytes
-/// pushed, however they are split: what was scanned for a NUL once is not scanned again.
+/// Splits a byte stream into messages, each ended by a NUL or by the end of its top-level
+/// element, with a size limit. Linear in the bytes pushed, however they are split: each byte
+/// is scanned once.
 #[derive(Debug)]
 pub struct Framer {
     buffer: Vec<u8>,
     /// Where the bytes not yet taken begin.
     start: usize,
-    /// Bytes before this (from `start`) hold no NUL.
+    /// Bytes before this (from `start`) were scanned and end no message.
     scanned: usize,
+    /// Where the scan stands in the current message's markup.
+    markup: MarkupScan,
     limit: usize,
-    /// Bytes of an over-long message are being dropped up to its NUL.
+    /// Bytes of an over-long message are being dropped up to its end.
     skipping: bool,
 }
 
@@ -463,6 +468,7 @@ impl Framer {
             buffer: Vec::new(),
             start: 0,
             scanned: 0,
+            markup: MarkupScan::default(),
             limit,
             skipping: false,
         }
@@ -482,9 +488,7 @@ impl Framer {
     /// The next complete message, skipping empty and blank frames.
     pub fn next_frame(&mut self) -> Option<Frame> {
         loop {
-            let found = self.buffer[self.scanned..].iter().position(|&b| b == 0);
-            let Some(offset) = found else {
-                self.scanned = self.buffer.len();
+            let Some((end, next)) = self.find_end() else {
                 let pending = self.buffer.len() - self.start;
                 if pending > self.limit {
                     self.buffer.clear();
@@ -495,9 +499,9 @@ impl Framer {
                 }
                 return None;
             };
-            let end = self.scanned + offset;
             let body = self.start..end;
-            (self.start, self.scanned) = (end + 1, end + 1);
+            (self.start, self.scanned) = (next, next);
+            self.markup = MarkupScan::default();
             if std::mem::take(&mut self.skipping) {
                 continue;
             }
@@ -509,6 +513,24 @@ impl Framer {
                 return Some(Frame::Message(text.into_owned()));
             }
         }
+    }
+
+    /// Where the current message ends (exclusive) and the next begins, scanning only bytes not
+    /// scanned before.
+    fn find_end(&mut self) -> Option<(usize, usize)> {
+        for at in self.scanned..self.buffer.len() {
+            let byte = self.buffer[at];
+            if byte == 0 {
+                return Some((at, at + 1));
+            }
+            if self.markup.feed(byte) {
+                // A NUL right after the element ends the same message.
+                let next = if self.buffer.get(at + 1) == Some(&0) { at + 2 } else { at + 1 };
+                return Some((at + 1, next));
+            }
+        }
+        self.scanned = self.buffer.len();
+        None
     }
 
     /// Takes up to `count` raw bytes already buffered (an upload's payload).
@@ -523,6 +545,110 @@ impl Framer {
     /// Bytes buffered and not yet taken.
     pub fn buffered(&self) -> usize {
         self.buffer.len() - self.start
+    }
+}
+
+/// An incremental scan of XML markup that tells where the top-level element ends: tags with
+/// quoted attributes (a `>` in quotes ends nothing), self-closing tags, end tags, comments,
+/// CDATA sections, processing instructions and declarations. Not a validator: the message's
+/// parser says what is wrong with it.
+#[derive(Clone, Copy, Debug, Default)]
+struct MarkupScan {
+    /// Elements open.
+    depth: usize,
+    state: ScanState,
+}
+
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+enum ScanState {
+    /// Between tags.
+    #[default]
+    Text,
+    /// Just after `<`.
+    Open,
+    /// In a start tag; `last` is the byte before, to tell `/>`.
+    StartTag { quote: Option<u8>, last: u8 },
+    /// In an end tag.
+    EndTag,
+    /// Just after `<!`.
+    Bang,
+    /// After `<!-`.
+    BangDash,
+    /// In a comment, with the count of `-` just seen.
+    Comment { dashes: u8 },
+    /// In a CDATA section, with the count of `]` just seen.
+    CData { brackets: u8 },
+    /// In a processing instruction; `question` when `?` was just seen.
+    Instruction { question: bool },
+    /// In a declaration (`<!DOCTYPE …>`).
+    Declaration { quote: Option<u8> },
+}
+
+impl MarkupScan {
+    /// Scans one byte; true when it ends the top-level element.
+    fn feed(&mut self, byte: u8) -> bool {
+        use ScanState::*;
+        self.state = match (self.state, byte) {
+            (Text, b'<') => Open,
+            (Text, _) => Text,
+            (Open, b'/') => EndTag,
+            (Open, b'!') => Bang,
+            (Open, b'?') => Instruction { question: false },
+            (Open, _) => {
+                self.state = StartTag {
+                    quote: None,
+                    last: b'<',
+                };
+                return self.feed(byte);
+            }
+            (StartTag { quote: None, last }, b'>') => {
+                self.state = Text;
+                if last != b'/' {
+                    self.depth += 1;
+                    return false;
+                }
+                return self.depth == 0;
+            }
+            (StartTag { quote: None, .. }, b'"' | b'\'') => StartTag {
+                quote: Some(byte),
+                last: byte,
+            },
+            (StartTag { quote: Some(q), .. }, _) if q == byte => StartTag {
+                quote: None,
+                last: byte,
+            },
+            (StartTag { quote, .. }, _) => StartTag { quote, last: byte },
+            (EndTag, b'>') => {
+                self.state = Text;
+                self.depth = self.depth.saturating_sub(1);
+                return self.depth == 0;
+            }
+            (EndTag, _) => EndTag,
+            (Bang, b'-') => BangDash,
+            (BangDash, b'-') => Comment { dashes: 0 },
+            (Bang, b'[') => CData { brackets: 0 },
+            (Bang | BangDash, b'>') => Text,
+            (Bang | BangDash, _) => Declaration { quote: None },
+            (Comment { dashes }, b'>') if dashes >= 2 => Text,
+            (Comment { dashes }, b'-') => Comment {
+                dashes: dashes.saturating_add(1),
+            },
+            (Comment { .. }, _) => Comment { dashes: 0 },
+            (CData { brackets }, b'>') if brackets >= 2 => Text,
+            (CData { brackets }, b']') => CData {
+                brackets: brackets.saturating_add(1),
+            },
+            (CData { .. }, _) => CData { brackets: 0 },
+            (Instruction { question: true }, b'>') => Text,
+            (Instruction { .. }, _) => Instruction {
+                question: byte == b'?',
+            },
+            (Declaration { quote: None }, b'>') => Text,
+            (Declaration { quote: None }, b'"' | b'\'') => Declaration { quote: Some(byte) },
+            (Declaration { quote: Some(q) }, _) if q == byte => Declaration { quote: None },
+            (Declaration { quote }, _) => Declaration { quote },
+        };
+        false
     }
 }
 
@@ -638,5 +764,42 @@ mod tests {
         assert_eq!(framer.take_raw(4), b"RIFF");
         assert_eq!(framer.buffered(), 4);
         assert_eq!(framer.take_raw(10), b"1234");
+    }
+
+    #[test]
+    fn messages_without_nuls_end_where_their_top_level_element_ends() {
+        let mut framer = Framer::new(1000);
+        framer.push(b"<task name=\"A\"><param>x</param></task><task name=\"B\" s=\"0\"/>");
+        assert_eq!(
+            framer.next_frame(),
+            Some(Frame::Message("<task name=\"A\"><param>x</param></task>".into()))
+        );
+        assert_eq!(
+            framer.next_frame(),
+            Some(Frame::Message("<task name=\"B\" s=\"0\"/>".into()))
+        );
+        // Split anywhere, with markup, quotes, comments, CDATA and a declaration inside.
+        let message: &[u8] = b"<?xml version=\"1.0\"?><!-- a > b --><task a=\"x>y/\" b='/>'>\
+            <param><smil><par><x/></par></smil></param><![CDATA[</task>]]></task>";
+        for split in 0..message.len() {
+            framer.push(&message[..split]);
+            assert_eq!(framer.next_frame(), None, "split at {split}");
+            framer.push(&message[split..]);
+            let expected = String::from_utf8_lossy(message).into_owned();
+            assert_eq!(framer.next_frame(), Some(Frame::Message(expected)));
+        }
+        // A NUL still ends a message wherever it comes, and a stray end tag ends one too.
+        framer.push(b"<task><param>cut\0</task>");
+        assert_eq!(framer.next_frame(), Some(Frame::Message("<task><param>cut".into())));
+        assert_eq!(framer.next_frame(), Some(Frame::Message("</task>".into())));
+    }
+
+    #[test]
+    fn an_unterminated_over_long_message_is_dropped_to_its_element_end() {
+        let mut framer = Framer::new(16);
+        framer.push(b"<task><param>0123456789abcdef");
+        assert_eq!(framer.next_frame(), Some(Frame::TooLong(29)));
+        framer.push(b"more</param></task><ok/>");
+        assert_eq!(framer.next_frame(), Some(Frame::Message("<ok/>".into())));
     }
 }

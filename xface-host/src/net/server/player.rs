@@ -26,7 +26,9 @@ use crate::animation::layers::Layered;
 use crate::animation::lipsync::LipSyncOptions;
 use crate::animation::playback::{DEFAULT_FPS, Playback, Sampler, Timing, TimingError};
 use crate::animation::smil::{self, SmilError};
-use crate::animation::speech::{anim_timeline, anim_timeline_confined, phoneme_file_timeline};
+use crate::animation::speech::{
+    FormatChoice, anim_timeline, anim_timeline_confined, phoneme_file_timeline,
+};
 use crate::animation::tts::{TtsEngine, TtsError, synthesise};
 use crate::config::{ConfigError, ConfigFile, DeformerChoice, ParamsSyntaxError};
 use crate::face::{FaceLoadError, LoadOptions, load_checked};
@@ -453,10 +455,7 @@ impl Player {
     /// Every task but playback and KILL_APP.
     fn command(&mut self, task: &Task, client: u64) -> TaskResult {
         match task.name {
-            TaskName::StopPlayback | TaskName::RewindPlayback => {
-                self.frame = 0;
-                Ok(())
-            }
+            TaskName::StopPlayback | TaskName::RewindPlayback => self.hold_first_frame("stopped"),
             TaskName::PausePlayback => Ok(()),
             TaskName::AdvanceFrame => {
                 let last = self.playback.timing().frame_count().saturating_sub(1);
@@ -477,7 +476,7 @@ impl Player {
             }
             TaskName::LoadPho => {
                 let path = self.confined(task.param(0))?;
-                self.set_phonemes(&path, task.param(1))
+                self.set_phonemes(&path, FormatChoice::DetectedOrXface, task.param(1))
             }
             TaskName::UploadPho => {
                 let name = match task.param(2).trim() {
@@ -485,7 +484,7 @@ impl Player {
                     name => name.to_owned(),
                 };
                 let path = self.upload(client, &name, task.param(0))?;
-                self.set_phonemes(&path, task.param(1))
+                self.set_phonemes(&path, FormatChoice::DetectedOrXface, task.param(1))
             }
             TaskName::LoadAnim => {
                 let path = self.confined(task.param(0))?;
@@ -540,23 +539,47 @@ impl Player {
             timing.duration.unwrap_or(0.0),
         )?;
         self.playback.set_sampler(Sampler::new(source, timing));
+        for notice in self.playback.notices() {
+            self.event(ServerEvent::Notice(format!("{what}: {notice}")));
+        }
         self.loaded = Some(what);
         self.frame = 0;
         Ok(())
     }
 
+    /// Plays a FAP sequence from now on, and holds its first frame at once: clients that set
+    /// poses as one-frame uploads (HMI's `XfaceInterface`) never ask for playback. With an
+    /// output folder, a one-frame upload is drawn there as `pose-N.png`.
     fn set_fap(&mut self, sequence: FapSequence, what: &str) -> TaskResult {
+        let one_frame = sequence.frames.len() == 1;
         let source = FapFileSource::new(sequence, Sampling::Hold);
-        self.set_source(Box::new(source), what.to_owned())
+        self.set_source(Box::new(source), what.to_owned())?;
+        self.hold_first_frame("FAPs loaded")?;
+        if one_frame && self.settings.config.output.is_some() {
+            let path = self.fresh_output("pose", ".png")?;
+            self.render_pose(&path)?;
+            self.event(ServerEvent::FrameWritten { path });
+        }
+        Ok(())
     }
 
-    fn set_phonemes(&mut self, path: &Path, language: &str) -> TaskResult {
+    /// Goes to the first frame, makes its pose and shows it.
+    fn hold_first_frame(&mut self, status: &str) -> TaskResult {
+        self.frame = 0;
+        self.playback.frame(0)?;
+        self.publish(status);
+        Ok(())
+    }
+
+    /// Lip sync from a phoneme file; a file that fits several formats is read as Xface's (a
+    /// task cannot name one), with a notice.
+    fn set_phonemes(&mut self, path: &Path, choice: FormatChoice, language: &str) -> TaskResult {
         let language = match language.trim() {
             "" => "english",
             language => language,
         };
         let timeline =
-            phoneme_file_timeline(path, language, &self.context, LipSyncOptions::default())?;
+            phoneme_file_timeline(path, choice, language, &self.context, LipSyncOptions::default())?;
         self.set_source(Box::new(timeline), path.display().to_string())
     }
 
@@ -636,7 +659,11 @@ impl Player {
         let number = self.next_number();
         let stem = self.settings.uploads.join(format!("say-{number}"));
         let speech = synthesise(text, &TtsEngine::Festival, &stem)?;
-        self.set_phonemes(&speech.phonemes_file, "english")?;
+        self.set_phonemes(
+            &speech.phonemes_file,
+            FormatChoice::Named(speech.format),
+            "english",
+        )?;
         self.playback.set_audio(Some(speech.wav));
         Ok(())
     }
