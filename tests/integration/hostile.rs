@@ -319,14 +319,16 @@ fn a_panicking_deformer_fails_its_task_and_the_player_goes_on() {
     assert_eq!(run(&mut client, &set).last(), Some(&Status::Finished));
     // open_jaw of a million moves the chin far enough to make `broken` panic.
     let fap = fap_header("1").replace("0 100", "0 1000000");
+    // The upload makes its first frame at once (the face holds it), so the upload fails, and
+    // so does playing what it loaded.
     let upload = Outgoing::plain(TaskName::UploadFap, vec![fap]);
-    assert_eq!(run(&mut client, &upload).last(), Some(&Status::Finished));
-    let play = Outgoing::plain(TaskName::ResumePlayback, vec![]);
-    assert_eq!(run(&mut client, &play).last(), Some(&Status::Error));
+    assert_eq!(run(&mut client, &upload).last(), Some(&Status::Error));
     wait_for(
         &server,
         |e| matches!(e, ServerEvent::TaskFailed { error, .. } if error.starts_with("the player failed (asked to move")),
     );
+    let play = Outgoing::plain(TaskName::ResumePlayback, vec![]);
+    assert_eq!(run(&mut client, &play).last(), Some(&Status::Error));
     let back = Outgoing::plain(TaskName::SetDeformer, vec!["config".into(), String::new()]);
     assert_eq!(run(&mut client, &back).last(), Some(&Status::Finished));
     served(&server);

@@ -21,11 +21,11 @@ use super::builtin_head::{config_path, head};
 use super::plugins::library;
 use super::quality::FAP_FILES;
 
-fn fap(n: u32) -> FapId {
+pub fn fap(n: u32) -> FapId {
     FapId::new(n).unwrap()
 }
 
-fn sample(source: &mut dyn AnimationSource, t: f64) -> FaceState {
+pub fn sample(source: &mut dyn AnimationSource, t: f64) -> FaceState {
     let mut state = FaceState::new();
     source.sample(t, &mut state).unwrap();
     state

@@ -48,9 +48,16 @@ enum Column {
 /// The head and eye column of a name (`HeadYaw`, `LeftEyePitch`, …), ignoring case.
 fn angle_column(name: &str) -> Option<Column> {
     let name = name.to_ascii_lowercase();
-    let (part, angle) = [("yaw", Angle::Yaw), ("pitch", Angle::Pitch), ("roll", Angle::Roll)]
-        .into_iter()
-        .find_map(|(suffix, angle)| name.strip_suffix(suffix).map(|part| (part.to_owned(), angle)))?;
+    let (part, angle) = [
+        ("yaw", Angle::Yaw),
+        ("pitch", Angle::Pitch),
+        ("roll", Angle::Roll),
+    ]
+    .into_iter()
+    .find_map(|(suffix, angle)| {
+        name.strip_suffix(suffix)
+            .map(|part| (part.to_owned(), angle))
+    })?;
     match part.as_str() {
         "head" => Some(Column::Head(angle)),
         "lefteye" => Some(Column::Eye(Eye::Left, angle)),
@@ -476,10 +483,14 @@ mod tests {
         assert!((state.weight("jawOpen") - 0.4).abs() < 1e-6);
         assert_eq!(
             take.notices(),
-            ["t.csv: 2 row(s) without a tracked face (fewer fields than the header) hold the last tracked pose"]
+            [
+                "t.csv: 2 row(s) without a tracked face (fewer fields than the header) hold the last tracked pose"
+            ]
         );
         let long = "Timecode,JawOpen\n0,0.5,7\n";
-        let err = ArkitSource::parse(long.as_bytes(), "t.csv", 60.0, &context()).err().unwrap();
+        let err = ArkitSource::parse(long.as_bytes(), "t.csv", 60.0, &context())
+            .err()
+            .unwrap();
         assert_eq!(
             err.to_string(),
             "t.csv:2: expected at most 2 fields (as the header has), found 3"
@@ -499,7 +510,9 @@ mod tests {
         assert_eq!(fap(48), None, "no head columns: the head is left alone");
         assert_eq!(
             take.notices(),
-            ["t.csv: columns that drive nothing on this face: LeftEyeRoll (MPEG-4 has no eye roll)"]
+            [
+                "t.csv: columns that drive nothing on this face: LeftEyeRoll (MPEG-4 has no eye roll)"
+            ]
         );
     }
 
@@ -511,9 +524,14 @@ mod tests {
         let mut state = FaceState::new();
         take.sample(0.02, &mut state).unwrap();
         assert!((state.weight("jawOpen") - 0.3).abs() < 1e-6);
-        assert!(take.notices().is_empty(), "_neutral is known and drives nothing");
+        assert!(
+            take.notices().is_empty(),
+            "_neutral is known and drives nothing"
+        );
         let bad = "timestamp_ms,jawOpen\n00:00:01:00,0.1\n";
-        let err = ArkitSource::parse(bad.as_bytes(), "t.csv", 60.0, &context()).err().unwrap();
+        let err = ArkitSource::parse(bad.as_bytes(), "t.csv", 60.0, &context())
+            .err()
+            .unwrap();
         assert_eq!(
             err.to_string(),
             "t.csv:2: expected a time in milliseconds, found `00:00:01:00`"

@@ -52,10 +52,7 @@ pub fn phoneme_map<'a>(
             .count()
     };
     // Later maxima win in `max_by_key`: reversed, the first of equals is kept.
-    let best = candidates
-        .iter()
-        .rev()
-        .max_by_key(|m| (known(m), suits(m)));
+    let best = candidates.iter().rev().max_by_key(|m| (known(m), suits(m)));
     if let Some(map) = best {
         return Ok(map);
     }
@@ -153,8 +150,9 @@ pub fn read_phoneme_file(path: &Path, choice: FormatChoice) -> Result<PhonemeFil
     let mut notices = Vec::new();
     let format = match choice {
         FormatChoice::Named(format) => format,
-        FormatChoice::Detected => detect_format(Some(path), &text)
-            .map_err(|e| SourceError::Input(e.to_string()))?,
+        FormatChoice::Detected => {
+            detect_format(Some(path), &text).map_err(|e| SourceError::Input(e.to_string()))?
+        }
         FormatChoice::DetectedOrXface => {
             let (format, notice) = detect_format_or_xface(Some(path), &text);
             notices.extend(notice);
@@ -233,7 +231,7 @@ impl SourceFactory for PhonemeSourceFactory {
             "" => FormatChoice::Detected,
             name => FormatChoice::Named(
                 name.parse()
-                    .map_err(|e: UnknownFormat| SourceError::param("format", &e.to_string()))?,
+                    .map_err(|e: UnknownFormat| SourceError::param("format", e.to_string()))?,
             ),
         };
         let timeline =

@@ -412,7 +412,11 @@ impl<R: BufRead> FapReader<R> {
             return Ok(());
         }
         self.held = true;
-        if self.tokens.iter().all(|&t| matches!(self.text(t), "0" | "1")) {
+        if self
+            .tokens
+            .iter()
+            .all(|&t| matches!(self.text(t), "0" | "1"))
+        {
             self.first_mask(self.tokens.len())?;
         }
         Ok(())
@@ -478,8 +482,8 @@ impl<R: BufRead> FapReader<R> {
         for (slot, &token) in faps.iter_mut().zip(&self.tokens) {
             *slot = self.text(token) == "1";
         }
-        let extra_slot = entries == GRETA_MASK_ENTRIES
-            && self.text(self.tokens[GRETA_MASK_ENTRIES - 1]) == "1";
+        let extra_slot =
+            entries == GRETA_MASK_ENTRIES && self.text(self.tokens[GRETA_MASK_ENTRIES - 1]) == "1";
         Ok(Mask { faps, extra_slot })
     }
 
@@ -489,9 +493,7 @@ impl<R: BufRead> FapReader<R> {
             return Err(SyntaxError::new(
                 self.location(1),
                 "a FAP file (masks of 68 entries)",
-                format!(
-                    "a BAP file (body animation parameters): its masks have {entries} entries"
-                ),
+                format!("a BAP file (body animation parameters): its masks have {entries} entries"),
             )
             .into());
         }
@@ -1285,14 +1287,21 @@ mod tests {
         );
         let mut reader = FapReader::new(text.as_bytes(), "t.fap").unwrap();
         assert_eq!(reader.header().name, "AU Interpolation_2.fap");
-        assert_eq!((reader.header().fps, reader.header().frame_count), (25.0, 2));
+        assert_eq!(
+            (reader.header().fps, reader.header().frame_count),
+            (25.0, 2)
+        );
         assert_eq!(reader.format().dialect, FapDialect::GretaJava);
         assert_eq!(reader.format().mask_entries, 69);
         let records: Vec<_> = reader.by_ref().collect::<Result<_, _>>().unwrap();
         let lid = FapId::new(19).unwrap();
         assert_eq!(records[1].frame.get(lid), Some(626.0));
         assert_eq!(records[1].frame.get(FapId::new(21).unwrap()), Some(133.0));
-        assert_eq!(records[0].frame.viseme(), None, "a one-value FAP 1 selects no viseme");
+        assert_eq!(
+            records[0].frame.viseme(),
+            None,
+            "a one-value FAP 1 selects no viseme"
+        );
         assert_eq!(
             reader.ignored(),
             FapIgnored {
@@ -1342,10 +1351,17 @@ mod tests {
             let text = format!("2.1 x 25 1\n{m}\n0 {values}\n");
             let mut reader = FapReader::new(text.as_bytes(), "t.fap").unwrap();
             let record = reader.next().unwrap().unwrap();
-            assert_eq!(record.frame.get(FapId::new(3).unwrap()), Some(-7.0), "{values}");
+            assert_eq!(
+                record.frame.get(FapId::new(3).unwrap()),
+                Some(-7.0),
+                "{values}"
+            );
             let ignored = reader.ignored();
             assert_eq!(
-                (ignored.single_value_visemes, ignored.single_value_expressions),
+                (
+                    ignored.single_value_visemes,
+                    ignored.single_value_expressions
+                ),
                 (visemes, expressions),
                 "{values}"
             );
@@ -1372,7 +1388,10 @@ mod tests {
             }
         );
         assert_eq!(reader.header().name, "960");
-        assert_eq!((reader.header().fps, reader.header().frame_count), (25.0, 4));
+        assert_eq!(
+            (reader.header().fps, reader.header().frame_count),
+            (25.0, 4)
+        );
         let records: Vec<_> = reader.by_ref().collect::<Result<_, _>>().unwrap();
         let indices: Vec<u32> = records.iter().map(|r| r.index).collect();
         assert_eq!(indices, [0, 1, 3]);
@@ -1389,7 +1408,10 @@ mod tests {
         let reader = FapReader::new(text.as_bytes(), "t.fap").unwrap();
         assert_eq!(reader.format().numbering, FrameNumbers::FramesAtAssumedRate);
         assert_eq!(reader.header().version, "");
-        assert_eq!((reader.header().fps, reader.header().frame_count), (25.0, 3));
+        assert_eq!(
+            (reader.header().fps, reader.header().frame_count),
+            (25.0, 3)
+        );
     }
 
     #[test]

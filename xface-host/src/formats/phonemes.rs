@@ -100,7 +100,9 @@ impl PhonemeFormat {
     ];
 
     /// The names a user gives a format by (`--pho-format`).
-    pub const NAMES: [&'static str; 6] = ["xface", "mbrola", "seconds", "maryxml", "furhat", "festival"];
+    pub const NAMES: [&'static str; 6] = [
+        "xface", "mbrola", "seconds", "maryxml", "furhat", "festival",
+    ];
 
     /// The format's short name, one of [`PhonemeFormat::NAMES`].
     pub fn name(self) -> &'static str {
@@ -239,7 +241,11 @@ pub fn detect_format(path: Option<&Path>, text: &str) -> Result<PhonemeFormat, A
     if times.windows(2).any(|p| p[1] < p[0]) {
         return Ok(durations);
     }
-    let seconds_per_unit = if durations == PhonemeFormat::Mbrola { 0.001 } else { 1.0 };
+    let seconds_per_unit = if durations == PhonemeFormat::Mbrola {
+        0.001
+    } else {
+        1.0
+    };
     let as_durations: Vec<f64> = times.iter().map(|t| t * seconds_per_unit).collect();
     let as_ends: Vec<f64> = std::iter::once(0.0)
         .chain(times.iter().copied())
@@ -281,7 +287,9 @@ fn durations_format(times: &[f64]) -> PhonemeFormat {
 
 /// No phoneme between the first and the last lasts longer than [`LONGEST_PHONEME_S`].
 fn plausible(durations: &[f64]) -> bool {
-    let inner = durations.get(1..durations.len().saturating_sub(1)).unwrap_or(&[]);
+    let inner = durations
+        .get(1..durations.len().saturating_sub(1))
+        .unwrap_or(&[]);
     inner.iter().all(|&d| d <= LONGEST_PHONEME_S)
 }
 
@@ -550,10 +558,18 @@ impl TimelineReader<'_> {
             let previous = self.timeline.duration();
             let valid = |t: f64| t.is_finite() && t >= 0.0;
             if !valid(phone.start) || !valid(phone.end) || phone.end < phone.start {
-                return Err(self.phone_error(index, "a start and an end in seconds, end ≥ start", phone.start, phone.end));
+                return Err(self.phone_error(
+                    index,
+                    "a start and an end in seconds, end ≥ start",
+                    phone.start,
+                    phone.end,
+                ));
             }
             if phone.start < previous - 1e-9 {
-                let expected = format!("a start of at least {previous} s (where phone {index} ends)", index = index.saturating_sub(1));
+                let expected = format!(
+                    "a start of at least {previous} s (where phone {index} ends)",
+                    index = index.saturating_sub(1)
+                );
                 return Err(self.phone_error(index, &expected, phone.start, phone.end));
             }
             self.push("_", phone.start, Vec::new());
@@ -621,7 +637,13 @@ mod tests {
         let timeline = read_phonemes(text, "t.pho", PhonemeFormat::Xface).unwrap();
         assert_eq!(
             symbols_and_ends(&timeline),
-            [("21", 0.125), ("4", 0.3333), ("0", 1.9999), ("9", 3.25), ("0", 3.5)]
+            [
+                ("21", 0.125),
+                ("4", 0.3333),
+                ("0", 1.9999),
+                ("9", 3.25),
+                ("0", 3.5)
+            ]
         );
         assert_eq!(timeline.phonemes[1].start, 0.125);
         // Xface would report 3 seconds (it truncates to whole seconds).
@@ -738,18 +760,38 @@ mod tests {
         assert_eq!(detect_format(None, text), Ok(PhonemeFormat::MaryXml));
         let timeline = read_phonemes(text, "t.xml", PhonemeFormat::MaryXml).unwrap();
         let got = symbols_and_ends(&timeline);
-        let want = [("h", 0.062), ("@", 0.107), ("l", 0.157), ("@U", 0.347), ("_", 0.547)];
+        let want = [
+            ("h", 0.062),
+            ("@", 0.107),
+            ("l", 0.157),
+            ("@U", 0.347),
+            ("_", 0.547),
+        ];
         assert_eq!(got.len(), want.len());
         for ((gs, ge), (ws, we)) in got.iter().zip(want) {
             assert_eq!(*gs, ws);
             assert!((ge - we).abs() < 1e-12, "{gs}: {ge} vs {we}");
         }
-        let err = read_phonemes("<maryxml>\n  <ph d=\"5\"/></maryxml>", "t.xml", PhonemeFormat::MaryXml)
-            .unwrap_err();
-        assert_eq!(err.to_string(), "t.xml:2:3: expected a `p` attribute on `<ph>`, found none");
-        let err = read_phonemes("<maryxml><ph p=\"a\" d=\"x\"/></maryxml>", "t.xml", PhonemeFormat::MaryXml)
-            .unwrap_err();
-        assert_eq!(err.to_string(), "t.xml:1:10: expected `d` in milliseconds, found `x`");
+        let err = read_phonemes(
+            "<maryxml>\n  <ph d=\"5\"/></maryxml>",
+            "t.xml",
+            PhonemeFormat::MaryXml,
+        )
+        .unwrap_err();
+        assert_eq!(
+            err.to_string(),
+            "t.xml:2:3: expected a `p` attribute on `<ph>`, found none"
+        );
+        let err = read_phonemes(
+            "<maryxml><ph p=\"a\" d=\"x\"/></maryxml>",
+            "t.xml",
+            PhonemeFormat::MaryXml,
+        )
+        .unwrap_err();
+        assert_eq!(
+            err.to_string(),
+            "t.xml:1:10: expected `d` in milliseconds, found `x`"
+        );
     }
 
     #[test]

@@ -93,11 +93,20 @@ mod tests {
         };
         let faps = head_faps(turn);
         assert_eq!(faps.map(|(f, _)| f.number()), [48, 49, 50]);
-        assert_eq!(faps.map(|(f, _)| axis(f)), [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]);
+        assert_eq!(
+            faps.map(|(f, _)| axis(f)),
+            [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
+        );
         assert_eq!(faps.map(|(_, v)| v), [20_000.0, 10_000.0, 30_000.0]);
         let left = eye_faps(Eye::Left, 0.05, -0.02);
         assert_eq!(left.map(|(f, _)| f.number()), [23, 25]);
-        assert_eq!(left.map(|(f, _)| axis(f)), [[0.0, 1.0, 0.0], [1.0, 0.0, 0.0]]);
-        assert_eq!(eye_faps(Eye::Right, 0.0, 0.0).map(|(f, _)| f.number()), [24, 26]);
+        assert_eq!(
+            left.map(|(f, _)| axis(f)),
+            [[0.0, 1.0, 0.0], [1.0, 0.0, 0.0]]
+        );
+        assert_eq!(
+            eye_faps(Eye::Right, 0.0, 0.0).map(|(f, _)| f.number()),
+            [24, 26]
+        );
     }
 }

@@ -525,7 +525,11 @@ impl Framer {
             }
             if self.markup.feed(byte) {
                 // A NUL right after the element ends the same message.
-                let next = if self.buffer.get(at + 1) == Some(&0) { at + 2 } else { at + 1 };
+                let next = if self.buffer.get(at + 1) == Some(&0) {
+                    at + 2
+                } else {
+                    at + 1
+                };
                 return Some((at + 1, next));
             }
         }
@@ -772,7 +776,9 @@ mod tests {
         framer.push(b"<task name=\"A\"><param>x</param></task><task name=\"B\" s=\"0\"/>");
         assert_eq!(
             framer.next_frame(),
-            Some(Frame::Message("<task name=\"A\"><param>x</param></task>".into()))
+            Some(Frame::Message(
+                "<task name=\"A\"><param>x</param></task>".into()
+            ))
         );
         assert_eq!(
             framer.next_frame(),
@@ -790,7 +796,10 @@ mod tests {
         }
         // A NUL still ends a message wherever it comes, and a stray end tag ends one too.
         framer.push(b"<task><param>cut\0</task>");
-        assert_eq!(framer.next_frame(), Some(Frame::Message("<task><param>cut".into())));
+        assert_eq!(
+            framer.next_frame(),
+            Some(Frame::Message("<task><param>cut".into()))
+        );
         assert_eq!(framer.next_frame(), Some(Frame::Message("</task>".into())));
     }
 

@@ -369,6 +369,25 @@ mod tests {
     }
 
     #[test]
+    fn the_phoneme_inputs_format_is_named_by_its_name() {
+        let text = |format: &str| {
+            format!(
+                r#"Sweep(faces: ["builtin"], inputs: [Pho("*.pho")], pho_format: Some("{format}"),
+                deformers: [Deformer(name: "rbf")])"#
+            )
+        };
+        let sweep = parse(&text("seconds")).unwrap();
+        assert_eq!(sweep.pho_format, Some(PhonemeFormat::Seconds));
+        let err = parse(&text("secs")).unwrap_err().to_string();
+        assert!(
+            err.contains(
+                "expected a phoneme format (xface, mbrola, seconds, maryxml, furhat, festival), found `secs`"
+            ),
+            "{err}"
+        );
+    }
+
+    #[test]
     fn mistakes_are_named_with_their_place() {
         let err = parse(r#"Sweep(faces: ["builtin"], inputs: [Say("hi")], deformer: [])"#)
             .unwrap_err()

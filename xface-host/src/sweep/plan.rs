@@ -1,6 +1,5 @@
 //! The plan of a study: the sweep expanded into numbered tasks, `STUDY/plan.json`.
 
-use crate::formats::phonemes::PhonemeFormat;
 use crate::builtin::{HEAD_CONFIG, HEAD_CONFIG_NAME};
 use std::path::{Path, PathBuf};
 
@@ -11,6 +10,7 @@ use super::file::{RunOutputs, SweepFile, SweepInput};
 use crate::compare::Contender;
 use crate::compare::report::InputFile;
 use crate::config::DeformerChoice;
+use crate::formats::phonemes::PhonemeFormat;
 
 /// The plan's file name in a study folder.
 pub const PLAN_FILE: &str = "plan.json";

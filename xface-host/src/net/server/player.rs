@@ -578,8 +578,13 @@ impl Player {
             "" => "english",
             language => language,
         };
-        let timeline =
-            phoneme_file_timeline(path, choice, language, &self.context, LipSyncOptions::default())?;
+        let timeline = phoneme_file_timeline(
+            path,
+            choice,
+            language,
+            &self.context,
+            LipSyncOptions::default(),
+        )?;
         self.set_source(Box::new(timeline), path.display().to_string())
     }
 
