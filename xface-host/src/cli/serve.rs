@@ -18,6 +18,9 @@ use xface_host::render::window::{self, has_display};
 use super::DeformerOverride;
 use super::render::parse_size;
 
+/// The largest value of a size setting (KiB or MiB): 2^20, so that in bytes it cannot wrap.
+const MAX_SIZE_SETTING: u64 = 1 << 20;
+
 #[derive(clap::Args, Debug)]
 pub struct ServeArgs {
     /// The TCP port; 0 picks a free one (the line `listening on ADDRESS` says which).
@@ -57,10 +60,10 @@ pub struct ServeArgs {
     #[arg(long, default_value = "640x640", value_parser = parse_size)]
     size: (u32, u32),
     /// The longest message accepted, in KiB (a longer one gets ERROR and the socket closed).
-    #[arg(long, default_value_t = 4096)]
-    max_message_kib: usize,
+    #[arg(long, default_value_t = 4096, value_parser = clap::value_parser!(u64).range(1..=MAX_SIZE_SETTING))]
+    max_message_kib: u64,
     /// The largest UPLOAD_WAV accepted, in MiB.
-    #[arg(long, default_value_t = 64)]
+    #[arg(long, default_value_t = 64, value_parser = clap::value_parser!(u64).range(1..=MAX_SIZE_SETTING))]
     max_upload_mib: u64,
     /// Close a client's socket after this many seconds without a byte from it while none of
     /// its tasks is waiting or running.
@@ -77,7 +80,7 @@ pub struct ServeArgs {
     max_queued_tasks: usize,
     /// What one client's uploads may take in all, in MiB (each client uploads into a folder
     /// of its own).
-    #[arg(long, default_value_t = 256)]
+    #[arg(long, default_value_t = 256, value_parser = clap::value_parser!(u64).range(1..=MAX_SIZE_SETTING))]
     upload_quota_mib: u64,
     /// The most files one client may upload.
     #[arg(long, default_value_t = 256)]
@@ -104,18 +107,19 @@ pub fn run(args: ServeArgs, registry: Registry) -> anyhow::Result<ExitCode> {
         upload_dir: args.upload_dir.clone(),
         fast: args.fast,
         size: args.size,
-        max_message: args.max_message_kib.max(1) * 1024,
-        max_upload: args.max_upload_mib * 1024 * 1024,
+        max_message: usize::try_from(args.max_message_kib.saturating_mul(1024))
+            .unwrap_or(usize::MAX),
+        max_upload: args.max_upload_mib.saturating_mul(1024 * 1024),
         idle_timeout: Duration::from_secs(args.idle_timeout.max(1)),
         max_clients: args.max_clients.max(1),
         allow_kill: args.allow_kill,
         max_queued_tasks: args.max_queued_tasks.max(1),
-        upload_quota: args.upload_quota_mib * 1024 * 1024,
+        upload_quota: args.upload_quota_mib.saturating_mul(1024 * 1024),
         max_upload_files: args.max_upload_files,
         message_deadline: Duration::from_secs(args.message_deadline.max(1)),
     };
     let server = Server::spawn(config, registry.clone())?;
-    println!(
+    outln!(
         "xface serve: listening on {}; loads from {}; uploads into {}{}",
         server.local_addr(),
         server
@@ -147,7 +151,7 @@ pub fn run(args: ServeArgs, registry: Registry) -> anyhow::Result<ExitCode> {
                 &mut || drain(&server),
                 &mut |notice| eprintln!("xface serve: {notice}"),
             )?;
-            println!("xface serve: the window closed after {frames} frames drawn");
+            outln!("xface serve: the window closed after {frames} frames drawn");
         }
     }
     server.shutdown();

@@ -27,6 +27,14 @@ pub enum PathError {
         /// The allowed folders.
         allowed: String,
     },
+    /// Not a plain file: a folder, a FIFO, a device.
+    #[error("`{path}` is {kind}, not a plain file")]
+    NotAFile {
+        /// The path as given.
+        path: String,
+        /// What it is.
+        kind: &'static str,
+    },
     /// An upload name with folders in it, or hidden.
     #[error(
         "upload name `{0}` must be a plain file name (no folders, not hidden, at most 128 bytes)"
@@ -70,10 +78,8 @@ impl Confinement {
             path: path.to_owned(),
             reason: e.to_string(),
         })?;
-        if self.allowed.iter().any(|folder| real.starts_with(folder)) {
-            Ok(real)
-        } else {
-            Err(PathError::Outside {
+        if !self.allowed.iter().any(|folder| real.starts_with(folder)) {
+            return Err(PathError::Outside {
                 path: path.to_owned(),
                 allowed: self
                     .allowed
@@ -81,7 +87,19 @@ impl Confinement {
                     .map(|f| f.display().to_string())
                     .collect::<Vec<_>>()
                     .join(", "),
-            })
+            });
+        }
+        // A FIFO or a device would block the one player thread on open or read.
+        match std::fs::metadata(&real) {
+            Ok(meta) if meta.is_file() => Ok(real),
+            Ok(meta) => Err(PathError::NotAFile {
+                path: path.to_owned(),
+                kind: crate::files::kind_of(&meta.file_type()),
+            }),
+            Err(e) => Err(PathError::Missing {
+                path: path.to_owned(),
+                reason: e.to_string(),
+            }),
         }
     }
 }

@@ -10,6 +10,7 @@ use std::time::{Duration, Instant};
 use super::player::Request;
 use super::{ServerEvent, Settings};
 use crate::files::write_atomic;
+use crate::limits::{MAX_NULS_BEFORE_PAYLOAD, MIN_UPLOAD_BYTES_PER_SECOND};
 use crate::net::confine::upload_path;
 use crate::net::protocol::{Frame, Framer, Notification, Status, Task, TaskName};
 
@@ -286,7 +287,9 @@ impl Reader<'_> {
             }
         };
         let patience = self.settings.config.idle_timeout.max(TICK);
-        let bytes = match read_payload(framer, stream, size, patience) {
+        let deadline =
+            payload_deadline(Instant::now(), self.settings.config.message_deadline, size);
+        let bytes = match read_payload(framer, stream, size, patience, deadline) {
             Ok(bytes) => bytes,
             Err(e) => {
                 fail(format!("got fewer than the {size} bytes announced ({e})"));
@@ -314,19 +317,28 @@ impl Reader<'_> {
     }
 }
 
-/// Reads `size` payload bytes: those buffered after the task first (NULs a client put
-/// between the task and a WAV's `RIFF` are skipped), then from the socket; fails when the
-/// client closes or sends nothing for `patience`.
+/// Reads `size` payload bytes: those buffered after the task first (up to
+/// [`MAX_NULS_BEFORE_PAYLOAD`] NULs a client put between the task and a WAV's `RIFF` are
+/// skipped), then from the socket; fails when the client closes, sends nothing for `patience`,
+/// or has not sent it all by `deadline`.
 fn read_payload(
     framer: &mut Framer,
     stream: &mut TcpStream,
     size: usize,
     patience: Duration,
+    deadline: Instant,
 ) -> std::io::Result<Vec<u8>> {
     let mut bytes = Vec::with_capacity(size.min(1 << 20));
     let mut chunk = vec![0u8; 64 * 1024];
     let mut last_byte = Instant::now();
+    let mut nuls = 0;
     while bytes.len() < size {
+        if Instant::now() >= deadline {
+            return Err(std::io::Error::new(
+                ErrorKind::TimedOut,
+                format!("{} of {size} bytes came before the deadline", bytes.len()),
+            ));
+        }
         let mut got = framer.take_raw(size - bytes.len());
         if got.is_empty() {
             match stream.read(&mut chunk[..(size - bytes.len()).min(64 * 1024)]) {
@@ -344,11 +356,25 @@ fn read_payload(
         last_byte = Instant::now();
         if bytes.is_empty() {
             let start = got.iter().position(|&b| b != 0).unwrap_or(got.len());
+            nuls += start;
+            if nuls > MAX_NULS_BEFORE_PAYLOAD {
+                return Err(std::io::Error::new(
+                    ErrorKind::InvalidData,
+                    format!("over {MAX_NULS_BEFORE_PAYLOAD} NULs before the payload"),
+                ));
+            }
             got.drain(..start);
         }
         bytes.extend_from_slice(&got);
     }
     Ok(bytes)
+}
+
+/// When a payload of `size` bytes must be whole: the message deadline plus a second per
+/// [`MIN_UPLOAD_BYTES_PER_SECOND`].
+fn payload_deadline(start: Instant, message_deadline: Duration, size: usize) -> Instant {
+    let seconds = size as u64 / MIN_UPLOAD_BYTES_PER_SECOND;
+    start + message_deadline + Duration::from_secs(seconds)
 }
 
 /// The start of a message, for the log.

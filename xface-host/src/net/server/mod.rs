@@ -355,21 +355,40 @@ impl Settings {
             .filter(|entry| entry.path() != path)
             .filter_map(|entry| entry.metadata().ok().map(|m| m.len()))
             .collect();
-        let (quota, files) = (self.config.upload_quota, self.config.max_upload_files);
-        let used: u64 = others.iter().sum();
-        if used.saturating_add(size) > quota {
-            return Err(format!(
-                "the client's uploads would take {} bytes; its quota is {quota} (--upload-quota-mib)",
-                used.saturating_add(size)
-            ));
-        }
-        if others.len() >= files {
-            return Err(format!(
-                "the client has {} uploads already; at most {files}",
-                others.len()
-            ));
-        }
+        self.check_quota(
+            others.iter().sum::<u64>().saturating_add(size),
+            others.len(),
+        )?;
         Ok(path)
+    }
+
+    /// Whether client `client`'s folder is within its quota (after a task wrote into it).
+    fn client_within_quota(&self, client: u64) -> Result<(), String> {
+        let folder = self.client_folder(client);
+        let Ok(entries) = std::fs::read_dir(&folder) else {
+            return Ok(());
+        };
+        let sizes: Vec<u64> = entries
+            .filter_map(|entry| entry.ok()?.metadata().ok().map(|m| m.len()))
+            .collect();
+        let files = sizes.len().saturating_sub(1);
+        self.check_quota(sizes.iter().sum(), files)
+    }
+
+    /// A client's uploads of `used` bytes beside `files` other files.
+    fn check_quota(&self, used: u64, others: usize) -> Result<(), String> {
+        let (quota, files) = (self.config.upload_quota, self.config.max_upload_files);
+        if used > quota {
+            return Err(format!(
+                "the client's uploads would take {used} bytes; its quota is {quota} (--upload-quota-mib)"
+            ));
+        }
+        if others >= files {
+            return Err(format!(
+                "the client has {others} uploads already; at most {files}"
+            ));
+        }
+        Ok(())
     }
 }
 

@@ -501,8 +501,8 @@ impl Player {
             }
             TaskName::LoadFdp => self.load_face(task.param(0), task.param(1)),
             TaskName::SetDeformer => self.set_deformer(task.param(0), task.param(1)),
-            TaskName::Say => self.say(task.param(0)),
-            TaskName::UploadScript => self.script(task.param(0), task.param(1)),
+            TaskName::Say => self.say(client, task.param(0)),
+            TaskName::UploadScript => self.script(client, task.param(0), task.param(1)),
             TaskName::SaveAvi => self.save_video(task.param(0)),
             TaskName::ResumePlayback | TaskName::KillApp | TaskName::UploadWav => Err(
                 TaskError::Refused(format!("{} is handled elsewhere", task.name)),
@@ -660,10 +660,12 @@ impl Player {
 
     /// `SAY text` (an extension): Festival speaks it on the server; the speech and its lip
     /// sync are loaded.
-    fn say(&mut self, text: &str) -> TaskResult {
+    fn say(&mut self, client: u64, text: &str) -> TaskResult {
         let number = self.next_number();
-        let stem = self.settings.uploads.join(format!("say-{number}"));
-        let speech = synthesise(text, &TtsEngine::Festival, &stem)?;
+        let stem = self.work_stem(client, &format!("say-{number}"))?;
+        let speech = synthesise(text, &TtsEngine::Festival, &stem);
+        self.within_quota(client, &stem)?;
+        let speech = speech?;
         self.set_phonemes(
             &speech.phonemes_file,
             FormatChoice::Named(speech.format),
@@ -675,7 +677,7 @@ impl Player {
 
     /// `UPLOAD_SCRIPT script processor`: an SMIL-Agent script, spoken and timed on the
     /// server.
-    fn script(&mut self, script: &str, processor: &str) -> TaskResult {
+    fn script(&mut self, client: u64, script: &str, processor: &str) -> TaskResult {
         let processor = processor.trim();
         if !processor.is_empty() && !processor.eq_ignore_ascii_case("SMIL-Agent") {
             return Err(TaskError::Refused(format!(
@@ -683,11 +685,13 @@ impl Player {
             )));
         }
         let number = self.next_number();
-        let stem = self.settings.uploads.join(format!("script-{number}"));
+        let stem = self.work_stem(client, &format!("script-{number}"))?;
         let name = format!("UPLOAD_SCRIPT {number}");
         let confinement = self.settings.confinement.clone();
         let resolve = move |file: &str| confinement.resolve(file).map_err(|e| e.to_string());
-        let built = smil::speak(script, &name, &stem, &TtsEngine::Festival, &resolve)?;
+        let built = smil::speak(script, &name, &stem, &TtsEngine::Festival, &resolve);
+        self.within_quota(client, &stem)?;
+        let built = built?;
         for notice in &built.notices {
             self.event(ServerEvent::Notice(format!("{name}: {notice}")));
         }
@@ -695,6 +699,43 @@ impl Player {
         self.set_source(Box::new(timeline), name)?;
         self.playback.set_audio(built.wav);
         Ok(())
+    }
+
+    /// Where the files a client's `SAY` or script makes go: its own upload folder (removed when
+    /// it leaves), refused when that folder is at its quota already.
+    fn work_stem(&self, client: u64, stem: &str) -> Result<PathBuf, TaskError> {
+        let path = self
+            .settings
+            .client_upload(client, stem, 0)
+            .map_err(TaskError::Refused)?;
+        Ok(path)
+    }
+
+    /// Refuses, and removes, the files of `stem` when they took a client's folder over its
+    /// quota; the client's other uploads stay.
+    fn within_quota(&self, client: u64, stem: &Path) -> TaskResult {
+        let Err(why) = self.settings.client_within_quota(client) else {
+            return Ok(());
+        };
+        let (Some(folder), Some(prefix)) = (stem.parent(), stem.file_name()) else {
+            return Err(TaskError::Refused(why));
+        };
+        let prefix = prefix.to_string_lossy();
+        let made = std::fs::read_dir(folder)
+            .into_iter()
+            .flatten()
+            .filter_map(Result::ok)
+            .filter(|entry| entry.file_name().to_string_lossy().starts_with(&*prefix));
+        for entry in made {
+            if let Err(e) = std::fs::remove_file(entry.path()) {
+                let path = entry.path();
+                self.event(ServerEvent::Notice(format!(
+                    "cannot remove {}: {e}",
+                    path.display()
+                )));
+            }
+        }
+        Err(TaskError::Refused(why))
     }
 
     /// The folder renders go to, or an error naming the option.
