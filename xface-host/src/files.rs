@@ -12,6 +12,17 @@ pub enum WriteError {
     /// The file exists and replacing it was not asked for.
     #[error("{} already exists; pass --force to replace it", .0.display())]
     Exists(PathBuf),
+    /// The path names a device, a FIFO or a folder: replacing it with a file would destroy it.
+    #[error("{} is {kind}, not a file to write; name a file", .path.display())]
+    NotAFile {
+        /// The path.
+        path: PathBuf,
+        /// What is there.
+        kind: &'static str,
+    },
+    /// The output is one of the command's inputs: writing it would destroy what is read.
+    #[error("{} is also an input of this command; write the output elsewhere", .0.display())]
+    IsAnInput(PathBuf),
     /// Writing or renaming failed.
     #[error("cannot write {}: {source}", .path.display())]
     Io {
@@ -67,6 +78,19 @@ fn too_large() -> std::io::Error {
     ))
 }
 
+/// What a file that is not a plain file is, for messages: `a folder`, `a FIFO`, `a device`.
+pub fn kind_of(kind: &std::fs::FileType) -> &'static str {
+    if kind.is_dir() {
+        "a folder"
+    } else if is_pipe(kind) {
+        "a FIFO"
+    } else if kind.is_file() {
+        "a plain file"
+    } else {
+        "a device or socket"
+    }
+}
+
 #[cfg(unix)]
 fn is_pipe(kind: &std::fs::FileType) -> bool {
     use std::os::unix::fs::FileTypeExt;
@@ -81,8 +105,35 @@ fn is_pipe(_: &std::fs::FileType) -> bool {
 /// Fails when `path` exists and replacing it was not asked for: the check a command makes
 /// before work that would end by writing there.
 pub fn refuse_existing(path: &Path, replace: bool) -> Result<(), WriteError> {
-    if path.exists() && !replace {
+    let Ok(metadata) = std::fs::metadata(path) else {
+        return Ok(());
+    };
+    if !metadata.is_file() {
+        let kind = kind_of(&metadata.file_type());
+        return Err(WriteError::NotAFile {
+            path: path.to_owned(),
+            kind,
+        });
+    }
+    if !replace {
         return Err(WriteError::Exists(path.to_owned()));
+    }
+    Ok(())
+}
+
+/// Fails when `output` is one of `inputs` (after following links): `--force` replaces
+/// outputs, never what the command reads.
+pub fn refuse_input_as_output<'a>(
+    output: &Path,
+    inputs: impl IntoIterator<Item = &'a Path>,
+) -> Result<(), WriteError> {
+    let Ok(written) = output.canonicalize() else {
+        return Ok(());
+    };
+    for input in inputs {
+        if input.canonicalize().is_ok_and(|read| read == written) {
+            return Err(WriteError::IsAnInput(output.to_owned()));
+        }
     }
     Ok(())
 }

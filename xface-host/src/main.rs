@@ -11,6 +11,14 @@ fn main() -> ExitCode {
     let args = cli::Cli::parse();
     match cli::run(args) {
         Ok(code) => code,
+        // A reader that stopped early (`xface plugins list | head -1`) is not a failure.
+        Err(error)
+            if error
+                .downcast_ref::<cli::StdoutError>()
+                .is_some_and(cli::StdoutError::is_closed_pipe) =>
+        {
+            ExitCode::SUCCESS
+        }
         Err(error) => {
             eprintln!("error: {error:#}");
             ExitCode::from(2)

@@ -64,6 +64,14 @@ enum SamplingArg {
 }
 
 impl SourceArgs {
+    /// Refuses an output that is one of these inputs (`bake --fap in.fap -o in.fap --force`).
+    pub fn refuse_as_output(&self, output: &Path) -> anyhow::Result<()> {
+        let inputs = self.inputs();
+        let files = inputs.files();
+        xface_host::files::refuse_input_as_output(output, files.iter().map(|(_, path)| *path))?;
+        Ok(())
+    }
+
     /// The inputs these arguments name.
     pub fn inputs(&self) -> Inputs {
         let layers = self.layer.iter().map(|spec| (spec, LayerMode::Set));
@@ -118,6 +126,7 @@ pub struct BakeArgs {
 }
 
 pub fn bake(args: BakeArgs, registry: &Registry) -> anyhow::Result<ExitCode> {
+    args.sources.refuse_as_output(&args.output)?;
     let loaded = open(args.face.as_deref(), registry, &args.deformer.options()?)?;
     let context = context_of(&loaded.file.config);
     let source = args.sources.inputs().build(&context, registry, None)?;
@@ -126,7 +135,7 @@ pub fn bake(args: BakeArgs, registry: &Registry) -> anyhow::Result<ExitCode> {
     print_notices(baked.notices);
     write_file(&args.output, &baked.bytes, args.force)?;
     let timing = sampler.timing();
-    println!(
+    outln!(
         "wrote {}: {} frames at {} fps ({:.3} s) from {:.3} s of animation",
         args.output.display(),
         baked.frames,
@@ -220,7 +229,7 @@ pub fn say(args: SayArgs, registry: &Registry) -> anyhow::Result<ExitCode> {
     let frames = said.baked.frames;
     let played = f64::from(frames) / args.fps;
     let animation = said.phonemes_end();
-    println!(
+    outln!(
         "said {:?}: {} ({:.3} s of audio), {} ({} phonemes, last ends at {animation:.3} s), {} ({frames} frames at {} fps, {played:.3} s)",
         args.text,
         speech.wav.display(),
@@ -230,13 +239,13 @@ pub fn say(args: SayArgs, registry: &Registry) -> anyhow::Result<ExitCode> {
         fap_path.display(),
         args.fps,
     );
-    println!(
+    outln!(
         "text to first frame {:.0} ms; animation vs audio: phonemes end {:+.1} ms, FAP file ends {:+.1} ms from the audio's end",
         said.first_frame.as_secs_f64() * 1000.0,
         (animation - speech.audio_seconds) * 1000.0,
         (played - speech.audio_seconds) * 1000.0,
     );
-    println!(
+    outln!(
         "watch it: xface play --fap {fap} --wav {wav}, or xface render --fap {fap} --wav {wav} -o say.mp4",
         fap = fap_path.display(),
         wav = speech.wav.display()

@@ -38,7 +38,7 @@ pub fn run(args: BenchArgs, registry: &Registry) -> anyhow::Result<ExitCode> {
     let mut deformers: Vec<&str> = face.regions.iter().map(|r| r.deformer.as_str()).collect();
     deformers.sort_unstable();
     deformers.dedup();
-    println!(
+    outln!(
         "face {}: {} vertices, {} regions ({}), {} controls, {} fused weights",
         face.name,
         face.vertex_count(),
@@ -47,7 +47,7 @@ pub fn run(args: BenchArgs, registry: &Registry) -> anyhow::Result<ExitCode> {
         face.control_count(),
         face.fused_entries()
     );
-    println!(
+    outln!(
         "{}: {} frames x {} passes",
         args.fap.display(),
         sequence.frames.len(),
@@ -56,17 +56,20 @@ pub fn run(args: BenchArgs, registry: &Registry) -> anyhow::Result<ExitCode> {
     print_line(
         "deformation (controls, deformers, rigid parts)",
         costs.deformation,
-    );
+    )?;
     print_line(
         "whole frame (the above, then normals)         ",
         costs.whole,
-    );
+    )?;
     Ok(ExitCode::SUCCESS)
 }
 
-fn print_line(label: &str, p: Percentiles) {
-    println!(
+fn print_line(label: &str, p: Percentiles) -> anyhow::Result<()> {
+    outln!(
         "  {label}: median {:.2} µs per frame (p10 {:.2}, p90 {:.2})",
-        p.median, p.p10, p.p90
+        p.median,
+        p.p10,
+        p.p90
     );
+    Ok(())
 }

@@ -47,20 +47,20 @@ pub fn run(command: BuiltinCommand) -> anyhow::Result<ExitCode> {
         } => (name, output, width, seed),
         BuiltinCommand::Points { name, width, seed } => {
             let built = generate(&name, &HeadShape { width, seed })?;
-            println!("    feature_points: [");
+            outln!("    feature_points: [");
             for p in &built.feature_points {
                 let point = FeaturePointConfig {
                     point: p.point.to_string(),
                     part: p.part.to_owned(),
                     vertex: p.vertex,
                 };
-                println!("        {},", to_ron_line(&point));
+                outln!("        {},", to_ron_line(&point));
             }
-            println!("    ],");
+            outln!("    ],");
             let lids = built.upper_lids.iter().filter(|lid| !lid.is_empty());
             for (point, lid) in ["3.1", "3.2"].iter().zip(lids) {
                 let list: Vec<String> = lid.iter().map(u32::to_string).collect();
-                println!("    // zone of {point}: Indices([{}])", list.join(", "));
+                outln!("    // zone of {point}: Indices([{}])", list.join(", "));
             }
             let [left, right] = built.eye_centres;
             let pivots = Pivots {
@@ -69,7 +69,7 @@ pub fn run(command: BuiltinCommand) -> anyhow::Result<ExitCode> {
                 jaw: None,
                 head: Some(built.head_pivot),
             };
-            println!("    pivots: {},", to_ron_line(&pivots));
+            outln!("    pivots: {},", to_ron_line(&pivots));
             return Ok(ExitCode::SUCCESS);
         }
     };
@@ -84,7 +84,7 @@ pub fn run(command: BuiltinCommand) -> anyhow::Result<ExitCode> {
         .iter()
         .map(|p| format!("{} {} triangles", p.name, p.triangles.len()))
         .collect();
-    println!(
+    outln!(
         "wrote {}: {} vertices; {}",
         output.output.display(),
         mesh.positions.len(),

@@ -112,11 +112,11 @@ enum ClientCommand {
 pub fn run(args: ClientArgs) -> anyhow::Result<ExitCode> {
     let timeout = (args.timeout > 0).then(|| Duration::from_secs(args.timeout));
     let (mut connection, greeting) = Connection::open(&args.host, args.port, timeout)?;
-    println!("{greeting}");
+    outln!("{greeting}");
     let ok = match &args.command {
         ClientCommand::Interactive => interactive(connection)?,
         ClientCommand::Pipeline { config, text } => pipeline(&mut connection, config, text)?,
-        command => connection.run(&outgoing(command)?, &mut |n| println!("{n}"))?,
+        command => connection.run(&outgoing(command)?, &mut |n| print_notification(&n))?,
     };
     Ok(if ok {
         ExitCode::SUCCESS
@@ -188,7 +188,7 @@ fn interactive(connection: Connection) -> anyhow::Result<bool> {
         #[command(subcommand)]
         command: ClientCommand,
     }
-    let mut session = Session::start(connection, |n| println!("{n}"))?;
+    let mut session = Session::start(connection, |n| print_notification(&n))?;
     eprintln!(
         "commands, one per line (e.g. `upload-fap joy.fap`, `play`, `stop`); end with Ctrl-D"
     );
@@ -220,10 +220,16 @@ fn pipeline(connection: &mut Connection, config: &Path, text: &str) -> anyhow::R
             PipelineEvent::Description(text) | PipelineEvent::Running(text) => {
                 eprintln!("pipeline: {text}");
             }
-            PipelineEvent::Notified(n) => println!("{n}"),
+            PipelineEvent::Notified(n) => print_notification(&n),
             PipelineEvent::Stopped(at) => {
                 eprintln!("{at}: the player answered ERROR; the pipeline stops");
             }
         })?,
     )
+}
+
+/// Prints a notification as it comes. A callback cannot fail the task it reports on, so a
+/// standard output that cannot be written loses the line, not the session.
+fn print_notification(notification: &impl std::fmt::Display) {
+    let _ = super::write_stdout(format_args!("{notification}\n"));
 }

@@ -100,8 +100,8 @@ pub fn run(
     if let Some(reason) = report.no_video.as_ref().filter(|_| !args.no_video) {
         eprintln!("notice: no side-by-side video: {reason}");
     }
-    print!("{}", report.table);
-    println!(
+    out!("{}", report.table);
+    outln!(
         "wrote {}: metrics.csv ({} rows), summary.json, index.html{}{}{}{}",
         args.output.display(),
         report.rows,

@@ -76,13 +76,14 @@ pub fn run(args: DeformArgs, registry: &Registry) -> anyhow::Result<ExitCode> {
         let stem = args.sources.inputs().stem();
         let frames =
             write_obj_frames(&mut playback, folder, &stem, args.force, &mut Bar::frames())?;
-        println!("wrote {frames} frames of {label} into {}", folder.display());
+        outln!("wrote {frames} frames of {label} into {}", folder.display());
         print_notices(playback.notices());
         return Ok(ExitCode::SUCCESS);
     }
     let Some(output) = &args.output else {
         bail!("give --frame N or --time T with -o OUT.obj, or --all-frames DIR");
     };
+    args.sources.refuse_as_output(output)?;
     let timing = playback.timing();
     let (time, what) = match (args.frame, args.time, &args.target) {
         (_, _, Some(_)) => (0.0, String::new()),
@@ -106,7 +107,7 @@ pub fn run(args: DeformArgs, registry: &Registry) -> anyhow::Result<ExitCode> {
     check_failures(pose, args.frame.unwrap_or(0))?;
     let written = export.write(playback.face(), playback.pose(), output, args.force)?;
     let (distance, vertex) = largest_displacement(playback.face(), playback.pose());
-    println!(
+    outln!(
         "wrote {}: {what}{label}, largest displacement {distance:.4} at face vertex {vertex}",
         written
             .iter()

@@ -80,9 +80,9 @@ pub fn run(args: DemoArgs, registry: &Registry) -> anyhow::Result<ExitCode> {
     };
     let output = VideoOutput::of(&args.output);
     let written = video::write(&mut playback, view, &output, options, &mut Bar::frames())?;
-    println!("the default face {}:", performance.what);
-    println!("{written} in {:.1} s", started.elapsed().as_secs_f64());
-    println!(
+    outln!("the default face {}:", performance.what);
+    outln!("{written} in {:.1} s", started.elapsed().as_secs_f64());
+    outln!(
         "watch it: ffplay {0} (or any video player); live in a window: xface play --say {SENTENCE:?}",
         args.output.display()
     );

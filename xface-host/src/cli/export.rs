@@ -84,6 +84,7 @@ pub fn run(args: ExportArgs, registry: &Registry) -> anyhow::Result<ExitCode> {
             bake: !args.no_bake,
         },
     );
+    args.sources.refuse_as_output(&output)?;
     refuse_existing(&output, force)?;
     let (document, audio) = if args.animated() {
         export_animation(args, &output, options, registry)?

@@ -41,57 +41,58 @@ pub fn run(command: FaceCommand, registry: &Registry) -> anyhow::Result<ExitCode
     let file = match ConfigFile::read_or_builtin(config.as_deref()) {
         Ok(file) => file,
         Err(ConfigError::Invalid(problems)) => {
-            println!(
+            outln!(
                 "{}: not a valid face config",
                 config_name(config.as_deref())
             );
-            print_problems(&problems);
+            print_problems(&problems)?;
             return Ok(ExitCode::from(1));
         }
         Err(e) => return Err(e.into()),
     };
     let (check, face) = load_face(&file, registry, &deformer.options()?);
-    print!("{}", summary(&file, &check, face.as_ref()));
+    out!("{}", summary(&file, &check, face.as_ref()));
     if !check.warnings.is_empty() {
-        println!("warnings ({}):", check.warnings.len());
+        outln!("warnings ({}):", check.warnings.len());
         for warning in &check.warnings {
-            println!("  {warning}");
+            outln!("  {warning}");
         }
     }
     if check.problems.is_empty() {
-        println!("ok: no problems");
+        outln!("ok: no problems");
         Ok(ExitCode::SUCCESS)
     } else {
-        print_problems(&check.problems);
+        print_problems(&check.problems)?;
         Ok(ExitCode::from(1))
     }
 }
 
 fn place(rules: &Path) -> anyhow::Result<ExitCode> {
     let placement = place_from_file(rules)?;
-    println!("    // Placed by `xface face place {}`.", rules.display());
+    outln!("    // Placed by `xface face place {}`.", rules.display());
     let fapu = FapuConfig::Explicit(placement.fapu);
-    println!("    fapu: {},", to_ron_line(&fapu));
-    println!("    feature_points: [");
+    outln!("    fapu: {},", to_ron_line(&fapu));
+    outln!("    feature_points: [");
     for point in placement.feature_points() {
-        println!("        {},", to_ron_line(&point));
+        outln!("        {},", to_ron_line(&point));
     }
-    println!("    ],");
+    outln!("    ],");
     if let Some(head) = placement.head_pivot {
         let pivots = Pivots {
             head: Some(head),
             ..Pivots::default()
         };
-        println!("    pivots: {},", to_ron_line(&pivots));
+        outln!("    pivots: {},", to_ron_line(&pivots));
     }
     Ok(ExitCode::SUCCESS)
 }
 
-fn print_problems(problems: &[xface_host::config::Problem]) {
-    println!("problems ({}):", problems.len());
+fn print_problems(problems: &[xface_host::config::Problem]) -> anyhow::Result<()> {
+    outln!("problems ({}):", problems.len());
     for problem in problems {
-        println!("  {problem}");
+        outln!("  {problem}");
     }
+    Ok(())
 }
 
 fn summary(file: &ConfigFile, check: &FaceCheck, face: Option<&Face>) -> String {

@@ -36,12 +36,12 @@ pub fn run(command: FapCommand) -> anyhow::Result<ExitCode> {
             };
             let label = file.display().to_string();
             if json {
-                println!(
+                outln!(
                     "{}",
                     serde_json::to_string_pretty(&info_json(&label, &summary))?
                 );
             } else {
-                print!("{}", info_text(&label, &summary));
+                out!("{}", info_text(&label, &summary));
             }
             Ok(ExitCode::SUCCESS)
         }

@@ -113,7 +113,7 @@ pub fn run(command: FdpCommand) -> anyhow::Result<ExitCode> {
                 .flat_map(|r| &r.points)
                 .map(|p| p.influences.len())
                 .sum();
-            println!(
+            outln!(
                 "wrote {}: {} feature-point zones in {} regions, {} influences, {} morph targets",
                 output.output.display(),
                 zones,
@@ -121,7 +121,7 @@ pub fn run(command: FdpCommand) -> anyhow::Result<ExitCode> {
                 influences,
                 config.morph_targets.len()
             );
-            println!("{}", conventions_summary(conventions));
+            outln!("{}", conventions_summary(conventions));
             Ok(ExitCode::SUCCESS)
         }
         FdpCommand::Export { config, output } => {
@@ -133,7 +133,7 @@ pub fn run(command: FdpCommand) -> anyhow::Result<ExitCode> {
                 eprintln!("warning: {warning}");
             }
             output.write(&write_fdp(&exported.fdp))?;
-            println!(
+            outln!(
                 "wrote {}: {} feature-point zones",
                 output.output.display(),
                 exported.fdp.items.len()
@@ -158,7 +158,7 @@ pub fn run(command: FdpCommand) -> anyhow::Result<ExitCode> {
                 ops::auto_zones(c, m, &rule, &points, resolve)
             })?;
             save(&mut session, &output)?;
-            println!(
+            outln!(
                 "wrote {}: {} zones set, {} added{}",
                 output.output.display(),
                 report.updated,
@@ -171,7 +171,7 @@ pub fn run(command: FdpCommand) -> anyhow::Result<ExitCode> {
             );
             if !report.skipped.is_empty() {
                 let names: Vec<String> = report.skipped.iter().map(ToString::to_string).collect();
-                println!("no FAP translates {}: no zone given", names.join(", "));
+                outln!("no FAP translates {}: no zone given", names.join(", "));
             }
             Ok(ExitCode::SUCCESS)
         }
@@ -195,7 +195,7 @@ pub fn run(command: FdpCommand) -> anyhow::Result<ExitCode> {
                 } else {
                     "the config's own value (its points are not placed)"
                 };
-                println!("{name:<7} {value:<12} {from}");
+                outln!("{name:<7} {value:<12} {from}");
             }
             if let Some(path) = output {
                 save(
@@ -205,7 +205,7 @@ pub fn run(command: FdpCommand) -> anyhow::Result<ExitCode> {
                         force,
                     },
                 )?;
-                println!("wrote {}", session.path().display());
+                outln!("wrote {}", session.path().display());
             }
             Ok(ExitCode::SUCCESS)
         }
@@ -213,7 +213,7 @@ pub fn run(command: FdpCommand) -> anyhow::Result<ExitCode> {
             let mut session = open_session(&config)?;
             let report = session.apply("mirror", ops::mirror_all)?;
             save(&mut session, &output)?;
-            println!(
+            outln!(
                 "wrote {}: {} feature points and {} zones mirrored",
                 output.output.display(),
                 report.points,

@@ -41,9 +41,9 @@ pub fn run(command: PhoCommand) -> anyhow::Result<ExitCode> {
             .map(|p| json!({"symbol": p.symbol, "start_s": p.start, "end_s": p.end}))
             .collect();
         let value = json!({"file": file.display().to_string(), "format": format.name(), "format_description": format.to_string(), "duration_s": timeline.duration(), "phonemes": phonemes});
-        println!("{}", serde_json::to_string_pretty(&value)?);
+        outln!("{}", serde_json::to_string_pretty(&value)?);
     } else {
-        println!(
+        outln!(
             "{}: {format} (--pho-format {}), {} phonemes, {} s",
             file.display(),
             format.name(),
@@ -51,7 +51,7 @@ pub fn run(command: PhoCommand) -> anyhow::Result<ExitCode> {
             timeline.duration()
         );
         for p in &timeline.phonemes {
-            println!("  {:>10.4} {:>10.4}  {}", p.start, p.end, p.symbol);
+            outln!("  {:>10.4} {:>10.4}  {}", p.start, p.end, p.symbol);
         }
     }
     Ok(ExitCode::SUCCESS)

@@ -51,7 +51,7 @@ pub fn run(args: PlayArgs, registry: &Registry) -> anyhow::Result<ExitCode> {
         ),
         other => other.into(),
     })?;
-    println!(
+    outln!(
         "played {} frames in {:.2} s ({:.1} fps), up to {:.3} s of the animation",
         report.frames_drawn,
         report.seconds,

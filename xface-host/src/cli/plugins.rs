@@ -16,27 +16,30 @@ pub enum PluginsCommand {
 
 pub fn run(command: PluginsCommand, registry: &Registry) -> anyhow::Result<ExitCode> {
     let PluginsCommand::List = command;
-    println!(
+    outln!(
         "plugin ABI {PLUGIN_ABI_VERSION}; {} deformers",
         registry.deformers().len()
     );
     for entry in registry.deformers() {
-        print_info(&entry.info, &entry.origin);
+        print_info(&entry.info, &entry.origin)?;
     }
-    println!("\n{} animation sources", registry.sources().len());
+    outln!("\n{} animation sources", registry.sources().len());
     for entry in registry.sources() {
-        print_info(&entry.info, &entry.origin);
+        print_info(&entry.info, &entry.origin)?;
     }
     Ok(ExitCode::SUCCESS)
 }
 
-fn print_info(info: &PluginInfo, origin: &Origin) {
-    println!("\n{} {} ({origin})", info.name, info.version);
-    println!("  {}", info.description);
+fn print_info(info: &PluginInfo, origin: &Origin) -> anyhow::Result<()> {
+    outln!("\n{} {} ({origin})", info.name, info.version);
+    outln!("  {}", info.description);
     for param in &info.params {
-        println!(
+        outln!(
             "  - {} = {}: {}",
-            param.name, param.default, param.description
+            param.name,
+            param.default,
+            param.description
         );
     }
+    Ok(())
 }

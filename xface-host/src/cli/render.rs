@@ -171,6 +171,7 @@ pub fn run(args: RenderArgs, registry: &Registry) -> anyhow::Result<ExitCode> {
     }
     let output = VideoOutput::of(&args.output);
     if let Some(path) = output.file() {
+        animation.sources.refuse_as_output(path)?;
         refuse_existing(path, args.force)?;
     }
     let (mut playback, config) = animation.playback(&stem, registry)?;
@@ -188,19 +189,22 @@ pub fn run(args: RenderArgs, registry: &Registry) -> anyhow::Result<ExitCode> {
     let written = video::write(&mut playback, view, &output, options, &mut Bar::frames())?;
     print_notices(playback.notices());
     let elapsed = started.elapsed();
-    println!("{written} in {:.2} s", elapsed.as_secs_f64());
+    outln!("{written} in {:.2} s", elapsed.as_secs_f64());
     if args.timings {
-        print_timings(&written.timings, elapsed);
+        print_timings(&written.timings, elapsed)?;
     }
     Ok(ExitCode::SUCCESS)
 }
 
 /// The stages of a render, per frame and as a share of the whole command's time.
-fn print_timings(timings: &video::RenderTimings, elapsed: std::time::Duration) {
+fn print_timings(
+    timings: &video::RenderTimings,
+    elapsed: std::time::Duration,
+) -> anyhow::Result<()> {
     let frames = timings.draw.frames.max(1);
-    println!("stage                                  ms/frame   total s   share");
+    outln!("stage                                  ms/frame   total s   share");
     for (stage, time) in timings.stages() {
-        println!(
+        outln!(
             "{stage:<38} {:>8.2} {:>9.2} {:>6.1}%",
             time.as_secs_f64() * 1e3 / f64::from(frames),
             time.as_secs_f64(),
@@ -208,13 +212,14 @@ fn print_timings(timings: &video::RenderTimings, elapsed: std::time::Duration) {
         );
     }
     let staged: std::time::Duration = timings.stages().iter().map(|(_, t)| *t).sum();
-    println!(
+    outln!(
         "{:<38} {:>8} {:>9.2} {:>6.1}%",
         "the rest (loading, speech, set-up)",
         "",
         elapsed.saturating_sub(staged).as_secs_f64(),
         100.0 * elapsed.saturating_sub(staged).as_secs_f64() / elapsed.as_secs_f64().max(1e-9)
     );
+    Ok(())
 }
 
 /// Where `--say` puts its speech: beside the output, `<name>-speech.wav` and `.segs`.

@@ -4,6 +4,7 @@ use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
+use xface_host::limits::MAX_SWEEP_JOBS;
 use xface_host::plugins::Registry;
 use xface_host::sweep::merge::merge;
 use xface_host::sweep::plan::{Plan, plan};
@@ -35,8 +36,8 @@ pub enum SweepCommand {
         /// Run every unfinished task on this machine, in parallel.
         #[arg(long)]
         local: bool,
-        /// Threads for --local (default: every core).
-        #[arg(long, requires = "local")]
+        /// Threads for --local (default: every core; at most 1024, limits::MAX_SWEEP_JOBS).
+        #[arg(long, requires = "local", value_parser = jobs_in_range)]
         jobs: Option<usize>,
         /// Run finished tasks again.
         #[arg(long)]
@@ -98,7 +99,7 @@ pub fn run(command: SweepCommand, plugins: &[PathBuf]) -> anyhow::Result<ExitCod
                 "wrote"
             };
             let faces: BTreeSet<_> = plan.tasks.iter().map(|t| &t.face).collect();
-            println!(
+            outln!(
                 "{verb} {}: {} tasks (faces × inputs: {} × {}), each under {} deformer settings",
                 output.join(xface_host::sweep::plan::PLAN_FILE).display(),
                 plan.tasks.len(),
@@ -157,7 +158,7 @@ pub fn run(command: SweepCommand, plugins: &[PathBuf]) -> anyhow::Result<ExitCod
                     tasks.finished, tasks.planned, tasks.failed, tasks.missing
                 );
             }
-            println!(
+            outln!(
                 "wrote {}: metrics.csv ({} rows), summary.json, index.html{}",
                 output.display(),
                 merged.rows,
@@ -196,13 +197,15 @@ fn run_one(
 ) -> anyhow::Result<ExitCode> {
     match run_task(study, plan, id, registry, force) {
         Ok(Ran::AlreadyFinished) => {
-            println!("task {id} had finished; nothing to do (--force runs it again)");
+            outln!("task {id} had finished; nothing to do (--force runs it again)");
             Ok(ExitCode::SUCCESS)
         }
         Ok(Ran::Finished(result)) => {
-            println!(
+            outln!(
                 "task {id} ({} × {}) finished in {:.0} ms",
-                result.face, result.input, result.timings.total_ms
+                result.face,
+                result.input,
+                result.timings.total_ms
             );
             Ok(ExitCode::SUCCESS)
         }
@@ -226,7 +229,7 @@ fn run_all(
     let progress = |done: u64, total: u64| bar.show(done, total);
     let run = run_local(study, plan, registry, jobs, force, &progress)?;
     bar.0.finish_and_clear();
-    println!(
+    outln!(
         "{} tasks run on {jobs} threads; {} had finished before; {} failed",
         run.ran.len(),
         run.already.len(),
@@ -253,25 +256,26 @@ fn slurm(
     wait: bool,
 ) -> anyhow::Result<ExitCode> {
     let Some(job) = write_job(study, plan, options)? else {
-        println!("every task has finished; nothing to submit");
+        outln!("every task has finished; nothing to submit");
         return Ok(ExitCode::SUCCESS);
     };
-    println!(
+    outln!(
         "wrote {}: a job array over {} unfinished tasks",
         job.path.display(),
         job.tasks.len()
     );
     if !submitting {
-        println!("submit it with: sbatch {}", job.path.display());
+        outln!("submit it with: sbatch {}", job.path.display());
         return Ok(ExitCode::SUCCESS);
     }
     let submitted = submit(&job, wait, &mut |id| {
-        println!("submitted job {id}");
+        // A callback cannot fail the command; the job is submitted whatever stdout does.
+        let _ = super::write_stdout(format_args!("submitted job {id}\n"));
     })?;
     if !wait {
         return Ok(ExitCode::SUCCESS);
     }
-    println!("job {} ended", submitted.job_id);
+    outln!("job {} ended", submitted.job_id);
     Ok(if print_status(study, plan)? {
         ExitCode::SUCCESS
     } else {
@@ -318,4 +322,14 @@ fn last_line(log: &Path) -> Option<String> {
         .rev()
         .find(|l| !l.trim().is_empty())
         .map(str::to_owned)
+}
+
+/// `--jobs`: from 1 to [`MAX_SWEEP_JOBS`] threads.
+fn jobs_in_range(text: &str) -> Result<usize, String> {
+    match text.parse::<usize>() {
+        Ok(jobs) if (1..=MAX_SWEEP_JOBS).contains(&jobs) => Ok(jobs),
+        _ => Err(format!(
+            "expected a number of threads from 1 to {MAX_SWEEP_JOBS} (limits::MAX_SWEEP_JOBS), found `{text}`"
+        )),
+    }
 }

@@ -18,7 +18,7 @@ use super::gpu::DrawTimes;
 use super::{Offscreen, PixelRect, RenderError, View};
 use crate::animation::playback::Playback;
 pub use crate::animation::playback::Progress;
-use crate::files::{WriteError, refuse_existing};
+use crate::files::{WriteError, refuse_existing, write_atomic};
 
 /// What a path asks to be written, by its extension.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -295,12 +295,18 @@ pub fn write(
 
 /// Writes RGBA8 rows as a PNG.
 pub fn save_png(path: &Path, (width, height): (u32, u32), pixels: &[u8]) -> Result<(), VideoError> {
-    image::save_buffer(path, pixels, width, height, image::ExtendedColorType::Rgba8).map_err(|e| {
-        VideoError::Io {
+    use image::ImageEncoder;
+    // Encoded in memory, then written through the one checked path (every write and the sync
+    // checked, renamed into place): a full disk is an error, never a 0-byte PNG.
+    let mut png = Vec::new();
+    image::codecs::png::PngEncoder::new(&mut png)
+        .write_image(pixels, width, height, image::ExtendedColorType::Rgba8)
+        .map_err(|e| VideoError::Io {
             path: path.to_owned(),
             reason: e.to_string(),
-        }
-    })
+        })?;
+    write_atomic(path, &png, true)?;
+    Ok(())
 }
 
 /// The name of frame `index` in a folder of frames.
@@ -430,18 +436,17 @@ fn write_gif(
         path: path.to_owned(),
         reason: e.to_string(),
     };
-    let file = std::fs::File::create(path).map_err(|e| VideoError::Io {
-        path: path.to_owned(),
-        reason: e.to_string(),
-    })?;
-    let mut encoder = image::codecs::gif::GifEncoder::new_with_speed(file, 20);
+    // Encoded in memory and written whole at the end: a failure leaves no half GIF, and the
+    // trailer the encoder writes when dropped cannot fail unseen.
+    let mut bytes = Vec::new();
+    let mut encoder = image::codecs::gif::GifEncoder::new_with_speed(&mut bytes, 20);
     encoder
         .set_repeat(image::codecs::gif::Repeat::Infinite)
         .map_err(encoding)?;
     let (width, height) = offscreen.size();
     let fps = playback.timing().fps();
     let delay = image::Delay::from_numer_denom_ms((1000.0 / fps * 1000.0) as u32, 1000);
-    each_frame(playback, offscreen, progress, |_, pixels| {
+    let timings = each_frame(playback, offscreen, progress, |_, pixels| {
         let buffer =
             image::RgbaImage::from_raw(width, height, pixels.to_vec()).ok_or_else(|| {
                 VideoError::Io {
@@ -453,7 +458,10 @@ fn write_gif(
             .encode_frame(image::Frame::from_parts(buffer, 0, 0, delay))
             .map_err(encoding)?;
         Ok(true)
-    })
+    })?;
+    drop(encoder);
+    write_atomic(path, &bytes, true)?;
+    Ok(timings)
 }
 
 fn write_video(
