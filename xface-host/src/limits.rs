@@ -45,3 +45,21 @@ pub const MAX_BAKED_DISPLACEMENTS: usize = 25_000_000;
 
 /// The largest coordinate a mesh may have, in mesh units (a kilometre in millimetres).
 pub const MAX_COORDINATE: f32 = 1e6;
+
+/// NULs a client may put between an `UPLOAD_WAV` task and its payload (Xface's client puts
+/// one); more is not a client's slip but a way to make the server read without end.
+pub const MAX_NULS_BEFORE_PAYLOAD: usize = 16;
+
+/// The slowest an upload's payload may arrive: it must be whole within the server's message
+/// deadline plus one second per this many bytes, so a trickle cannot hold a connection open.
+pub const MIN_UPLOAD_BYTES_PER_SECOND: u64 = 64 * 1024;
+
+/// Deformer settings one sweep may expand to (its grids' cartesian products together).
+pub const MAX_SWEEP_SETTINGS: usize = 10_000;
+
+/// Threads a local sweep run may start (`xface sweep run --jobs`).
+pub const MAX_SWEEP_JOBS: usize = 1024;
+
+/// Entries a sweep's file pattern may walk past (links are not followed, so a link loop
+/// cannot make the walk endless; this bounds a walk of a huge tree).
+pub const MAX_GLOB_ENTRIES: usize = 200_000;

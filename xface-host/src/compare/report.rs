@@ -47,14 +47,51 @@ pub fn value(row: &FrameMetrics, metric: &str) -> f64 {
     }
 }
 
-/// Mean, min, max and the frame of the max of one metric.
+/// Numbers of a report that may be infinite or NaN (a deformer whose output overflowed the
+/// metric's arithmetic): JSON has no such numbers (serde_json would write `null` and never
+/// read it back), so they are written as the strings `"inf"`, `"-inf"` and `"NaN"`.
+mod json_float {
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    pub fn serialize<S: Serializer>(value: &f64, serializer: S) -> Result<S::Ok, S::Error> {
+        if value.is_finite() {
+            serializer.serialize_f64(*value)
+        } else {
+            serializer.serialize_str(&value.to_string())
+        }
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(deserializer: D) -> Result<f64, D::Error> {
+        #[derive(Deserialize)]
+        #[serde(untagged)]
+        enum Written {
+            Number(f64),
+            Text(String),
+        }
+        match Written::deserialize(deserializer)? {
+            Written::Number(value) => Ok(value),
+            Written::Text(text) => match text.as_str() {
+                "inf" | "-inf" | "NaN" => Ok(text.parse().unwrap_or(f64::NAN)),
+                _ => Err(serde::de::Error::custom(format!(
+                    "expected a number, \"inf\", \"-inf\" or \"NaN\", found \"{text}\""
+                ))),
+            },
+        }
+    }
+}
+
+/// Mean, min, max and the frame of the max of one metric. A non-finite value in a frame
+/// makes them non-finite too: a deformer that overflowed is not reported as 0.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Aggregate {
     /// Mean over the frames.
+    #[serde(with = "json_float")]
     pub mean: f64,
     /// Smallest value.
+    #[serde(with = "json_float")]
     pub min: f64,
     /// Largest value.
+    #[serde(with = "json_float")]
     pub max: f64,
     /// The first frame with the largest value.
     pub max_frame: u32,
@@ -62,19 +99,38 @@ pub struct Aggregate {
 
 fn aggregate(frames: &[FrameMetrics], metric: &str) -> Aggregate {
     let values: Vec<f64> = frames.iter().map(|f| value(f, metric)).collect();
-    let mean = values.iter().sum::<f64>() / values.len().max(1) as f64;
+    if values.is_empty() {
+        return Aggregate {
+            mean: 0.0,
+            min: 0.0,
+            max: 0.0,
+            max_frame: 0,
+        };
+    }
+    let mean = values.iter().sum::<f64>() / values.len() as f64;
+    // A NaN is the largest (and the smallest) value: it must show, not be passed over.
     let (max_frame, max) =
         values
             .iter()
             .enumerate()
             .fold((0, f64::NEG_INFINITY), |best, (i, &v)| {
-                if v > best.1 { (i, v) } else { best }
+                if v > best.1 || (v.is_nan() && !best.1.is_nan()) {
+                    (i, v)
+                } else {
+                    best
+                }
             });
-    let min = values.iter().copied().fold(f64::INFINITY, f64::min);
+    let min = values.iter().copied().fold(f64::INFINITY, |low, v| {
+        if v.is_nan() || low.is_nan() {
+            f64::NAN
+        } else {
+            low.min(v)
+        }
+    });
     Aggregate {
         mean,
-        min: if min.is_finite() { min } else { 0.0 },
-        max: if max.is_finite() { max } else { 0.0 },
+        min,
+        max,
         max_frame: frames.get(max_frame).map_or(0, |f| f.frame),
     }
 }
@@ -320,7 +376,9 @@ pub struct CsvRecord {
 /// line and column.
 pub fn read_csv(path: &Path) -> std::result::Result<Vec<CsvRecord>, String> {
     let file = path.display().to_string();
-    let mut reader = csv::Reader::from_path(path).map_err(|e| format!("{file}: {e}"))?;
+    // Through the bounded reader: at most limits::MAX_INPUT_BYTES, never a device.
+    let input = crate::files::open_input(path).map_err(|e| format!("{file}: {e}"))?;
+    let mut reader = csv::Reader::from_reader(input);
     let headers = reader
         .headers()
         .map_err(|e| format!("{file}: {e}"))?
@@ -458,6 +516,7 @@ where
     let top = results
         .iter()
         .flat_map(|r| r.frames.iter().map(|f| value(f, metric)))
+        .filter(|v| v.is_finite())
         .fold(0.0f64, f64::max);
     let top = if top > 0.0 { top * 1.08 } else { 1.0 };
     let mut chart = ChartBuilder::on(&root)
@@ -476,7 +535,13 @@ where
     for (i, r) in results.iter().enumerate() {
         let (red, green, blue) = PALETTE[i % PALETTE.len()];
         let colour = RGBColor(red, green, blue);
-        let points = r.frames.iter().map(|f| (f.time, value(f, metric)));
+        // Non-finite values are left out of the plot (its axes need finite ends); the
+        // table and the summary show them.
+        let points = r
+            .frames
+            .iter()
+            .map(|f| (f.time, value(f, metric)))
+            .filter(|(_, v)| v.is_finite());
         chart
             .draw_series(LineSeries::new(points, colour.stroke_width(2)))
             .map_err(|e| e.to_string())?
@@ -592,6 +657,40 @@ mod tests {
         assert_eq!(
             read_csv(&path).expect_err("short"),
             format!("{}: no column `time`", path.display())
+        );
+    }
+
+    #[test]
+    fn an_overflowed_metric_shows_as_inf_and_its_summary_reads_back() {
+        let frames: Vec<FrameMetrics> = [0.5, f64::INFINITY, 2.0]
+            .iter()
+            .enumerate()
+            .map(|(i, &v)| FrameMetrics {
+                frame: i as u32,
+                diff_max: v,
+                ..FrameMetrics::default()
+            })
+            .collect();
+        let aggregate = aggregate(&frames, "diff_max");
+        assert_eq!((aggregate.max, aggregate.max_frame), (f64::INFINITY, 1));
+        assert_eq!((aggregate.min, aggregate.mean), (0.5, f64::INFINITY));
+        let json = serde_json::to_string(&aggregate).unwrap();
+        assert_eq!(
+            json,
+            r#"{"mean":"inf","min":0.5,"max":"inf","max_frame":1}"#
+        );
+        let back: Aggregate = serde_json::from_str(&json).unwrap();
+        assert_eq!(back, aggregate);
+        let nan: Aggregate =
+            serde_json::from_str(r#"{"mean":"NaN","min":"-inf","max":1,"max_frame":0}"#).unwrap();
+        assert!(nan.mean.is_nan() && nan.min == f64::NEG_INFINITY);
+        let err =
+            serde_json::from_str::<Aggregate>(r#"{"mean":"big","min":0,"max":1,"max_frame":0}"#)
+                .unwrap_err()
+                .to_string();
+        assert!(
+            err.contains("expected a number, \"inf\", \"-inf\" or \"NaN\", found \"big\""),
+            "{err}"
         );
     }
 }

@@ -17,15 +17,17 @@
 //! is one setting with its defaults, one per `params` entry, or one per point of its `grid`
 //! (the cartesian product of the values of each param, params in name order).
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, HashMap};
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
 use super::SweepError;
+use super::run::slug;
 use crate::compare::Contender;
 use crate::config::DeformerChoice;
 use crate::formats::phonemes::PhonemeFormat;
+use crate::limits::{MAX_GLOB_ENTRIES, MAX_SWEEP_SETTINGS};
 
 /// The name a sweep file gives the built-in head.
 pub const BUILTIN_FACE: &str = "builtin";
@@ -180,17 +182,31 @@ impl SweepFile {
     /// or its defaults.
     pub fn settings(&self) -> Result<Vec<Contender>, SweepError> {
         let mut settings: Vec<Contender> = Vec::new();
+        // Settings by the folder their results go to: labels that differ only in spacing or
+        // punctuation would share one.
+        let mut folders: HashMap<String, String> = HashMap::new();
         for deformer in &self.deformers {
             for params in deformer.param_sets()? {
+                if settings.len() >= MAX_SWEEP_SETTINGS {
+                    return Err(SweepError::Invalid(format!(
+                        "over {MAX_SWEEP_SETTINGS} deformer settings (limits::MAX_SWEEP_SETTINGS)"
+                    )));
+                }
                 let choice =
                     DeformerChoice::new(&deformer.name, params.as_deref()).map_err(|e| {
                         SweepError::Invalid(format!("deformer `{}`: {e}", deformer.name))
                     })?;
                 let label = choice.label();
-                if settings.iter().any(|s| s.label == label) {
-                    return Err(SweepError::Invalid(format!(
-                        "setting `{label}` is given twice"
-                    )));
+                if let Some(first) = folders.insert(slug(&label), label.clone()) {
+                    let why = if first == label {
+                        format!("setting `{label}` is given twice")
+                    } else {
+                        format!(
+                            "settings `{first}` and `{label}` would write into one folder (`{}`); make them differ in more than spacing",
+                            slug(&label)
+                        )
+                    };
+                    return Err(SweepError::Invalid(why));
                 }
                 settings.push(Contender { label, choice });
             }
@@ -266,6 +282,20 @@ impl DeformerSweep {
                 .map(|p| Some(p.get_ron().trim().to_owned()))
                 .collect()),
             (false, true) => {
+                let count = self
+                    .grid
+                    .values()
+                    .try_fold(1usize, |n, values| n.checked_mul(values.len()))
+                    .filter(|&n| n <= MAX_SWEEP_SETTINGS);
+                if count.is_none() {
+                    let sizes: Vec<String> =
+                        self.grid.values().map(|v| v.len().to_string()).collect();
+                    return Err(SweepError::Invalid(format!(
+                        "deformer `{}`: its grid has {} points, over {MAX_SWEEP_SETTINGS} settings (limits::MAX_SWEEP_SETTINGS)",
+                        self.name,
+                        sizes.join(" × ")
+                    )));
+                }
                 let mut points: Vec<Vec<String>> = vec![Vec::new()];
                 for (param, values) in &self.grid {
                     if values.is_empty() {
@@ -310,14 +340,43 @@ fn labels(settings: &[Contender]) -> String {
 fn expand(folder: &Path, pattern: &str, what: &str) -> Result<Vec<PathBuf>, SweepError> {
     let full = folder.join(pattern);
     let text = full.to_string_lossy();
-    let paths = glob::glob(&text).map_err(|e| {
-        SweepError::Invalid(format!("{what}: `{pattern}` is not a valid pattern: {e}"))
-    })?;
-    let mut files: Vec<PathBuf> = paths
-        .filter_map(Result::ok)
-        .filter(|p| p.is_file())
-        .map(|p| crate::config::normalize(&p))
-        .collect();
+    let invalid = |why: String| SweepError::Invalid(format!("{what}: `{pattern}` {why}"));
+    let matcher =
+        glob::Pattern::new(&text).map_err(|e| invalid(format!("is not a valid pattern: {e}")))?;
+    let root = literal_prefix(&full);
+    if ["/proc", "/sys", "/dev"]
+        .iter()
+        .any(|system| root.starts_with(system))
+    {
+        return Err(invalid(format!(
+            "walks {}, a system folder, not a corpus",
+            root.display()
+        )));
+    }
+    // Links are not followed (a link loop cannot make the walk endless), and the walk is
+    // bounded; a file named through a link in the pattern's fixed part is still found.
+    let mut files = Vec::new();
+    let depth = full.components().count() - root.components().count();
+    let mut walk = walkdir::WalkDir::new(&root).follow_links(false);
+    if !text.contains("**") {
+        walk = walk.max_depth(depth);
+    }
+    let options = glob::MatchOptions {
+        require_literal_separator: true,
+        ..glob::MatchOptions::new()
+    };
+    for (seen, entry) in walk.into_iter().filter_map(Result::ok).enumerate() {
+        if seen >= MAX_GLOB_ENTRIES {
+            return Err(invalid(format!(
+                "walks over {MAX_GLOB_ENTRIES} entries under {} (limits::MAX_GLOB_ENTRIES)",
+                root.display()
+            )));
+        }
+        let path = entry.path();
+        if matcher.matches_path_with(path, options) && path.is_file() {
+            files.push(crate::config::normalize(path));
+        }
+    }
     files.sort();
     if files.is_empty() {
         return Err(SweepError::Invalid(format!(
@@ -326,6 +385,19 @@ fn expand(folder: &Path, pattern: &str, what: &str) -> Result<Vec<PathBuf>, Swee
         )));
     }
     Ok(files)
+}
+
+/// The part of a pattern before its first wildcard: the folder the walk starts in.
+fn literal_prefix(pattern: &Path) -> PathBuf {
+    let mut root = PathBuf::new();
+    for part in pattern.components() {
+        let text = part.as_os_str().to_string_lossy();
+        if text.contains(['*', '?', '[']) {
+            break;
+        }
+        root.push(part);
+    }
+    root
 }
 
 #[cfg(test)]
@@ -383,6 +455,71 @@ mod tests {
             err.contains(
                 "expected a phoneme format (xface, mbrola, seconds, maryxml, furhat, festival), found `secs`"
             ),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn a_grid_too_large_is_refused_before_it_is_built() {
+        let values = (0..1000)
+            .map(|i| i.to_string())
+            .collect::<Vec<_>>()
+            .join(", ");
+        let text = format!(
+            r#"Sweep(faces: ["builtin"], inputs: [Say("hi")], deformers: [
+                Deformer(name: "rbf", grid: {{"a": [{values}], "b": [{values}], "c": [{values}], "d": [{values}]}})])"#
+        );
+        let err = parse(&text).unwrap().settings().unwrap_err().to_string();
+        assert_eq!(
+            err,
+            "deformer `rbf`: its grid has 1000 × 1000 × 1000 × 1000 points, over 10000 settings (limits::MAX_SWEEP_SETTINGS)"
+        );
+    }
+
+    #[test]
+    fn settings_that_would_share_a_folder_are_refused() {
+        let sweep = parse(
+            r#"Sweep(faces: ["builtin"], inputs: [Say("hi")], deformers: [
+                Deformer(name: "rbf", params: [(support: 1.5), (support:1.5)])])"#,
+        )
+        .unwrap();
+        let err = sweep.settings().unwrap_err().to_string();
+        assert!(
+            err.contains("would write into one folder (`rbf-support-1.5`)"),
+            "{err}"
+        );
+        assert_eq!(slug(".."), "setting");
+        assert_eq!(slug("my (x: ../..)"), "my-x");
+        assert_eq!(slug("a (x: ..) b"), "a-x-..-b");
+    }
+
+    #[test]
+    fn patterns_do_not_follow_link_loops_nor_walk_system_folders() {
+        let dir = tempfile::tempdir().unwrap();
+        let faps = dir.path().join("faps/deep");
+        std::fs::create_dir_all(&faps).unwrap();
+        std::fs::write(faps.join("a.fap"), "").unwrap();
+        std::fs::write(dir.path().join("faps/b.fap"), "").unwrap();
+        #[cfg(unix)]
+        std::os::unix::fs::symlink("..", faps.join("loop")).unwrap();
+        let found = expand(dir.path(), "faps/**/*.fap", "fap").unwrap();
+        let names: Vec<String> = found
+            .iter()
+            .map(|p| {
+                p.strip_prefix(dir.path().canonicalize().unwrap())
+                    .unwrap_or(p)
+                    .display()
+                    .to_string()
+            })
+            .collect();
+        assert_eq!(names, ["faps/b.fap", "faps/deep/a.fap"]);
+        let one_level = expand(dir.path(), "faps/*.fap", "fap").unwrap();
+        assert_eq!(one_level.len(), 1, "`*` stays within one folder");
+        let err = expand(dir.path(), "/proc/**/*.fap", "fap")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("walks /proc, a system folder, not a corpus"),
             "{err}"
         );
     }

@@ -105,6 +105,26 @@ struct TaskRows {
     records: Vec<CsvRecord>,
 }
 
+/// Refuses a merge into a task's folder (or one inside it): the merged `metrics.csv` and
+/// `summary.json` would replace that task's own results.
+fn refuse_a_task_folder(study: &Path, plan: &Plan, output: &Path) -> Result<(), SweepError> {
+    let resolved = |path: &Path| {
+        crate::config::normalize(&std::env::current_dir().unwrap_or_default().join(path))
+    };
+    let output = resolved(output);
+    for task in &plan.tasks {
+        let folder = resolved(&task_folder(study, task.id));
+        if output.starts_with(&folder) {
+            return Err(SweepError::Invalid(format!(
+                "{} is the folder of task {}: merging there would replace its results; write the merge elsewhere",
+                output.display(),
+                task.id
+            )));
+        }
+    }
+    Ok(())
+}
+
 /// Merges the finished tasks of `study` into the report folder `output`.
 pub fn merge(study: &Path, plan: &Plan, output: &Path) -> Result<Merged, SweepError> {
     let mut counts = TaskCounts {
@@ -120,6 +140,7 @@ pub fn merge(study: &Path, plan: &Plan, output: &Path) -> Result<Merged, SweepEr
         }
     }
     counts.finished = tasks.len();
+    refuse_a_task_folder(study, plan, output)?;
     std::fs::create_dir_all(output).map_err(|e| SweepError::io(output, &e))?;
     let rows = write_metrics(&output.join(METRICS_FILE), &tasks)?;
     let labels: Vec<String> = plan.settings.iter().map(|s| s.label.clone()).collect();
@@ -293,7 +314,12 @@ struct BoxStats {
 impl BoxStats {
     /// `None` for no values.
     fn of(values: &[f32]) -> Option<BoxStats> {
-        let mut sorted: Vec<f64> = values.iter().map(|&v| f64::from(v)).collect();
+        // Non-finite values cannot be drawn; the table and `summary.json` show them.
+        let mut sorted: Vec<f64> = values
+            .iter()
+            .map(|&v| f64::from(v))
+            .filter(|v| v.is_finite())
+            .collect();
         sorted.sort_by(f64::total_cmp);
         let (&first, &last) = (sorted.first()?, sorted.last()?);
         let quantile = |q: f64| {
@@ -328,7 +354,12 @@ where
     let root = backend.into_drawing_area();
     root.fill(&WHITE).map_err(|e| e.to_string())?;
     let boxes: Vec<Option<BoxStats>> = groups.iter().map(|g| BoxStats::of(g)).collect();
-    let all = groups.iter().flatten().map(|&v| f64::from(v));
+    // Only finite values set the axis: an inf would make its ticks endless.
+    let all = groups
+        .iter()
+        .flatten()
+        .map(|&v| f64::from(v))
+        .filter(|v| v.is_finite());
     let (low, high) = all.fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| {
         (l.min(v), h.max(v))
     });

@@ -121,7 +121,19 @@ impl Plan {
             return Err(SweepError::NoPlan(study.to_owned()));
         }
         let text = crate::files::read_input_text(&path).map_err(|e| SweepError::io(&path, &e))?;
-        serde_json::from_str(&text).map_err(|e| SweepError::io(&path, &e))
+        let plan: Plan = serde_json::from_str(&text).map_err(|e| SweepError::io(&path, &e))?;
+        // Task `i` runs into folder `i`: an edited plan with ids repeated or swapped would run
+        // two tasks into one folder.
+        if let Some((index, task)) =
+            (plan.tasks.iter().enumerate()).find(|(i, t)| t.id as usize != *i)
+        {
+            return Err(SweepError::Invalid(format!(
+                "{}: task {index} has id {}; ids must be 0, 1, 2, … in order (plan the study again with `xface sweep plan`)",
+                path.display(),
+                task.id
+            )));
+        }
+        Ok(plan)
     }
 
     /// Task `id`.

@@ -23,6 +23,7 @@ use crate::compare::report::{Summary, write_csv};
 use crate::compare::study::{Measured, Study};
 use crate::config::ConfigFile;
 use crate::face::export::write_obj_frames;
+use crate::limits::MAX_SWEEP_JOBS;
 use crate::plugins::Registry;
 use crate::render::video::{self, VideoOptions, VideoOutput};
 use crate::render::{View, config_camera};
@@ -184,17 +185,16 @@ fn run_into(
         std::fs::remove_dir_all(folder).map_err(|e| SweepError::io(folder, &e))?;
     }
     std::fs::create_dir_all(folder).map_err(|e| SweepError::io(folder, &e))?;
-    unchanged(
-        task.face.as_deref(),
-        &task.face_sha256,
-        face_hash(task.face.as_deref())?,
-    )?;
-    let input_path = task.input.pattern().map(PathBuf::from);
-    unchanged(
-        input_path.as_deref(),
-        &task.input_sha256,
-        input_hash(&task.input)?,
-    )?;
+    let face = task
+        .face
+        .clone()
+        .unwrap_or_else(|| PathBuf::from(crate::builtin::HEAD_CONFIG_NAME));
+    unchanged(face, &task.face_sha256, face_hash(task.face.as_deref())?)?;
+    let input = task
+        .input
+        .pattern()
+        .map_or_else(|| PathBuf::from(task.input_name()), PathBuf::from);
+    unchanged(input, &task.input_sha256, input_hash(&task.input)?)?;
 
     let study = Study {
         face: task.face.clone(),
@@ -237,15 +237,12 @@ fn run_into(
 }
 
 /// Refuses a planned file whose hash changed.
-fn unchanged(path: Option<&Path>, planned: &str, now: String) -> Result<(), SweepError> {
+fn unchanged(path: PathBuf, planned: &str, now: String) -> Result<(), SweepError> {
     if now == planned {
         return Ok(());
     }
     Err(SweepError::Changed {
-        path: path.map_or_else(
-            || PathBuf::from(crate::builtin::HEAD_CONFIG_NAME),
-            Path::to_owned,
-        ),
+        path,
         planned: planned.to_owned(),
         now,
     })
@@ -334,7 +331,11 @@ pub fn slug(label: &str) -> String {
             slug.push('-');
         }
     }
-    slug.trim_matches('-').to_owned()
+    // Dots stay inside (`1.5`), never alone: `..` must not name a folder above the study's.
+    match slug.trim_matches(['-', '.']) {
+        "" => "setting".to_owned(),
+        slug => slug.to_owned(),
+    }
 }
 
 /// Moves a finished task's folder into place, replacing an older result.
@@ -378,7 +379,7 @@ pub fn run_local(
         .map(|t| t.id)
         .partition(|&id| !force && task_state(study, id) == TaskState::Finished);
     let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(jobs.max(1))
+        .num_threads(jobs.clamp(1, MAX_SWEEP_JOBS))
         .build()
         .map_err(|e| SweepError::Invalid(format!("cannot start {jobs} threads: {e}")))?;
     let total = todo.len() as u64;

@@ -60,14 +60,29 @@ pub fn write_job(
     let logs = study.join("logs");
     std::fs::create_dir_all(&logs).map_err(|e| SweepError::io(&logs, &e))?;
     let path = study.join(SBATCH_FILE);
-    let text = script(&study, &tasks, options);
+    let text = script(&study, &tasks, options)?;
     crate::files::write_atomic(&path, text.as_bytes(), true)
         .map_err(|e| SweepError::io(&path, &e))?;
     Ok(Some(JobScript { path, tasks }))
 }
 
+/// A value for a `#SBATCH` line: sbatch reads those lines itself, without a shell's quoting,
+/// so a value is refused unless every character is one of letters, digits and `_.,:+-/=`
+/// (a space, `%`, a quote or a newline would break the line or run a command).
+fn sbatch_value<'v>(what: &str, value: &'v str) -> Result<&'v str, SweepError> {
+    let allowed = |c: char| c.is_ascii_alphanumeric() || "_.,:+-/=".contains(c);
+    match value.chars().find(|&c| !allowed(c)) {
+        None if !value.is_empty() => Ok(value),
+        None => Err(SweepError::Slurm(format!("{what} is empty"))),
+        Some(c) => Err(SweepError::Slurm(format!(
+            "{what} `{}` holds {c:?}, which a #SBATCH line cannot carry (letters, digits and _.,:+-/= only)",
+            value.escape_debug()
+        ))),
+    }
+}
+
 /// The job script's text.
-fn script(study: &Path, tasks: &[u32], options: &SlurmOptions) -> String {
+fn script(study: &Path, tasks: &[u32], options: &SlurmOptions) -> Result<String, SweepError> {
     let mut array = array_spec(tasks);
     if let Some(n) = options.max_parallel {
         array.push_str(&format!("%{n}"));
@@ -78,8 +93,8 @@ fn script(study: &Path, tasks: &[u32], options: &SlurmOptions) -> String {
         "#SBATCH --job-name=xface-sweep".to_owned(),
         format!("#SBATCH --array={array}"),
         format!(
-            "#SBATCH --output={}",
-            study.join("logs").join("task-%a.out").display()
+            "#SBATCH --output={}/logs/task-%a.out",
+            sbatch_value("the study path", &study.display().to_string())?
         ),
         format!(
             "#SBATCH --cpus-per-task={}",
@@ -92,6 +107,7 @@ fn script(study: &Path, tasks: &[u32], options: &SlurmOptions) -> String {
         ("mem", &options.mem),
     ] {
         if let Some(value) = value {
+            let value = sbatch_value(&format!("--{flag}"), value)?;
             lines.push(format!("#SBATCH --{flag}={value}"));
         }
     }
@@ -100,7 +116,7 @@ fn script(study: &Path, tasks: &[u32], options: &SlurmOptions) -> String {
         shell_quote(&options.binary.display().to_string()),
         shell_quote(&study.display().to_string())
     ));
-    lines.join("\n") + "\n"
+    Ok(lines.join("\n") + "\n")
 }
 
 /// Task numbers as Slurm's `--array` wants them: runs of consecutive numbers as ranges
@@ -212,7 +228,7 @@ mod tests {
             cpus_per_task: None,
             binary: PathBuf::from("/opt/it's/xface"),
         };
-        let text = script(Path::new("/data/study"), &[0, 1, 2, 5], &options);
+        let text = script(Path::new("/data/study"), &[0, 1, 2, 5], &options).unwrap();
         assert_eq!(
             text,
             "#!/bin/sh\n\
@@ -225,6 +241,32 @@ mod tests {
              #SBATCH --time=00:10:00\n\
              #SBATCH --mem=2G\n\
              exec '/opt/it'\\''s/xface' sweep run '/data/study' --task \"$SLURM_ARRAY_TASK_ID\"\n"
+        );
+    }
+
+    #[test]
+    fn values_that_would_break_a_sbatch_line_are_refused() {
+        let options = |partition: &str| SlurmOptions {
+            partition: Some(partition.into()),
+            time: None,
+            mem: None,
+            max_parallel: None,
+            cpus_per_task: None,
+            binary: PathBuf::from("/opt/xface"),
+        };
+        let err = script(Path::new("/data/study"), &[0], &options("short\nrm -rf ~"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.ends_with("--partition `short\\nrm -rf ~` holds '\\n', which a #SBATCH line cannot carry (letters, digits and _.,:+-/= only)"),
+            "{err}"
+        );
+        let err = script(Path::new("/data/my study%j"), &[0], &options("short"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("the study path `/data/my study%j` holds ' '"),
+            "{err}"
         );
     }
 }
