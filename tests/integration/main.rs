@@ -17,6 +17,7 @@ mod fdp_import;
 mod fuzz_regressions;
 mod gltf;
 mod hostile;
+mod hostile_surfaces;
 mod interop;
 mod makehuman;
 mod meshes;

@@ -48,6 +48,12 @@ pub enum RenderError {
         /// The adapter's largest side.
         largest: u32,
     },
+    /// A face with no triangle to draw (a mesh of no vertices).
+    #[error("the face has no triangles to draw (its meshes have {vertices} vertices in all)")]
+    NothingToDraw {
+        /// Vertices of all its meshes.
+        vertices: usize,
+    },
 }
 
 /// An adapter with its device and queue.
@@ -198,6 +204,10 @@ impl FaceRenderer {
     ) -> Result<FaceRenderer, RenderError> {
         let device = &gpu.device;
         let scene = Scene::new(face);
+        if scene.indices.is_empty() || scene.corners.is_empty() {
+            let vertices = face.meshes.iter().map(|m| m.positions.len()).sum();
+            return Err(RenderError::NothingToDraw { vertices });
+        }
         let camera = camera.unwrap_or_else(|| Camera::framing(scene.framed, aspect));
         let radius = 0.5 * (scene.bounds.1 - scene.bounds.0).length();
         let shader = device.create_shader_module(wgpu::include_wgsl!("face.wgsl"));
