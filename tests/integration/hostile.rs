@@ -570,3 +570,56 @@ fn weights_and_fap_values_past_the_float_range_are_caught_and_left_at_rest() {
     face.deform(&frame, &mut pose);
     assert!(pose.failures.is_empty());
 }
+
+#[test]
+fn a_render_stops_with_the_frame_a_deformer_fails_on() {
+    if !crate::render::has_adapter() {
+        xface_tests::skip("no graphics adapter: the failing-deformer render test");
+        return;
+    }
+    use xface_host::animation::fap_stream::{FapFileSource, Sampling};
+    use xface_host::animation::playback::{Playback, Sampler};
+    use xface_host::render::View;
+    use xface_host::render::video::{self, VideoOptions, VideoOutput};
+    let grid = workspace().join("configs/examples/grid.face.ron");
+    let file = ConfigFile::read(&grid).unwrap();
+    let options = LoadOptions {
+        deformer: Some(xface_host::config::DeformerChoice::new("broken", None).unwrap()),
+        ..LoadOptions::default()
+    };
+    let (check, face) = load_face(&file, &registry_with_broken(), &options);
+    let face = face.unwrap_or_else(|| panic!("{:?}", check.problems));
+    // `broken` gives NaN once open_jaw is set: frame 0 is that frame.
+    let sequence =
+        FapSequence::read(FapReader::new(fap_header("1").as_bytes(), "t.fap").unwrap()).unwrap();
+    let source = FapFileSource::new(sequence, Sampling::Hold);
+    let mut playback = Playback::new(
+        face,
+        Sampler::new(Box::new(source), Timing::new(25.0, 0.04).unwrap()),
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let view = View {
+        width: 32,
+        height: 32,
+        ..View::default()
+    };
+    for name in ["x.png", "frames"] {
+        let output = VideoOutput::of(&dir.path().join(name));
+        let err = video::write(
+            &mut playback,
+            view,
+            &output,
+            VideoOptions::default(),
+            &mut (),
+        )
+        .err()
+        .unwrap_or_else(|| panic!("{name}: a render with a failing deformer succeeded"))
+        .to_string();
+        assert!(
+            err.starts_with("frame 0: region `")
+                && err.contains("deformer `broken` moved face vertex"),
+            "{name}: {err}"
+        );
+    }
+    assert!(!dir.path().join("x.png").exists());
+}

@@ -18,6 +18,7 @@ use super::gpu::DrawTimes;
 use super::{Offscreen, PixelRect, RenderError, View};
 use crate::animation::playback::Playback;
 pub use crate::animation::playback::Progress;
+use crate::face::export::check_failures;
 use crate::files::{WriteError, refuse_existing, write_atomic};
 
 /// What a path asks to be written, by its extension.
@@ -78,6 +79,10 @@ pub enum VideoError {
     /// The animation could not be sampled.
     #[error(transparent)]
     Source(#[from] SourceError),
+    /// A region's deformer failed on a frame (a NaN, a value past `f32`): drawn, the region
+    /// would sit at rest without a word.
+    #[error(transparent)]
+    Deformer(#[from] crate::face::export::ExportError),
     /// A file exists, or could not be written.
     #[error(transparent)]
     Write(#[from] WriteError),
@@ -257,7 +262,9 @@ pub fn write(
     written.output = match output {
         VideoOutput::Png(path) => {
             let size = offscreen.size();
-            let pixels = offscreen.render(playback.pose_at(options.time)?)?;
+            let pose = playback.pose_at(options.time)?;
+            check_failures(pose, timing.frame_at(options.time))?;
+            let pixels = offscreen.render(pose)?;
             save_png(path, size, pixels)?;
             written.frames = 1;
             WrittenKind::Png(path.clone(), options.time)
@@ -409,6 +416,9 @@ fn each_frame(
             (Some(index), None) => Some(playback.frame(index)?.pose),
             (None, _) => None,
         };
+        if let (Some(pose), Some(index)) = (pose, next) {
+            check_failures(pose, index)?;
+        }
         timings.pose += started.elapsed();
         let pixels = offscreen.render_ahead(pose)?;
         if let (Some(index), Some(pixels)) = (previous, pixels) {
