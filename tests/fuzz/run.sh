@@ -29,9 +29,11 @@ seed obj "$repo"/configs/examples/grid.obj
 seed wav "$shared"/xface/sample.wav
 seed arkit
 seed protocol
+seed sweep "$repo"/configs/examples/*.sweep.ron
+seed plan
 export RUSTC_BOOTSTRAP=1
 cargo fuzz build --fuzz-dir . -O
-targets=(fap fdp anim smil phonemes face_config placement pipeline obj wav arkit protocol)
+targets=(fap fdp anim smil phonemes face_config placement pipeline obj wav arkit protocol sweep plan)
 run() {
     local target="$1"
     mkdir -p "artifacts/$target" logs

@@ -12,19 +12,21 @@ use xface_host::config::{FapConventions, PathRebase};
 use xface_host::formats::anim::read_anim;
 use xface_host::formats::fap::{FapReader, FapSequence, FapSummary};
 use xface_host::formats::fdp::read_fdp;
-use xface_host::formats::phonemes::{PhonemeFormat, read_phonemes};
+use xface_host::formats::phonemes::{PhonemeFormat, detect_format, read_phonemes};
 use xface_host::formats::smil::read_smil;
 use xface_host::mesh::parse_obj;
 use xface_host::net::client::Pipeline;
 use xface_host::net::protocol::{Frame, Framer, Notification, Task};
 use xface_host::placement::read_rules;
+use xface_host::sweep::file::SweepFile;
+use xface_host::sweep::plan::Plan;
 use xface_plugin_api::{SourceContext, parse_params};
 
 /// A fuzz target: its name (the folder of its corpus) and what it runs.
 pub type Target = (&'static str, fn(&[u8]));
 
 /// Every target.
-pub const TARGETS: [Target; 12] = [
+pub const TARGETS: [Target; 14] = [
     ("fap", fap),
     ("fdp", fdp),
     ("anim", anim),
@@ -37,6 +39,8 @@ pub const TARGETS: [Target; 12] = [
     ("wav", wav),
     ("arkit", arkit),
     ("protocol", protocol),
+    ("sweep", sweep),
+    ("plan", plan),
 ];
 
 fn text(data: &[u8]) -> std::borrow::Cow<'_, str> {
@@ -78,11 +82,8 @@ pub fn smil(data: &[u8]) {
 /// Phoneme timings in each format.
 pub fn phonemes(data: &[u8]) {
     let text = text(data);
-    for format in [
-        PhonemeFormat::Xface,
-        PhonemeFormat::Mbrola,
-        PhonemeFormat::Festival,
-    ] {
+    let _ = detect_format(Some(Path::new("fuzz.pho")), &text);
+    for format in PhonemeFormat::ALL {
         let _ = read_phonemes(&text, "fuzz.pho", format);
     }
 }
@@ -153,5 +154,23 @@ pub fn protocol(data: &[u8]) {
             }
         }
         let _ = framer.take_raw(usize::from(first) % 7);
+    }
+}
+
+/// A sweep file: read, its settings expanded (grids bounded) and its reference found.
+pub fn sweep(data: &[u8]) {
+    if let Ok(file) = SweepFile::parse(&text(data), Path::new("fuzz.sweep.ron"))
+        && let Ok(settings) = file.settings()
+    {
+        let _ = file.reference(&settings);
+    }
+}
+
+/// A study's `plan.json` as `sweep run` and `sweep merge` read it.
+pub fn plan(data: &[u8]) {
+    if let Ok(plan) = Plan::parse(&text(data), Path::new("fuzz/plan.json")) {
+        for task in &plan.tasks {
+            let _ = (task.face_name(), task.input_name());
+        }
     }
 }

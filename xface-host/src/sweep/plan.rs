@@ -121,7 +121,12 @@ impl Plan {
             return Err(SweepError::NoPlan(study.to_owned()));
         }
         let text = crate::files::read_input_text(&path).map_err(|e| SweepError::io(&path, &e))?;
-        let plan: Plan = serde_json::from_str(&text).map_err(|e| SweepError::io(&path, &e))?;
+        Plan::parse(&text, &path)
+    }
+
+    /// Reads a plan's text; `path` names it in messages.
+    pub fn parse(text: &str, path: &Path) -> Result<Plan, SweepError> {
+        let plan: Plan = serde_json::from_str(text).map_err(|e| SweepError::io(path, &e))?;
         // Task `i` runs into folder `i`: an edited plan with ids repeated or swapped would run
         // two tasks into one folder.
         if let Some((index, task)) =
