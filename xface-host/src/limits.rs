@@ -63,3 +63,7 @@ pub const MAX_SWEEP_JOBS: usize = 1024;
 /// Entries a sweep's file pattern may walk past (links are not followed, so a link loop
 /// cannot make the walk endless; this bounds a walk of a huge tree).
 pub const MAX_GLOB_ENTRIES: usize = 200_000;
+
+/// Pixels of one composed image (a contact sheet, a side-by-side video frame): 64 M, 256 MiB
+/// of RGBA; 50 deformers at 2048² would ask for 9.8 GB.
+pub const MAX_IMAGE_PIXELS: u64 = 64 * 1024 * 1024;

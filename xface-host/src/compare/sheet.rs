@@ -7,6 +7,7 @@ use glam::Vec3;
 use xface_plugin_api::FaceState;
 
 use crate::face::{Face, Pose};
+use crate::render::gpu::check_image_size;
 use crate::render::scene::srgb_to_linear;
 use crate::render::{Offscreen, RenderError, View};
 
@@ -106,6 +107,9 @@ pub fn contact_sheet(pictures: &Pictures, path: &Path) -> Result<(), RenderError
         .max(1e-6);
     let rows = faces.len() + others.len();
     let margin = Margins::for_cell(size);
+    let width = u64::from(margin.left) + u64::from(size) * columns.len() as u64;
+    let height = u64::from(margin.top) + u64::from(size) * rows as u64;
+    check_image_size("the contact sheet", width, height)?;
     let mut sheet = image::RgbaImage::from_pixel(
         margin.left + size * columns.len() as u32,
         margin.top + size * rows as u32,
@@ -271,6 +275,23 @@ impl Margins {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_sheet_too_large_is_refused_before_it_is_allocated() {
+        // 50 deformers at 2048² (99 rows of five pictures): 9.8 GB of RGBA.
+        let (size, rows) = (2048u64, 99u64);
+        let margin = Margins::for_cell(2048);
+        let width = u64::from(margin.left) + size * 5;
+        let height = u64::from(margin.top) + size * rows;
+        let err = check_image_size("the contact sheet", width, height).unwrap_err();
+        assert_eq!(
+            err.to_string(),
+            format!(
+                "the contact sheet of {width}×{height} pixels is over 67108864 pixels (limits::MAX_IMAGE_PIXELS); ask for smaller pictures"
+            )
+        );
+        assert!(check_image_size("the contact sheet", 4096, 4096).is_ok());
+    }
 
     #[test]
     fn the_heat_map_runs_from_dark_blue_to_yellow() {

@@ -6,6 +6,7 @@ use std::path::Path;
 
 use super::sheet::{BACKGROUND, Margins, Pictures, paste_picture};
 use crate::face::Pose;
+use crate::render::gpu::check_image_size;
 use crate::render::video::{VideoEncoder, VideoError};
 
 /// The frame of the video: the pictures in a row between a strip of labels on top and a strip
@@ -72,6 +73,8 @@ pub fn side_by_side(
         size,
         ..
     } = pictures;
+    let width = u64::from(*size) * faces.len() as u64;
+    check_image_size("a side-by-side frame", width, u64::from(*size))?;
     let layout = Layout::new(faces.len(), *size);
     // ffmpeg starts first: it loads its libraries while the renderer is made.
     let mut encoder = VideoEncoder::start(path, (layout.width, layout.height), *fps, audio)?;

@@ -48,6 +48,19 @@ pub enum RenderError {
         /// The adapter's largest side.
         largest: u32,
     },
+    /// An image larger than [`crate::limits::MAX_IMAGE_PIXELS`].
+    #[error(
+        "{what} of {width}×{height} pixels is over {} pixels (limits::MAX_IMAGE_PIXELS); ask for smaller pictures",
+        crate::limits::MAX_IMAGE_PIXELS
+    )]
+    TooLarge {
+        /// What the image is.
+        what: &'static str,
+        /// Its width.
+        width: u64,
+        /// Its height.
+        height: u64,
+    },
     /// A face with no triangle to draw (a mesh of no vertices).
     #[error("the face has no triangles to draw (its meshes have {vertices} vertices in all)")]
     NothingToDraw {
@@ -1242,4 +1255,17 @@ mod tests {
             .fold(0.0, f64::max);
         assert!(worst < 0.001, "off by {worst} of an 8-bit step");
     }
+}
+
+/// Refuses an image of `width`×`height` pixels over [`crate::limits::MAX_IMAGE_PIXELS`],
+/// before anything is allocated for it.
+pub fn check_image_size(what: &'static str, width: u64, height: u64) -> Result<(), RenderError> {
+    if width.saturating_mul(height) > crate::limits::MAX_IMAGE_PIXELS {
+        return Err(RenderError::TooLarge {
+            what,
+            width,
+            height,
+        });
+    }
+    Ok(())
 }
