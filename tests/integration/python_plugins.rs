@@ -240,6 +240,10 @@ fn python_deformers_that_break_the_rules_are_refused_with_what_they_broke() {
             ],
         ),
         (
+            "huge-sparse",
+            vec!["`huge-sparse`.bind returned 10000000 weight entries for "],
+        ),
+        (
             "bad-apply",
             vec![
                 "(deformer `bad-apply`): deformer failed: `bad-apply`.apply returned an array of shape (3, 2); expected (",

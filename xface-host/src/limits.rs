@@ -67,3 +67,7 @@ pub const MAX_GLOB_ENTRIES: usize = 200_000;
 /// Pixels of one composed image (a contact sheet, a side-by-side video frame): 64 M, 256 MiB
 /// of RGBA; 50 deformers at 2048² would ask for 9.8 GB.
 pub const MAX_IMAGE_PIXELS: u64 = 64 * 1024 * 1024;
+
+/// Morph weights a glTF export's baked frames make per mesh (frames × baked frames, each baked
+/// frame a target weighted in every frame): 16 M, 64 MiB of floats before the file's copies.
+pub const MAX_BAKED_WEIGHTS: usize = 16 * 1024 * 1024;

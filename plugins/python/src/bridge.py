@@ -189,6 +189,14 @@ def bind(deformer, name, region, params):
     if hasattr(result, "tocoo") and hasattr(result, "shape"):
         _check_shape(result.shape, shape, name)
         coo = result.tocoo()
+        _check_shape(coo.shape, shape, name)
+        # Counted before anything is summed or copied: the region has shape[0] × shape[1]
+        # cells, and no more entries than that are kept.
+        if coo.nnz > shape[0] * shape[1]:
+            raise XfaceError(
+                f"`{name}`.bind returned {coo.nnz} weight entries for {shape[0]} × {shape[1]} "
+                "cells; at most one per cell"
+            )
         coo.sum_duplicates()
         rows, columns, values = coo.row, coo.col, _numbers(coo.data, name, "weights")
     elif isinstance(result, np.ndarray):

@@ -74,4 +74,28 @@ class BadApplyBound:
         return np.zeros((3, 2))
 
 
-DEFORMERS = [Raises, NanWeight, WrongShape, WrongType, Lift, BadApply]
+class HugeCoo:
+    """Claims the region's shape, then hands over ten million entries (out of range, too)."""
+
+    def __init__(self, shape):
+        self.shape = shape
+        self.nnz = 10_000_000
+        self.row = np.zeros(self.nnz, dtype=np.int64)
+        self.col = np.zeros(self.nnz, dtype=np.int64)
+        self.data = np.ones(self.nnz)
+
+    def tocoo(self):
+        return self
+
+    def sum_duplicates(self):
+        raise AssertionError("the bridge summed ten million entries before counting them")
+
+
+class HugeSparse:
+    name = "huge-sparse"
+
+    def bind(self, region, params):
+        return HugeCoo(shape(region))
+
+
+DEFORMERS = [Raises, NanWeight, WrongShape, WrongType, Lift, BadApply, HugeSparse]

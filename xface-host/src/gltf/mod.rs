@@ -73,6 +73,19 @@ pub enum GltfError {
         /// The limit.
         limit: usize,
     },
+    /// Baking would make more morph weights than [`crate::limits::MAX_BAKED_WEIGHTS`]: each
+    /// baked frame is a target, weighted in every frame.
+    #[error(
+        "baking {baked} of {frames} frames makes {frames} × {baked} morph weights per mesh, over {limit} (limits::MAX_BAKED_WEIGHTS): export a shorter animation (--duration) or lower --fps"
+    )]
+    TooManyBakedFrames {
+        /// Frames baked so far.
+        baked: usize,
+        /// Frames in all.
+        frames: usize,
+        /// The limit.
+        limit: usize,
+    },
     /// A frame could not be played (a deformer failed).
     #[error("frame {frame}: {reason}")]
     Frame {
@@ -413,6 +426,14 @@ fn play(
                     frame: k,
                     what: what_is_nonlinear(face),
                     limit: crate::limits::MAX_BAKED_DISPLACEMENTS,
+                });
+            }
+            let (count, limit) = (frames.states.len(), crate::limits::MAX_BAKED_WEIGHTS);
+            if (baked.len() + 1).saturating_mul(count) > limit {
+                return Err(GltfError::TooManyBakedFrames {
+                    baked: baked.len() + 1,
+                    frames: count,
+                    limit,
                 });
             }
             baked.push((k, residual));
