@@ -193,8 +193,14 @@ fn hostile(i: usize, owner: u64, noise: &mut Noise) -> Vec<u8> {
             ];
             format!("{}\0", pick(noise, &broken)).into_bytes()
         }
-        // Unknown tasks.
-        2 => task(&format!("NO_SUCH_TASK_{i}"), &[]),
+        // Unknown tasks; every other one without its NUL (HMI's client sends none).
+        2 => {
+            let mut bytes = task(&format!("NO_SUCH_TASK_{i}"), &[]);
+            if i % 20 == 12 {
+                bytes.pop();
+            }
+            bytes
+        }
         // Ids that are not ids.
         3 => {
             let ids = [
@@ -293,6 +299,8 @@ struct Storm {
     answered: usize,
     closed_for_size: usize,
     churned: usize,
+    flooded: usize,
+    spoken: usize,
 }
 
 fn storm(server: &ServerHandle) -> Storm {
@@ -325,6 +333,30 @@ fn storm(server: &ServerHandle) -> Storm {
             };
             leaver.send(&cut);
             result.churned += 1;
+        }
+        if i % 500 == 375 {
+            // Megabytes of NULs where an upload's payload should be: closed after 16.
+            let mut flooder = Client::connect(server);
+            flooder.send(&task_text("UPLOAD_WAV", 1, 1, &["a.wav", "1000"]));
+            flooder.send(&vec![0u8; 1 << 20]);
+            result.flooded += 1;
+        }
+        if i % 2500 == 1777 {
+            // Speech synthesised on the server goes into the client's folder, in its quota.
+            let (name, params): (&str, &[&str]) = if i % 5000 == 1777 {
+                ("SAY", &["Hello there."])
+            } else {
+                (
+                    "UPLOAD_SCRIPT",
+                    &["<par><speech>Hi.</speech></par>", "SMIL-Agent"],
+                )
+            };
+            if client.send(&task_text(name, client.owner, i as u64, params)) {
+                result.sent += 1;
+                result.spoken += 1;
+                outstanding += 1;
+            }
+            continue;
         }
         if client.send(&hostile(i, client.owner, &mut noise)) {
             result.sent += 1;
@@ -387,6 +419,7 @@ fn ten_thousand_hostile_messages_leave_the_server_serving_and_its_memory_as_it_w
     served(&server);
     settle(&server);
     let (heap_before, rss_before) = (LIVE_BYTES.load(Ordering::Relaxed), resident_bytes());
+    let disk_before = bytes_under(&allowed.join("uploads"));
 
     let started = Instant::now();
     let storm = storm(&server);
@@ -396,20 +429,32 @@ fn ten_thousand_hostile_messages_leave_the_server_serving_and_its_memory_as_it_w
     served(&server);
     settle(&server);
     let (heap_after, rss_after) = (LIVE_BYTES.load(Ordering::Relaxed), resident_bytes());
+    let disk_after = bytes_under(&allowed.join("uploads"));
 
     eprintln!(
         "server storm: {} hostile messages in {:.1} s, {} answered, {} sockets closed for size, \
-         {} clients left mid-message; heap {:.2} → {:.2} MiB ({:+} bytes), resident {:.1} → {:.1} MiB",
+         {} clients left mid-message, {} flooded a payload with NULs, {} speeches asked for; \
+         heap {:.2} → {:.2} MiB ({:+} bytes), resident {:.1} → {:.1} MiB, uploads on disk {} → {} bytes",
         storm.sent,
         took.as_secs_f64(),
         storm.answered,
         storm.closed_for_size,
         storm.churned,
+        storm.flooded,
+        storm.spoken,
         mib(heap_before),
         mib(heap_after),
         heap_after as i64 - heap_before as i64,
         mib(rss_before),
         mib(rss_after),
+        disk_before,
+        disk_after,
+    );
+    assert_eq!(storm.flooded, MESSAGES / 500);
+    assert_eq!(storm.spoken, MESSAGES / 2500);
+    assert!(
+        disk_after <= disk_before,
+        "the uploads grew from {disk_before} to {disk_after} bytes"
     );
     assert_eq!(storm.sent, MESSAGES);
     assert_eq!(storm.answered, MESSAGES, "one final answer per message");
@@ -438,4 +483,20 @@ fn ten_thousand_hostile_messages_leave_the_server_serving_and_its_memory_as_it_w
         mib(rss_after.saturating_sub(rss_before)),
         mib(RSS_GROWTH_BOUND)
     );
+}
+
+/// Bytes of the files under `folder` (none when it does not exist), but the soundtrack the
+/// player keeps from a client that left (one file, replaced by the next).
+fn bytes_under(folder: &Path) -> u64 {
+    let Ok(entries) = std::fs::read_dir(folder) else {
+        return 0;
+    };
+    entries
+        .filter_map(Result::ok)
+        .filter(|entry| entry.file_name() != "soundtrack.wav")
+        .map(|entry| match entry.file_type() {
+            Ok(kind) if kind.is_dir() => bytes_under(&entry.path()),
+            _ => entry.metadata().map_or(0, |m| m.len()),
+        })
+        .sum()
 }
