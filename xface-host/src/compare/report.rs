@@ -335,17 +335,23 @@ pub const CSV_COLUMNS: [&str; 17] = [
     "apply_us",
 ];
 
-/// Writes `metrics.csv`: one row per deformer and frame.
-pub fn write_csv(path: &Path, results: &[Result]) -> csv::Result<()> {
-    let mut writer = csv::Writer::from_path(path)?;
-    writer.write_record(CSV_COLUMNS)?;
+/// Writes `metrics.csv`: one row per deformer and frame, whole or not at all
+/// ([`crate::files::write_atomic`]).
+pub fn write_csv(path: &Path, results: &[Result]) -> std::result::Result<(), String> {
+    let mut writer = csv::Writer::from_writer(Vec::new());
+    let fail = |e: csv::Error| format!("{}: {e}", path.display());
+    writer.write_record(CSV_COLUMNS).map_err(fail)?;
     for r in results {
         for row in &r.frames {
-            writer.write_record(csv_fields(&r.contender.label, row))?;
+            writer
+                .write_record(csv_fields(&r.contender.label, row))
+                .map_err(fail)?;
         }
     }
-    writer.flush()?;
-    Ok(())
+    let bytes = writer
+        .into_inner()
+        .map_err(|e| format!("{}: {e}", path.display()))?;
+    crate::files::write_atomic(path, &bytes, true).map_err(|e| e.to_string())
 }
 
 /// One row of `metrics.csv`, the fields in [`CSV_COLUMNS`] order.
@@ -629,7 +635,8 @@ pub fn write_html(
         "</table>\n<p>Command: <code>{}</code></p>\n<p>Files: <a href=\"metrics.csv\">metrics.csv</a>, <a href=\"summary.json\">summary.json</a>.</p>\n",
         escape(&summary.command.join(" "))
     ));
-    std::fs::write(folder.join("index.html"), html)
+    crate::files::write_atomic(&folder.join("index.html"), html.as_bytes(), true)
+        .map_err(std::io::Error::other)
 }
 
 #[cfg(test)]

@@ -162,9 +162,9 @@ pub fn contact_sheet(pictures: &Pictures, path: &Path) -> Result<(), RenderError
         }
     }
     offscreen.set_colors(None);
-    sheet
-        .save(path)
-        .map_err(|e| RenderError::Readback(format!("{}: {e}", path.display())))
+    let size = (sheet.width(), sheet.height());
+    crate::render::video::save_png(path, size, sheet.as_raw())
+        .map_err(|e| RenderError::Write(e.to_string()))
 }
 
 /// Copies a square RGBA picture of `size` pixels into `sheet` with its corner at `(x, y)`,

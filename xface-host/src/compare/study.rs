@@ -212,7 +212,8 @@ impl Study {
         let json = serde_json::to_string_pretty(&summary)
             .map_err(|e| io_error(&out.join("summary.json"), &e))?;
         let summary_path = out.join("summary.json");
-        std::fs::write(&summary_path, json).map_err(|e| io_error(&summary_path, &e))?;
+        crate::files::write_atomic(&summary_path, json.as_bytes(), true)
+            .map_err(|e| io_error(&summary_path, &e))?;
         let no_plots = match write_plots(out, &results) {
             Ok(files) if files.is_empty() => Some("no plot was drawn".to_owned()),
             Ok(_) => None,

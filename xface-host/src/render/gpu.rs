@@ -48,6 +48,9 @@ pub enum RenderError {
         /// The adapter's largest side.
         largest: u32,
     },
+    /// An image could not be written.
+    #[error("{0}")]
+    Write(String),
     /// An image larger than [`crate::limits::MAX_IMAGE_PIXELS`].
     #[error(
         "{what} of {width}×{height} pixels is over {} pixels (limits::MAX_IMAGE_PIXELS); ask for smaller pictures",

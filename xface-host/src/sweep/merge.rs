@@ -181,7 +181,7 @@ fn read_task(study: &Path, id: u32) -> Result<TaskRows, SweepError> {
 /// The merged CSV: `task`, `face`, `input`, then a task's own columns.
 fn write_metrics(path: &Path, tasks: &[TaskRows]) -> Result<usize, SweepError> {
     let error = |e: csv::Error| SweepError::io(path, &e);
-    let mut writer = csv::Writer::from_path(path).map_err(error)?;
+    let mut writer = csv::Writer::from_writer(Vec::new());
     let mut header = vec!["task", "face", "input"];
     header.extend(CSV_COLUMNS);
     writer.write_record(&header).map_err(error)?;
@@ -198,7 +198,8 @@ fn write_metrics(path: &Path, tasks: &[TaskRows]) -> Result<usize, SweepError> {
             rows += 1;
         }
     }
-    writer.flush().map_err(|e| SweepError::io(path, &e))?;
+    let bytes = writer.into_inner().map_err(|e| SweepError::io(path, &e))?;
+    crate::files::write_atomic(path, &bytes, true).map_err(|e| SweepError::io(path, &e))?;
     Ok(rows)
 }
 
