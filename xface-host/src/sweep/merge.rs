@@ -504,6 +504,25 @@ mod tests {
     use super::*;
 
     #[test]
+    fn non_finite_values_are_left_out_of_the_axes_and_the_boxes() {
+        if !crate::compare::report::register_font() {
+            eprintln!("SKIPPED: no system font for plot labels (fonts-dejavu-core)");
+            return;
+        }
+        let mut pixels = vec![0u8; 400 * 300 * 3];
+        let backend = plotters::prelude::BitMapBackend::with_buffer(&mut pixels, (400, 300));
+        let labels = ["rbf".to_owned(), "ffd".to_owned()];
+        let groups = [
+            vec![0.5, f32::INFINITY, 1.5],
+            vec![f32::NAN, 2.0, f32::NEG_INFINITY],
+        ];
+        // This drew for ever with an infinite axis.
+        draw_boxes(backend, "diff_max", &labels, &groups).unwrap();
+        let boxes = BoxStats::of(&groups[0]).unwrap();
+        assert_eq!((boxes.low, boxes.high), (0.5, 1.5));
+    }
+
+    #[test]
     fn boxes_have_tukey_whiskers_and_outliers_beyond_them() {
         // Quartiles 2 and 4 (IQR 2): whiskers reach what lies within [-1, 7]; 20 is beyond.
         let values = [1.0, 2.0, 2.0, 3.0, 4.0, 4.0, 6.0, 20.0, 3.0];
