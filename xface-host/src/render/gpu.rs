@@ -1197,6 +1197,19 @@ impl Offscreen {
     }
 }
 
+/// Refuses an image of `width`×`height` pixels over [`crate::limits::MAX_IMAGE_PIXELS`],
+/// before anything is allocated for it.
+pub fn check_image_size(what: &'static str, width: u64, height: u64) -> Result<(), RenderError> {
+    if width.saturating_mul(height) > crate::limits::MAX_IMAGE_PIXELS {
+        return Err(RenderError::TooLarge {
+            what,
+            width,
+            height,
+        });
+    }
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::PixelRect;
@@ -1258,17 +1271,4 @@ mod tests {
             .fold(0.0, f64::max);
         assert!(worst < 0.001, "off by {worst} of an 8-bit step");
     }
-}
-
-/// Refuses an image of `width`×`height` pixels over [`crate::limits::MAX_IMAGE_PIXELS`],
-/// before anything is allocated for it.
-pub fn check_image_size(what: &'static str, width: u64, height: u64) -> Result<(), RenderError> {
-    if width.saturating_mul(height) > crate::limits::MAX_IMAGE_PIXELS {
-        return Err(RenderError::TooLarge {
-            what,
-            width,
-            height,
-        });
-    }
-    Ok(())
 }
