@@ -280,7 +280,17 @@ fn on_a_full_disk(run: impl FnOnce(&std::path::Path)) {
 fn a_full_disk_fails_a_render_and_leaves_no_file_that_looks_finished() {
     on_a_full_disk(|dir| {
         let hello = workspace().join("configs/examples/hello.fap");
-        for output in ["x.png", "frames/", "x.gif"] {
+        let ffmpeg = std::process::Command::new("ffmpeg")
+            .arg("-version")
+            .output()
+            .is_ok();
+        let mut outputs = vec!["x.png", "frames/", "x.gif"];
+        if ffmpeg {
+            outputs.push("x.mp4");
+        } else {
+            skip("no ffmpeg: the full-disk MP4 render");
+        }
+        for output in outputs {
             let (ok, stdout, stderr) = xface(
                 &[
                     "render",
@@ -405,5 +415,33 @@ fn a_merge_into_a_tasks_own_folder_is_refused() {
     assert_eq!(
         std::fs::read(dir.path().join("study/tasks/0/metrics.csv")).unwrap(),
         results
+    );
+}
+
+#[test]
+fn a_changed_input_without_a_file_is_named_by_its_input() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("s.sweep.ron"),
+        r#"Sweep(faces: ["builtin"], inputs: [Say("Hi.")], deformers: [Deformer(name: "raised-cosine")])"#,
+    )
+    .unwrap();
+    let (ok, out, err) =
+        xface(&["sweep", "plan", "s.sweep.ron", "-o", "study"], dir.path()).parts();
+    assert!(ok, "{out}{err}");
+    let plan = dir.path().join("study/plan.json");
+    let mut json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&plan).unwrap()).unwrap();
+    json["tasks"][0]["input_sha256"] = serde_json::json!("0".repeat(64));
+    std::fs::write(&plan, serde_json::to_string(&json).unwrap()).unwrap();
+    let (ok, _, err) = xface(&["sweep", "run", "study", "--task", "0"], dir.path()).parts();
+    assert!(!ok);
+    assert!(
+        err.contains("say: Hi."),
+        "the message names the input: {err}"
+    );
+    assert!(
+        !err.contains("makehuman-head"),
+        "not the head's config: {err}"
     );
 }

@@ -594,13 +594,28 @@ impl VideoEncoder {
         let output = child
             .wait_with_output()
             .map_err(|e| VideoError::Ffmpeg(format!("it did not finish: {e}")))?;
+        let stderr = String::from_utf8_lossy(&output.stderr);
         if !output.status.success() {
             let _ = std::fs::remove_file(&self.path);
             return Err(VideoError::Ffmpeg(format!(
                 "{}: {}",
                 output.status,
-                String::from_utf8_lossy(&output.stderr).trim()
+                stderr.trim()
             )));
+        }
+        // ffmpeg exits 0 when it cannot write the end of the file (a full disk), leaving a
+        // truncated video; it says so on its standard error.
+        let unwritten: Vec<&str> = stderr
+            .lines()
+            .filter_map(|line| {
+                line.find("Error writing")
+                    .or_else(|| line.find("Error closing file"))
+                    .map(|at| &line[at..])
+            })
+            .collect();
+        if !unwritten.is_empty() {
+            let _ = std::fs::remove_file(&self.path);
+            return Err(VideoError::Ffmpeg(unwritten.join("; ")));
         }
         Ok(())
     }
