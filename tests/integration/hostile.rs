@@ -252,8 +252,8 @@ fn registry_with_broken() -> Registry {
     registry
 }
 
-#[test]
-fn a_deformers_nan_is_caught_naming_the_deformer_and_the_vertex() {
+/// The grid face with every region under `broken`.
+fn broken_grid() -> xface_host::face::Face {
     let grid = workspace().join("configs/examples/grid.face.ron");
     let file = ConfigFile::read(&grid).unwrap();
     let options = LoadOptions {
@@ -261,7 +261,12 @@ fn a_deformers_nan_is_caught_naming_the_deformer_and_the_vertex() {
         ..LoadOptions::default()
     };
     let (check, face) = load_face(&file, &registry_with_broken(), &options);
-    let face = face.unwrap_or_else(|| panic!("{:?}", check.problems));
+    face.unwrap_or_else(|| panic!("{:?}", check.problems))
+}
+
+#[test]
+fn a_deformers_nan_is_caught_naming_the_deformer_and_the_vertex() {
+    let face = broken_grid();
     let mut frame = xface_plugin_api::FapFrame::new();
     frame.set(xface_plugin_api::FapId::new(3).unwrap(), 100.0);
     let mut pose = face.rest_pose();
@@ -581,14 +586,7 @@ fn a_render_stops_with_the_frame_a_deformer_fails_on() {
     use xface_host::animation::playback::{Playback, Sampler};
     use xface_host::render::View;
     use xface_host::render::video::{self, VideoOptions, VideoOutput};
-    let grid = workspace().join("configs/examples/grid.face.ron");
-    let file = ConfigFile::read(&grid).unwrap();
-    let options = LoadOptions {
-        deformer: Some(xface_host::config::DeformerChoice::new("broken", None).unwrap()),
-        ..LoadOptions::default()
-    };
-    let (check, face) = load_face(&file, &registry_with_broken(), &options);
-    let face = face.unwrap_or_else(|| panic!("{:?}", check.problems));
+    let face = broken_grid();
     // `broken` gives NaN once open_jaw is set: frame 0 is that frame.
     let sequence =
         FapSequence::read(FapReader::new(fap_header("1").as_bytes(), "t.fap").unwrap()).unwrap();

@@ -352,23 +352,7 @@ fn a_million_sweep_threads_are_refused() {
 
 #[test]
 fn an_edited_plan_with_swapped_ids_is_refused() {
-    let dir = tempfile::tempdir().unwrap();
-    std::fs::create_dir(dir.path().join("faps")).unwrap();
-    for name in ["a.fap", "b.fap"] {
-        std::fs::copy(
-            workspace().join("configs/examples/hello.fap"),
-            dir.path().join("faps").join(name),
-        )
-        .unwrap();
-    }
-    std::fs::write(
-        dir.path().join("s.sweep.ron"),
-        r#"Sweep(faces: ["builtin"], inputs: [Fap("faps/*.fap")], deformers: [Deformer(name: "raised-cosine")])"#,
-    )
-    .unwrap();
-    let (ok, out, err) =
-        xface(&["sweep", "plan", "s.sweep.ron", "-o", "study"], dir.path()).parts();
-    assert!(ok, "{out}{err}");
+    let dir = planned_study(&["a.fap", "b.fap"], r#"Fap("faps/*.fap")"#, "");
     let plan = dir.path().join("study/plan.json");
     let mut json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&plan).unwrap()).unwrap();
@@ -384,21 +368,11 @@ fn an_edited_plan_with_swapped_ids_is_refused() {
 
 #[test]
 fn a_merge_into_a_tasks_own_folder_is_refused() {
-    let dir = tempfile::tempdir().unwrap();
-    std::fs::create_dir(dir.path().join("faps")).unwrap();
-    std::fs::copy(
-        workspace().join("configs/examples/hello.fap"),
-        dir.path().join("faps/a.fap"),
-    )
-    .unwrap();
-    std::fs::write(
-        dir.path().join("s.sweep.ron"),
-        r#"Sweep(faces: ["builtin"], inputs: [Fap("faps/*.fap")], deformers: [Deformer(name: "raised-cosine")], fps: Some(5.0), duration: Some(0.4))"#,
-    )
-    .unwrap();
-    let (ok, out, err) =
-        xface(&["sweep", "plan", "s.sweep.ron", "-o", "study"], dir.path()).parts();
-    assert!(ok, "{out}{err}");
+    let dir = planned_study(
+        &["a.fap"],
+        r#"Fap("faps/*.fap")"#,
+        ", fps: Some(5.0), duration: Some(0.4)",
+    );
     let (ok, out, err) = xface(&["sweep", "run", "study", "--local"], dir.path()).parts();
     assert!(ok, "{out}{err}");
     let results = std::fs::read(dir.path().join("study/tasks/0/metrics.csv")).unwrap();
@@ -420,15 +394,7 @@ fn a_merge_into_a_tasks_own_folder_is_refused() {
 
 #[test]
 fn a_changed_input_without_a_file_is_named_by_its_input() {
-    let dir = tempfile::tempdir().unwrap();
-    std::fs::write(
-        dir.path().join("s.sweep.ron"),
-        r#"Sweep(faces: ["builtin"], inputs: [Say("Hi.")], deformers: [Deformer(name: "raised-cosine")])"#,
-    )
-    .unwrap();
-    let (ok, out, err) =
-        xface(&["sweep", "plan", "s.sweep.ron", "-o", "study"], dir.path()).parts();
-    assert!(ok, "{out}{err}");
+    let dir = planned_study(&[], r#"Say("Hi.")"#, "");
     let plan = dir.path().join("study/plan.json");
     let mut json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&plan).unwrap()).unwrap();
@@ -444,4 +410,24 @@ fn a_changed_input_without_a_file_is_named_by_its_input() {
         !err.contains("makehuman-head"),
         "not the head's config: {err}"
     );
+}
+
+/// A folder with copies of hello.fap under `faps/` named `faps`, and a study planned in
+/// `study/` of a sweep of the built-in head over `input` under raised cosine (`extra` adds
+/// fields to the sweep).
+fn planned_study(faps: &[&str], input: &str, extra: &str) -> tempfile::TempDir {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::create_dir(dir.path().join("faps")).unwrap();
+    for name in faps {
+        let hello = workspace().join("configs/examples/hello.fap");
+        std::fs::copy(hello, dir.path().join("faps").join(name)).unwrap();
+    }
+    let sweep = format!(
+        r#"Sweep(faces: ["builtin"], inputs: [{input}], deformers: [Deformer(name: "raised-cosine")]{extra})"#
+    );
+    std::fs::write(dir.path().join("s.sweep.ron"), sweep).unwrap();
+    let (ok, out, err) =
+        xface(&["sweep", "plan", "s.sweep.ron", "-o", "study"], dir.path()).parts();
+    assert!(ok, "{out}{err}");
+    dir
 }
