@@ -431,3 +431,50 @@ fn planned_study(faps: &[&str], input: &str, extra: &str) -> tempfile::TempDir {
     assert!(ok, "{out}{err}");
     dir
 }
+
+#[test]
+fn a_face_with_nothing_to_draw_is_an_error_not_a_panic() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("empty.obj"), "# no vertex, no triangle\n").unwrap();
+    std::fs::write(
+        dir.path().join("empty.face.ron"),
+        r#"FaceConfig(
+            schema: 1,
+            name: "empty",
+            meshes: [Mesh(source: File("empty.obj"), parts: [])],
+            fapu: Explicit((es0: 60.0, irisd0: 20.0, ens0: 40.0, mns0: 10.0, mw0: 40.0)),
+            feature_points: [],
+            regions: [],
+        )"#,
+    )
+    .unwrap();
+    let hello = workspace().join("configs/examples/hello.fap");
+    let hello = hello.to_str().unwrap();
+    let face = ["--face", "empty.face.ron", "--fap", hello];
+    let render = xface(
+        &[&["render"][..], &face, &["--frame", "3", "--size", "64x64", "-o", "still.png"]].concat(),
+        dir.path(),
+    );
+    if render.stderr.contains("no graphics adapter") {
+        skip("no graphics adapter (install mesa-vulkan-drivers)");
+    } else {
+        assert_eq!(render.status.code(), Some(2), "{}", render.stderr);
+        assert!(
+            render
+                .stderr
+                .contains("error: the face has no triangles to draw (its meshes have 0 vertices in all)"),
+            "{}",
+            render.stderr
+        );
+    }
+    let export = xface(&[&["export"][..], &face, &["-o", "face.glb"]].concat(), dir.path());
+    assert_eq!(export.status.code(), Some(2), "{}", export.stderr);
+    assert!(
+        export
+            .stderr
+            .contains("error: the face has no triangles to export (its meshes have 0 vertices in all)"),
+        "{}",
+        export.stderr
+    );
+    assert!(!dir.path().join("still.png").exists() && !dir.path().join("face.glb").exists());
+}

@@ -301,6 +301,25 @@ struct Storm {
     churned: usize,
     flooded: usize,
     spoken: usize,
+    /// How long each client that trickled an upload's payload was kept connected.
+    trickles: Vec<Duration>,
+}
+
+/// A client that trickles an upload's payload one byte every 50 ms (a thousand bytes would
+/// take 50 s): the time until the server cuts it off.
+fn trickle(server: &ServerHandle) -> std::thread::JoinHandle<Duration> {
+    let mut client = Client::connect(server);
+    std::thread::spawn(move || {
+        let started = Instant::now();
+        client.send(&task_text("UPLOAD_WAV", client.owner, 1, &["a.wav", "1000"]));
+        for byte in b"RIFF".iter().cycle().take(1000) {
+            if !client.send(&[*byte]) {
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(50));
+        }
+        started.elapsed()
+    })
 }
 
 fn storm(server: &ServerHandle) -> Storm {
@@ -308,7 +327,11 @@ fn storm(server: &ServerHandle) -> Storm {
     let mut result = Storm::default();
     let mut client = Client::connect(server);
     let mut outstanding = 0;
+    let mut tricklers = Vec::new();
     for i in 0..MESSAGES {
+        if i % 2500 == 600 {
+            tricklers.push(trickle(server));
+        }
         if i % 1000 == 999 {
             // An over-long message: ERROR, then the socket closes.
             result.answered += client.final_answers(outstanding);
@@ -368,6 +391,7 @@ fn storm(server: &ServerHandle) -> Storm {
         }
     }
     result.answered += client.final_answers(outstanding);
+    result.trickles = tricklers.into_iter().map(|t| t.join().unwrap()).collect();
     result
 }
 
@@ -433,7 +457,8 @@ fn ten_thousand_hostile_messages_leave_the_server_serving_and_its_memory_as_it_w
 
     eprintln!(
         "server storm: {} hostile messages in {:.1} s, {} answered, {} sockets closed for size, \
-         {} clients left mid-message, {} flooded a payload with NULs, {} speeches asked for; \
+         {} clients left mid-message, {} flooded a payload with NULs, {} speeches asked for, \
+         payloads trickled for {:?}; \
          heap {:.2} → {:.2} MiB ({:+} bytes), resident {:.1} → {:.1} MiB, uploads on disk {} → {} bytes",
         storm.sent,
         took.as_secs_f64(),
@@ -442,6 +467,7 @@ fn ten_thousand_hostile_messages_leave_the_server_serving_and_its_memory_as_it_w
         storm.churned,
         storm.flooded,
         storm.spoken,
+        storm.trickles,
         mib(heap_before),
         mib(heap_after),
         heap_after as i64 - heap_before as i64,
@@ -452,6 +478,11 @@ fn ten_thousand_hostile_messages_leave_the_server_serving_and_its_memory_as_it_w
     );
     assert_eq!(storm.flooded, MESSAGES / 500);
     assert_eq!(storm.spoken, MESSAGES / 2500);
+    // Cut off at the 2 s deadline (1000 bytes add nothing); a write or two later the client sees it.
+    assert_eq!(storm.trickles.len(), MESSAGES / 2500);
+    for kept in &storm.trickles {
+        assert!(*kept < Duration::from_secs(8), "a trickle was kept {kept:?}");
+    }
     assert!(
         disk_after <= disk_before,
         "the uploads grew from {disk_before} to {disk_after} bytes"

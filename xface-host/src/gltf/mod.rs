@@ -86,6 +86,12 @@ pub enum GltfError {
         /// The limit.
         limit: usize,
     },
+    /// A face with no triangle: glTF has no empty mesh (an accessor counts at least one).
+    #[error("the face has no triangles to export (its meshes have {vertices} vertices in all)")]
+    NothingToExport {
+        /// Vertices of all its meshes.
+        vertices: usize,
+    },
     /// A frame could not be played (a deformer failed).
     #[error("frame {frame}: {reason}")]
     Frame {
@@ -211,6 +217,10 @@ pub fn build(
     progress: &mut dyn Progress,
 ) -> Result<Gltf, GltfError> {
     let scene = Scene::new(face);
+    if scene.indices.is_empty() || scene.corners.is_empty() {
+        let vertices = face.meshes.iter().map(|m| m.positions.len()).sum();
+        return Err(GltfError::NothingToExport { vertices });
+    }
     let groups = groups(face, &scene);
     let fields = face.unit_fields();
     let mut targets: Vec<FaceTarget> = fields
