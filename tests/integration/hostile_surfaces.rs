@@ -452,7 +452,12 @@ fn a_face_with_nothing_to_draw_is_an_error_not_a_panic() {
     let hello = hello.to_str().unwrap();
     let face = ["--face", "empty.face.ron", "--fap", hello];
     let render = xface(
-        &[&["render"][..], &face, &["--frame", "3", "--size", "64x64", "-o", "still.png"]].concat(),
+        &[
+            &["render"][..],
+            &face,
+            &["--frame", "3", "--size", "64x64", "-o", "still.png"],
+        ]
+        .concat(),
         dir.path(),
     );
     if render.stderr.contains("no graphics adapter") {
@@ -460,19 +465,22 @@ fn a_face_with_nothing_to_draw_is_an_error_not_a_panic() {
     } else {
         assert_eq!(render.status.code(), Some(2), "{}", render.stderr);
         assert!(
-            render
-                .stderr
-                .contains("error: the face has no triangles to draw (its meshes have 0 vertices in all)"),
+            render.stderr.contains(
+                "error: the face has no triangles to draw (its meshes have 0 vertices in all)"
+            ),
             "{}",
             render.stderr
         );
     }
-    let export = xface(&[&["export"][..], &face, &["-o", "face.glb"]].concat(), dir.path());
+    let export = xface(
+        &[&["export"][..], &face, &["-o", "face.glb"]].concat(),
+        dir.path(),
+    );
     assert_eq!(export.status.code(), Some(2), "{}", export.stderr);
     assert!(
-        export
-            .stderr
-            .contains("error: the face has no triangles to export (its meshes have 0 vertices in all)"),
+        export.stderr.contains(
+            "error: the face has no triangles to export (its meshes have 0 vertices in all)"
+        ),
         "{}",
         export.stderr
     );

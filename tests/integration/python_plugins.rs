@@ -3,7 +3,7 @@
 //! plugin path, and `compare` against Xface's raised cosine.
 //!
 //! They need `python3` with numpy, scipy and libigl (`pip install numpy scipy libigl`) and skip
-//! visibly without them; CI sets `XFACE_REQUIRE_PYTHON`, so there they fail instead.
+//! visibly without them (in CI, where skips are failures, they fail).
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -31,10 +31,6 @@ fn bridge() -> Option<&'static Path> {
                 .then_some(())
                 .ok_or_else(|| String::from_utf8_lossy(&o.stderr).into_owned())
         }) {
-            assert!(
-                std::env::var_os("XFACE_REQUIRE_PYTHON").is_none(),
-                "XFACE_REQUIRE_PYTHON is set, but python3 cannot import numpy, scipy and igl: {why}"
-            );
             return Err(format!(
                 "python3 with numpy, scipy and libigl is not available (pip install numpy scipy libigl): {}",
                 why.trim()

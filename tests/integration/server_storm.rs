@@ -311,7 +311,12 @@ fn trickle(server: &ServerHandle) -> std::thread::JoinHandle<Duration> {
     let mut client = Client::connect(server);
     std::thread::spawn(move || {
         let started = Instant::now();
-        client.send(&task_text("UPLOAD_WAV", client.owner, 1, &["a.wav", "1000"]));
+        client.send(&task_text(
+            "UPLOAD_WAV",
+            client.owner,
+            1,
+            &["a.wav", "1000"],
+        ));
         for byte in b"RIFF".iter().cycle().take(1000) {
             if !client.send(&[*byte]) {
                 break;
@@ -481,7 +486,10 @@ fn ten_thousand_hostile_messages_leave_the_server_serving_and_its_memory_as_it_w
     // Cut off at the 2 s deadline (1000 bytes add nothing); a write or two later the client sees it.
     assert_eq!(storm.trickles.len(), MESSAGES / 2500);
     for kept in &storm.trickles {
-        assert!(*kept < Duration::from_secs(8), "a trickle was kept {kept:?}");
+        assert!(
+            *kept < Duration::from_secs(8),
+            "a trickle was kept {kept:?}"
+        );
     }
     assert!(
         disk_after <= disk_before,

@@ -32,9 +32,27 @@ pub fn shared_file(relative: &str) -> Option<PathBuf> {
     }
 }
 
+/// The switch that makes every skip a failure: `.ci/run` sets it, where everything the tests
+/// need is installed, so a test that would skip there fails instead.
+pub const NO_SKIPS: &str = "XFACE_NO_SKIPS";
+
+/// Skips allowed although [`NO_SKIPS`] is set: reasons starting with one of these
+/// comma-separated prefixes (`.ci/run` sets it only for what a machine may refuse it, such as a
+/// tmpfs where mounting is not allowed, and says so).
+pub const ALLOWED_SKIPS: &str = "XFACE_ALLOWED_SKIPS";
+
 /// Says a test is skipped, and why: `SKIPPED: {reason}` on the real standard error (the test
-/// harness captures `eprintln!` in passing tests, and a skip must be seen).
+/// harness captures `eprintln!` in passing tests, and a skip must be seen). Where [`NO_SKIPS`]
+/// is set, it fails the test instead, unless [`ALLOWED_SKIPS`] allows the reason.
 pub fn skip(reason: &str) {
+    let allowed = std::env::var(ALLOWED_SKIPS).unwrap_or_default();
+    let allowed = allowed
+        .split(',')
+        .any(|prefix| !prefix.is_empty() && reason.starts_with(prefix));
+    assert!(
+        std::env::var_os(NO_SKIPS).is_none() || allowed,
+        "{NO_SKIPS} is set, so this test may not skip: {reason}"
+    );
     let notice = format!("SKIPPED: {reason}\n");
     let _ = std::io::stderr().write_all(notice.as_bytes());
 }

@@ -76,16 +76,10 @@ pub mod builtin;
 #[cfg(feature = "compare")]
 pub mod compare;
 pub mod config;
-pub mod diag;
 pub mod edit;
 pub mod face;
-pub mod files;
-pub mod formats;
 #[cfg(feature = "gltf")]
 pub mod gltf;
-pub mod limits;
-pub mod mesh;
-pub mod mpeg4;
 pub mod net;
 pub mod placement;
 pub mod plugins;
@@ -94,4 +88,5 @@ pub mod render;
 #[cfg(feature = "sweep")]
 pub mod sweep;
 
+pub use xface_core::{diag, files, formats, limits, mesh, mpeg4};
 pub use xface_plugin_api as plugin_api;

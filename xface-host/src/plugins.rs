@@ -18,7 +18,7 @@ use xface_plugin_api::ffi::{
 };
 use xface_plugin_api::{Deformer, PluginInfo, SourceFactory};
 
-use crate::config::located_ron::nearest;
+use crate::diag::nearest;
 
 mod c_abi;
 pub use c_abi::{C_ABI_VERSION, PYTHON_BRIDGE_VARIABLE};

@@ -5,8 +5,9 @@ use std::path::PathBuf;
 
 use xface_plugin_api::FapId;
 
-use super::located_ron::{Step, nearest};
+use super::located_ron::Step;
 use super::{ConfigFile, FapuConfig, MeshSource, MorphSource, PartRole, Problem, Zone};
+use crate::diag::nearest;
 use crate::mesh::{Mesh, ObjFile, load_obj, same_part};
 use crate::mpeg4::{Fapu, FeaturePointId, fap_info};
 

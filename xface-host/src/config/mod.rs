@@ -8,7 +8,6 @@
 
 mod check;
 pub mod fdp;
-pub mod located_ron;
 mod schema;
 
 use std::fmt;
@@ -20,6 +19,7 @@ pub use schema::*;
 
 use crate::diag::Location;
 use located_ron::Node;
+pub(crate) use xface_core::located_ron;
 
 /// Something wrong in a config, with where it is.
 #[derive(Clone, PartialEq, Eq, Debug)]

@@ -164,7 +164,7 @@ fn unknown_regions(file: &ConfigFile, options: &LoadOptions) -> Vec<Problem> {
             path: String::new(),
             message: format!(
                 "--region: the config has no region `{name}`{}; its regions are: {}",
-                crate::config::located_ron::nearest(name, &names)
+                crate::diag::nearest(name, &names)
                     .map(|n| format!(" (did you mean `{n}`?)"))
                     .unwrap_or_default(),
                 names.join(", ")

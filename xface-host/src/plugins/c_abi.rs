@@ -29,7 +29,7 @@ use xface_plugin_api::{
 };
 
 use super::PluginError;
-use crate::config::located_ron::nearest;
+use crate::diag::nearest;
 
 /// The version of `xface_deformer.h` this host reads (`XFACE_C_ABI_VERSION`).
 pub const C_ABI_VERSION: u32 = XFACE_C_ABI_VERSION;

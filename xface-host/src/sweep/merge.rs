@@ -506,6 +506,11 @@ mod tests {
     #[test]
     fn non_finite_values_are_left_out_of_the_axes_and_the_boxes() {
         if !crate::compare::report::register_font() {
+            // A failure where skips are (xface_tests::NO_SKIPS, set by .ci/run).
+            assert!(
+                std::env::var_os("XFACE_NO_SKIPS").is_none(),
+                "no system font for plot labels (fonts-dejavu-core)"
+            );
             eprintln!("SKIPPED: no system font for plot labels (fonts-dejavu-core)");
             return;
         }

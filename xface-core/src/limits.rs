@@ -4,9 +4,9 @@
 //! raise.
 //!
 //! Limits of the network server (message and upload sizes, clients, queues, quotas, deadlines)
-//! are fields of [`crate::net::server::ServerConfig`] with these defaults; the deformers bound
-//! their own solves (`ffd`: at most [`xface_ffd::MAX_CONTROL_POINTS`] movable control points;
-//! `rbf`: at most [`xface_rbf::MAX_CENTRES`] centres).
+//! are fields of `xface_host::net::server::ServerConfig` with these defaults; the deformers bound
+//! their own solves (`ffd`: at most `xface_ffd::MAX_CONTROL_POINTS` movable control points;
+//! `rbf`: at most `xface_rbf::MAX_CENTRES` centres).
 
 /// The largest file any reader reads whole (a FAP file, a config, a mesh, a script), in bytes.
 pub const MAX_INPUT_BYTES: u64 = 256 * 1024 * 1024;
@@ -24,7 +24,7 @@ pub const MIN_FPS: f64 = 0.01;
 /// The highest frame rate played or read.
 pub const MAX_FPS: f64 = 1000.0;
 
-/// The most frames one playback has ([`crate::animation::playback::Timing`]): over 11 hours
+/// The most frames one playback has (`xface_host`'s playback `Timing`): over 11 hours
 /// at 25 fps, 4.6 at 60.
 pub const MAX_FRAMES: u32 = 1_000_000;
 

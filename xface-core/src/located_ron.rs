@@ -16,7 +16,7 @@ use std::path::Path;
 
 use serde::de::{self, DeserializeSeed, IntoDeserializer, Visitor};
 
-use crate::diag::Location;
+use crate::diag::{Location, nearest};
 
 /// A parsed RON value with the byte range it came from.
 #[derive(Clone, PartialEq, Debug)]
@@ -559,21 +559,6 @@ impl UnknownField {
     pub fn suggestion(&self) -> Option<&'static str> {
         nearest(&self.name, self.expected)
     }
-}
-
-/// The candidate most similar to `name`, if similar enough to be what was meant.
-pub fn nearest<'n>(name: &str, candidates: &[&'n str]) -> Option<&'n str> {
-    candidates
-        .iter()
-        .map(|c| {
-            (
-                strsim::jaro_winkler(&name.to_lowercase(), &c.to_lowercase()),
-                *c,
-            )
-        })
-        .filter(|(score, _)| *score > 0.8)
-        .max_by(|a, b| a.0.total_cmp(&b.0))
-        .map(|(_, c)| c)
 }
 
 /// Deserializes a `T` from a parsed tree. Unknown struct fields do not stop it: they are

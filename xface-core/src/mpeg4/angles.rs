@@ -5,7 +5,7 @@
 //! A turn is in radians, by the right-hand rule about the axes of the MPEG-4 face frame: +x the
 //! face's own left, +y up, +z out of the face toward the viewer (the axes of ARKit's face
 //! anchor too). These are the standard's senses for FAPs 23–26 and 48–50, as
-//! [`crate::face::rigid`] plays them: a positive **pitch** (about +x) turns the nose or the gaze
+//! `xface_host::face::rigid` plays them: a positive **pitch** (about +x) turns the nose or the gaze
 //! down, a positive **yaw** (about +y) turns it toward the face's left, a positive **roll**
 //! (about +z) tips the top of the head toward the face's right. FAP values are in AU, 1e-5 rad.
 //! MPEG-4 has no eye roll.

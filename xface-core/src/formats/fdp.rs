@@ -3,7 +3,7 @@
 //! The model keeps every element the format has, in file order. It keeps the file's own
 //! conventions too: `fap` attributes are 0-based FAP indices (`fap="2"` is FAP 3, `open_jaw`)
 //! and eye pivots are the negated eye centres; conversion to the face config happens in
-//! [`crate::config::fdp`].
+//! `xface_host::config::fdp`.
 //!
 //! Where the reader is stricter than Xface's: an unknown element, a missing required attribute
 //! (Xface dereferences null), an unknown influence type (Xface drops it silently) or a number

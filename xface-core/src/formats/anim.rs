@@ -17,7 +17,7 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::config::located_ron::nearest;
+use crate::diag::nearest;
 use crate::diag::{Location, SyntaxError, Word, quoted, words};
 use crate::limits::MAX_SCRIPT_SECONDS;
 
