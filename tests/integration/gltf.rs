@@ -10,7 +10,7 @@ use gltf::animation::util::{MorphTargetWeights, ReadOutputs, Rotations};
 use std::sync::Arc;
 
 use xface_host::animation::fap_stream::{Sampling, open_fap};
-use xface_host::animation::playback::Sampler;
+use xface_host::animation::sampling::Sampler;
 use xface_host::config::DeformerChoice;
 use xface_host::face::{LoadOptions, open_face};
 use xface_host::plugin_api::{BoundDeformer, Deformer, DeformerError, PluginInfo, Region};

@@ -7,7 +7,7 @@ use std::path::Path;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use xface_host::animation::playback::{Timing, TimingError};
+use xface_host::animation::sampling::{Timing, TimingError};
 use xface_host::animation::speech::anim_timeline;
 use xface_host::config::ConfigFile;
 use xface_host::face::{LoadOptions, load_face};
@@ -583,7 +583,8 @@ fn a_render_stops_with_the_frame_a_deformer_fails_on() {
         return;
     }
     use xface_host::animation::fap_stream::{FapFileSource, Sampling};
-    use xface_host::animation::playback::{Playback, Sampler};
+    use xface_host::animation::sampling::Sampler;
+    use xface_host::play::playback::Playback;
     use xface_host::render::View;
     use xface_host::render::video::{self, VideoOptions, VideoOutput};
     let face = broken_grid();

@@ -3,6 +3,7 @@
 
 #![allow(clippy::unwrap_used)]
 
+mod architecture;
 mod builtin_head;
 mod c_plugins;
 mod cli;

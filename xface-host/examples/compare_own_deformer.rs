@@ -8,7 +8,7 @@
 use std::sync::Arc;
 
 use xface_host::animation::fap_stream::{Sampling, open_fap};
-use xface_host::animation::playback::Sampler;
+use xface_host::animation::sampling::Sampler;
 use xface_host::compare::report::{summarise, table};
 use xface_host::compare::{Contender, compare, load_contenders};
 use xface_host::config::{ConfigFile, DeformerChoice};

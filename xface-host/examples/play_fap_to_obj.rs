@@ -11,9 +11,10 @@
 use std::path::PathBuf;
 
 use xface_host::animation::fap_stream::{Sampling, open_fap};
-use xface_host::animation::playback::{Playback, Sampler};
-use xface_host::face::export::write_obj_frames;
+use xface_host::animation::sampling::Sampler;
 use xface_host::face::{LoadOptions, open_face};
+use xface_host::play::export::write_obj_frames;
+use xface_host::play::playback::Playback;
 use xface_host::plugins::Registry;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {

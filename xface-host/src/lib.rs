@@ -26,7 +26,8 @@
 //!
 //! ```
 //! use xface_host::animation::fap_stream::{Sampling, open_fap};
-//! use xface_host::animation::playback::{Playback, Sampler};
+//! use xface_host::animation::sampling::Sampler;
+//! use xface_host::play::playback::Playback;
 //! use xface_host::face::{LoadOptions, open_face};
 //! use xface_host::plugins::Registry;
 //!
@@ -52,36 +53,39 @@
 //! # }
 //! ```
 //!
-//! Code map (ARCHITECTURE.md at the repository's root has the invariants of each):
-//! - [`mpeg4`]: the standard's tables (FAPs, feature points, FAPU).
-//! - [`formats`]: readers and writers of the Xface file formats and of phoneme timings.
-//! - [`mesh`]: OBJ meshes, with vertices numbered in file order.
-//! - [`config`]: the RON face config (schema v1), its validation, and `.fdp` import/export.
+//! Code map (ARCHITECTURE.md at the repository's root has the invariants of each), from the
+//! ground up; a room imports only rooms below its own (a test keeps it so):
+//! - [`mpeg4`], [`formats`], [`mesh`], [`diag`], [`limits`], [`files`]: the ground floor, the
+//!   crate `xface_core` re-exported (the standard's tables; the Xface file formats and phoneme
+//!   timings; OBJ meshes; located errors; every limit; atomic writes).
 //! - [`plugins`]: the registry of deformers and animation sources, built-in and dynamic.
-//! - [`face`]: a loaded face and its per-frame pipeline (controls, deformers, rigid parts,
-//!   normals); OBJ export, timing.
-//! - [`animation`]: animation sources, the inputs a user names, the playback loop, the clock.
-//! - [`builtin`]: the built-in head, generated, and the demo's performance.
-//! - [`placement`]: feature points placed on a mesh by rules (from its blendshapes).
-//! - [`edit`]: editing a face config (`xface edit`, `xface fdp auto-zones|fapu|mirror`).
+//! - [`builtin`]: the built-in faces, generated.
+//! - [`config`]: the RON face config (schema v1), its validation, and `.fdp` import/export.
+//! - [`face`], [`placement`]: a loaded face and its per-frame pipeline (controls, deformers,
+//!   rigid parts, normals); feature points placed on a mesh by rules.
+//! - [`animation`]: animation sources, the inputs a user names, sampling at a frame rate.
+//! - [`play`]: a face played: the playback loop, the clock, baking, OBJ frames.
 //! - [`render`]: wgpu rendering, offscreen, to video and in a window.
-//! - [`compare`]: several deformers on one animation, measured (`xface compare`).
-//! - [`gltf`]: a face, its morph targets and its animation as glTF 2.0 (`xface export`).
-//! - [`net`]: remote control over Xface's protocol (`xface serve`, `xface client`).
-//! - [`files`]: atomic writes that never replace a file unasked.
-//! - [`diag`]: located errors shared by every reader.
+//! - [`gltf`], [`edit`]: a face as glTF 2.0 (`xface export`); editing a face config.
+//! - [`compare`], [`net`]: deformers measured against each other (`xface compare`); remote
+//!   control over Xface's protocol (`xface serve`, `xface client`).
+//! - [`sweep`]: studies over faces, inputs and deformer settings, here or on Slurm.
+//! - `demo` (feature `cli`): the project's main job, `xface demo`.
 
 pub mod animation;
 pub mod builtin;
 #[cfg(feature = "compare")]
 pub mod compare;
 pub mod config;
+#[cfg(feature = "cli")]
+pub mod demo;
 pub mod edit;
 pub mod face;
 #[cfg(feature = "gltf")]
 pub mod gltf;
 pub mod net;
 pub mod placement;
+pub mod play;
 pub mod plugins;
 #[cfg(feature = "render")]
 pub mod render;

@@ -181,30 +181,23 @@ impl Registry {
         Registry::default()
     }
 
-    /// The built-in deformers (`raised-cosine`, `rbf`, `ffd`) and sources
-    /// ([`crate::animation::builtin_sources`]).
-    pub fn with_builtins() -> Registry {
-        let deformers: [Arc<dyn Deformer>; 3] = [
-            Arc::new(xface_raised_cosine::RaisedCosine),
-            Arc::new(xface_rbf::Rbf),
-            Arc::new(xface_ffd::Ffd),
-        ];
-        let mut registry = Registry::empty();
-        for deformer in deformers {
-            registry.deformers.push(DeformerEntry {
-                info: deformer.info(),
-                deformer,
-                origin: Origin::BuiltIn,
-            });
-        }
-        for factory in crate::animation::builtin_sources() {
-            registry.sources.push(SourceEntry {
-                info: factory.info(),
-                factory,
-                origin: Origin::BuiltIn,
-            });
-        }
-        registry
+    /// Adds a built-in deformer (the built-in group, `animation::with_builtins`, adds them to an
+    /// empty registry: their names are distinct, so nothing is checked).
+    pub(crate) fn push_builtin_deformer(&mut self, deformer: Arc<dyn Deformer>) {
+        self.deformers.push(DeformerEntry {
+            info: deformer.info(),
+            deformer,
+            origin: Origin::BuiltIn,
+        });
+    }
+
+    /// Adds a built-in source (as [`Registry::push_builtin_deformer`]).
+    pub(crate) fn push_builtin_source(&mut self, factory: Arc<dyn SourceFactory>) {
+        self.sources.push(SourceEntry {
+            info: factory.info(),
+            factory,
+            origin: Origin::BuiltIn,
+        });
     }
 
     /// The built-ins, then the libraries in `XFACE_PLUGIN_PATH`, then `libraries`: what the
@@ -532,15 +525,6 @@ impl Origin {
             Origin::Library(path) => path.clone(),
             Origin::BuiltIn => PathBuf::from("<built-in>"),
         }
-    }
-}
-
-/// A deformer or source named on a command line or in a task: `NAME` or `NAME:PARAMS`
-/// (PARAMS in RON, e.g. `idle:(seed: 7)`), as the name and the params text.
-pub fn split_choice(spec: &str) -> (&str, Option<&str>) {
-    match spec.split_once(':') {
-        Some((name, params)) => (name.trim(), Some(params.trim())),
-        None => (spec.trim(), None),
     }
 }
 

@@ -13,12 +13,13 @@ use super::fap_stream::{Sampling, open_fap};
 use super::keyframes::Timeline;
 use super::layers::{LayerMode, Layered};
 use super::lipsync::LipSyncOptions;
-use super::playback::{Sampler, TimingError};
+use super::sampling::{Sampler, TimingError};
 use super::smil::{self, SmilError};
 use super::speech::{FormatChoice, anim_timeline, lipsync_timeline, read_phoneme_file};
 use super::tts::{TtsEngine, TtsError, synthesise};
+use crate::config::split_choice;
 use crate::formats::phonemes::{PhonemeFormat, PhonemeTimeline};
-use crate::plugins::{Registry, UnknownName, split_choice};
+use crate::plugins::{Registry, UnknownName};
 
 /// The frame rate an ARKit take's `HH:MM:SS:FF` timecodes count frames at, unless told.
 const ARKIT_FRAME_RATE: f64 = 60.0;

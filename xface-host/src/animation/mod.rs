@@ -11,18 +11,16 @@
 //! [`layers`] stacks sources with an explicit rule; [`inputs`] builds the stack a user names
 //! (files, speech, SMIL, plugin layers). A face turns a state into geometry with
 //! [`crate::face::Face::deform_state`], whose blend rule is in [`crate::face::morph`].
-//! [`playback`] is the frame loop everything runs (timing checked once, sample, deform), and
-//! [`clock`] the wall clock and soundtrack of real-time players.
+//! [`sampling`] samples a source at a frame rate (timing checked once, then clear → sample);
+//! [`crate::play`] puts a face under it.
 
 pub mod arkit;
-pub mod bake;
-pub mod clock;
 pub mod fap_stream;
 pub mod inputs;
 pub mod keyframes;
 pub mod layers;
 pub mod lipsync;
-pub mod playback;
+pub mod sampling;
 pub mod smil;
 pub mod speech;
 pub mod tts;
@@ -31,16 +29,45 @@ use std::sync::Arc;
 
 pub use xface_plugin_api::{AnimationSource, FaceState, SourceContext, SourceFactory};
 
+use xface_plugin_api::Deformer;
+
 use crate::config::FaceConfig;
+use crate::plugins::Registry;
 
 /// The built-in source factories: `fap`, `anim`, `phonemes`, `arkit`.
-pub fn builtin_sources() -> Vec<Arc<dyn SourceFactory>> {
-    vec![
+fn builtin_sources() -> [Arc<dyn SourceFactory>; 4] {
+    [
         Arc::new(fap_stream::FapSourceFactory),
         Arc::new(speech::AnimSourceFactory),
         Arc::new(speech::PhonemeSourceFactory),
         Arc::new(arkit::ArkitSourceFactory),
     ]
+}
+
+/// The built-in deformers: `raised-cosine` (Xface's), `rbf`, `ffd`.
+fn builtin_deformers() -> [Arc<dyn Deformer>; 3] {
+    [
+        Arc::new(xface_raised_cosine::RaisedCosine),
+        Arc::new(xface_rbf::Rbf),
+        Arc::new(xface_ffd::Ffd),
+    ]
+}
+
+// The built-in plugins are registered as a group here, a floor above the registry, which is a
+// plain container and knows no source or deformer (bevy's `DefaultPlugins`).
+impl Registry {
+    /// The built-in deformers (`raised-cosine`, `rbf`, `ffd`) and sources (`fap`, `anim`,
+    /// `phonemes`, `arkit`).
+    pub fn with_builtins() -> Registry {
+        let mut registry = Registry::empty();
+        builtin_deformers()
+            .into_iter()
+            .for_each(|d| registry.push_builtin_deformer(d));
+        builtin_sources()
+            .into_iter()
+            .for_each(|s| registry.push_builtin_source(s));
+        registry
+    }
 }
 
 /// What a face config offers sources: its morph target names and phoneme maps.

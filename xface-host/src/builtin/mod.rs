@@ -5,7 +5,6 @@
 //! in the same order, every time and on every machine (no randomness but a seeded PRNG of our
 //! own), so feature points can be given as vertex indices.
 
-pub mod demo;
 mod head;
 mod makehuman;
 mod parts;

@@ -4,15 +4,15 @@
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-use xface_host::animation::bake::{SayOptions, bake_fap, say as speak};
 use xface_host::animation::context_of;
 use xface_host::animation::fap_stream::Sampling;
 use xface_host::animation::inputs::{Inputs, Layer};
 use xface_host::animation::layers::LayerMode;
 use xface_host::animation::lipsync::LipSyncOptions;
-use xface_host::animation::playback::Sampler;
+use xface_host::animation::sampling::Sampler;
 use xface_host::animation::tts::TtsEngine;
 use xface_host::formats::phonemes::PhonemeFormat;
+use xface_host::play::bake::{SayOptions, bake_fap, say as speak};
 use xface_host::plugins::Registry;
 
 use super::{DeformerOverride, open, print_notices, write_file};

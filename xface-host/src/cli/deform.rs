@@ -6,8 +6,9 @@ use std::process::ExitCode;
 use anyhow::{Context, bail};
 use xface_host::animation::context_of;
 use xface_host::animation::keyframes::Timeline;
-use xface_host::animation::playback::{Playback, Sampler, TimingError};
-use xface_host::face::export::{ObjExport, check_failures, largest_displacement, write_obj_frames};
+use xface_host::animation::sampling::{Sampler, TimingError};
+use xface_host::play::export::{ObjExport, check_failures, largest_displacement, write_obj_frames};
+use xface_host::play::playback::Playback;
 use xface_host::plugins::Registry;
 
 use super::animate::SourceArgs;

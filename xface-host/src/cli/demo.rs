@@ -12,9 +12,10 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use xface_host::animation::context_of;
-use xface_host::animation::playback::{Playback, Sampler};
-use xface_host::builtin::demo::{SENTENCE, install_missing, performance};
+use xface_host::animation::sampling::Sampler;
+use xface_host::demo::{SENTENCE, install_missing, performance};
 use xface_host::files::refuse_existing;
+use xface_host::play::playback::Playback;
 use xface_host::plugins::Registry;
 use xface_host::render::video::{self, VideoOptions, VideoOutput};
 use xface_host::render::{View, config_camera};

@@ -5,7 +5,7 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use anyhow::Context;
-use xface_host::animation::playback::Progress;
+use xface_host::animation::sampling::Progress;
 use xface_host::files::refuse_existing;
 use xface_host::gltf::{self, Gltf, GltfOptions, GltfSummary};
 use xface_host::plugins::Registry;

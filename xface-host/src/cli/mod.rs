@@ -337,7 +337,7 @@ impl Bar {
     }
 }
 
-impl xface_host::animation::playback::Progress for Bar {
+impl xface_host::animation::sampling::Progress for Bar {
     fn start(&mut self, total: u32) {
         self.0.set_length(u64::from(total));
         self.0

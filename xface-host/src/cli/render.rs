@@ -9,9 +9,9 @@ use anyhow::Context;
 
 use xface_host::animation::context_of;
 use xface_host::animation::inputs::{AnimationSpec, Spoken};
-use xface_host::animation::playback::Playback;
 use xface_host::config::ConfigFile;
 use xface_host::files::refuse_existing;
+use xface_host::play::playback::Playback;
 use xface_host::plugins::Registry;
 use xface_host::render::video::{self, VideoOptions, VideoOutput};
 use xface_host::render::{View, config_camera};

@@ -15,8 +15,9 @@ use super::viewer::write_viewer;
 use super::{CompareError, Contender, compare, load_contenders};
 use crate::animation::context_of;
 use crate::animation::inputs::{AnimationSpec, Spoken};
+use crate::config::split_choice;
 use crate::config::{ConfigFile, DeformerChoice};
-use crate::plugins::{Origin, Registry, split_choice};
+use crate::plugins::{Origin, Registry};
 
 /// A comparison to run: plain data.
 #[derive(Clone, Debug, Default)]

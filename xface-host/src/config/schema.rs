@@ -228,6 +228,16 @@ pub struct DeformerChoice {
     pub params: Option<Box<ron::value::RawValue>>,
 }
 
+/// A deformer or source named on a command line or in a task: `NAME` or `NAME:PARAMS`
+/// (PARAMS in RON, e.g. `idle:(seed: 7)`), as the name and the params text: the one splitter,
+/// behind [`DeformerChoice::parse`], `compare`'s contenders and a layer's source.
+pub fn split_choice(spec: &str) -> (&str, Option<&str>) {
+    match spec.split_once(':') {
+        Some((name, params)) => (name.trim(), Some(params.trim())),
+        None => (spec.trim(), None),
+    }
+}
+
 impl DeformerChoice {
     /// A deformer by name, with params as RON text (`None` or blank: its defaults). The text is
     /// checked to be RON here; the deformer checks its fields when it binds.
@@ -247,7 +257,7 @@ impl DeformerChoice {
 
     /// A choice written `NAME` or `NAME:(RON params)`, e.g. `rbf:(support: 1.5)`.
     pub fn parse(spec: &str) -> Result<DeformerChoice, ParamsSyntaxError> {
-        let (name, params) = crate::plugins::split_choice(spec);
+        let (name, params) = split_choice(spec);
         DeformerChoice::new(name, params)
     }
 

@@ -18,7 +18,6 @@
 pub mod bench;
 mod build;
 pub mod controls;
-pub mod export;
 pub mod morph;
 pub mod rigid;
 

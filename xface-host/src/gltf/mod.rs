@@ -30,9 +30,10 @@ use json::validation::Checked;
 use json::{Index, Root};
 use xface_plugin_api::{FaceState, Vec3};
 
-use crate::animation::playback::{Playback, Progress};
+use crate::animation::sampling::Progress;
 use crate::face::rigid::Head;
 use crate::face::{Face, UnitField};
+use crate::play::playback::Playback;
 use crate::render::scene::Scene;
 use buffer::Builder;
 

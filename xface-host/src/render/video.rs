@@ -16,10 +16,10 @@ use xface_plugin_api::{FaceState, SourceError};
 
 use super::gpu::DrawTimes;
 use super::{Offscreen, PixelRect, RenderError, View};
-use crate::animation::playback::Playback;
-pub use crate::animation::playback::Progress;
-use crate::face::export::check_failures;
+pub use crate::animation::sampling::Progress;
 use crate::files::{WriteError, refuse_existing, write_atomic};
+use crate::play::export::check_failures;
+use crate::play::playback::Playback;
 
 /// What a path asks to be written, by its extension.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -82,7 +82,7 @@ pub enum VideoError {
     /// A region's deformer failed on a frame (a NaN, a value past `f32`): drawn, the region
     /// would sit at rest without a word.
     #[error(transparent)]
-    Deformer(#[from] crate::face::export::ExportError),
+    Deformer(#[from] crate::play::export::ExportError),
     /// A file exists, or could not be written.
     #[error(transparent)]
     Write(#[from] WriteError),

@@ -23,10 +23,10 @@ use xface_plugin_api::SourceError;
 
 use super::stage::Stage;
 use super::{Camera, FaceRenderer, Gpu, RenderError, config_camera};
-use crate::animation::clock::{Clock, Soundtrack};
-use crate::animation::playback::Playback;
 use crate::config::{ConfigFile, DeformerChoice};
 use crate::face::{Face, FaceLoadError, LoadOptions, Pose, load_face, open_face};
+use crate::play::clock::{Clock, Soundtrack};
+use crate::play::playback::Playback;
 use crate::plugins::Registry;
 use crate::render::Targets;
 

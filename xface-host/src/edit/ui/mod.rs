@@ -18,7 +18,7 @@ use glam::Vec3;
 
 use crate::animation::fap_stream::{Sampling, open_fap};
 use crate::animation::lipsync::LipSyncOptions;
-use crate::animation::playback::Sampler;
+use crate::animation::sampling::Sampler;
 use crate::animation::speech::anim_timeline;
 use crate::animation::{AnimationSource, context_of};
 use crate::config::{ConfigFile, FaceConfig, FapuConfig, PartRole};

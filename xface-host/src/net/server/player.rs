@@ -19,12 +19,11 @@ use xface_plugin_api::{SourceContext, SourceError};
 use super::connection::{Outbox, close, notify};
 use super::{ServerError, ServerEvent, Settings};
 use crate::animation::AnimationSource;
-use crate::animation::clock::Soundtrack;
 use crate::animation::context_of;
 use crate::animation::fap_stream::{FapFileSource, Sampling};
 use crate::animation::layers::Layered;
 use crate::animation::lipsync::LipSyncOptions;
-use crate::animation::playback::{DEFAULT_FPS, Playback, Sampler, Timing, TimingError};
+use crate::animation::sampling::{DEFAULT_FPS, Sampler, Timing, TimingError};
 use crate::animation::smil::{self, SmilError};
 use crate::animation::speech::{
     FormatChoice, anim_timeline, anim_timeline_confined, phoneme_file_timeline,
@@ -36,6 +35,8 @@ use crate::files::{WriteError, write_atomic};
 use crate::formats::fap::{FapError, FapReader, FapSequence};
 use crate::net::confine::{PathError, upload_path};
 use crate::net::protocol::{Notification, Status, Task, TaskName};
+use crate::play::clock::Soundtrack;
+use crate::play::playback::Playback;
 use crate::plugins::Registry;
 use crate::render::stage::Stage;
 use crate::render::video::{self, VideoError, VideoOptions, VideoOutput};

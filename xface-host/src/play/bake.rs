@@ -5,9 +5,9 @@ use std::time::{Duration, Instant};
 
 use xface_plugin_api::SourceError;
 
-use super::inputs::{InputError, Inputs};
-use super::playback::{Sampler, Timing, TimingError};
-use super::tts::{Speech, TtsEngine, synthesise};
+use crate::animation::inputs::{InputError, Inputs};
+use crate::animation::sampling::{Sampler, Timing, TimingError};
+use crate::animation::tts::{Speech, TtsEngine, synthesise};
 use crate::face::Face;
 use crate::formats::fap::{FapHeader, FapRecord, FapWriteError, FapWriter};
 use crate::plugins::Registry;

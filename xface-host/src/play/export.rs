@@ -5,8 +5,9 @@ use std::path::{Path, PathBuf};
 
 use xface_plugin_api::{DeformerError, SourceError, Vec3};
 
-use super::{Face, Pose};
-use crate::animation::playback::{Playback, Progress};
+use super::playback::Playback;
+use crate::animation::sampling::Progress;
+use crate::face::{Face, Pose};
 use crate::files::{WriteError, write_atomic};
 use crate::mesh::with_positions;
 

@@ -1,21 +1,19 @@
-//! Playing an animation, frame by frame: the one loop every command, the server, the window,
-//! `compare` and the editor's preview run.
+//! An animation sampled at a frame rate: the time side of playing, with no face in it.
 //!
 //! - [`Timing`]: a frame rate and a length, checked once; frame `k` is at `k / fps`.
 //! - [`Sampler`]: a source sampled at those frames (clear → sample), the state reused.
-//! - [`Playback`]: a sampler and a face (clear → sample → deform), the pose reused, and the
-//!   audio that goes with it.
+//! - [`Recorded`]: states sampled once, played again.
+//! - [`Progress`]: what long work tells its caller.
+//!
+//! [`crate::play`] puts a face under a sampler.
 //!
 //! **Invariant:** a [`Timing`] exists only with a frame rate from [`MIN_FPS`] to [`MAX_FPS`]
 //! and a finite length of at most [`MAX_FRAMES`] frames, so every loop over its frames ends
 //! and every frame time is finite.
 
 use std::ops::Range;
-use std::path::{Path, PathBuf};
 
 use xface_plugin_api::{AnimationSource, FaceState, SourceError, SourceTiming};
-
-use crate::face::{Face, Pose};
 
 /// The frame rate when neither the user nor the animation gives one.
 pub const DEFAULT_FPS: f64 = 25.0;
@@ -211,13 +209,6 @@ impl Sampler {
             .collect()
     }
 
-    /// Deforms `face` into `pose` for the state at `time`.
-    pub fn deform(&mut self, time: f64, face: &Face, pose: &mut Pose) -> Result<(), SourceError> {
-        let state = self.state_at(time)?;
-        face.deform_state(state, pose);
-        Ok(())
-    }
-
     /// Prepares to be sampled from `time` on (after a jump back or ahead).
     pub fn seek(&mut self, time: f64) -> Result<(), SourceError> {
         self.source.seek(time)
@@ -287,113 +278,6 @@ pub trait Progress {
 
 /// Progress nobody watches.
 impl Progress for () {}
-
-/// One frame of a playback.
-#[derive(Clone, Copy, Debug)]
-pub struct Frame<'p> {
-    /// Its index, from 0.
-    pub index: u32,
-    /// Its time in seconds.
-    pub time: f64,
-    /// The face's geometry.
-    pub pose: &'p Pose,
-}
-
-/// An animation playing on a face: its frames as poses, and the audio that goes with them.
-pub struct Playback {
-    sampler: Sampler,
-    face: Face,
-    pose: Pose,
-    audio: Option<PathBuf>,
-}
-
-impl Playback {
-    /// `sampler`'s animation on `face`, silent.
-    pub fn new(face: Face, sampler: Sampler) -> Playback {
-        Playback {
-            pose: face.rest_pose(),
-            face,
-            sampler,
-            audio: None,
-        }
-    }
-
-    /// With this soundtrack (a WAV that starts with the animation).
-    pub fn with_audio(mut self, wav: Option<PathBuf>) -> Playback {
-        self.audio = wav;
-        self
-    }
-
-    /// The soundtrack, if any.
-    pub fn audio(&self) -> Option<&Path> {
-        self.audio.as_deref()
-    }
-
-    /// Replaces the soundtrack.
-    pub fn set_audio(&mut self, wav: Option<PathBuf>) {
-        self.audio = wav;
-    }
-
-    /// The frames played.
-    pub fn timing(&self) -> Timing {
-        self.sampler.timing()
-    }
-
-    /// The face.
-    pub fn face(&self) -> &Face {
-        &self.face
-    }
-
-    /// Plays on another face from now on (e.g. another deformer); the pose starts at its rest.
-    pub fn set_face(&mut self, face: Face) {
-        self.pose = face.rest_pose();
-        self.face = face;
-    }
-
-    /// The sampler.
-    pub fn sampler_mut(&mut self) -> &mut Sampler {
-        &mut self.sampler
-    }
-
-    /// Plays another animation from now on.
-    pub fn set_sampler(&mut self, sampler: Sampler) {
-        self.sampler = sampler;
-    }
-
-    /// The pose made last (the rest pose before any).
-    pub fn pose(&self) -> &Pose {
-        &self.pose
-    }
-
-    /// The face at `time` seconds.
-    pub fn pose_at(&mut self, time: f64) -> Result<&Pose, SourceError> {
-        self.sampler.deform(time, &self.face, &mut self.pose)?;
-        Ok(&self.pose)
-    }
-
-    /// The face in `state` (one sampled before: [`Sampler::states`]).
-    pub fn pose_of(&mut self, state: &FaceState) -> &Pose {
-        self.face.deform_state(state, &mut self.pose);
-        &self.pose
-    }
-
-    /// Frame `index`.
-    pub fn frame(&mut self, index: u32) -> Result<Frame<'_>, SourceError> {
-        let time = self.timing().time_of(index);
-        let pose = self.pose_at(time)?;
-        Ok(Frame { index, time, pose })
-    }
-
-    /// What the source fell back on, once each (drained).
-    pub fn notices(&mut self) -> Vec<String> {
-        self.sampler.notices()
-    }
-
-    /// The face, given back.
-    pub fn into_face(self) -> Face {
-        self.face
-    }
-}
 
 #[cfg(test)]
 mod tests {

@@ -18,7 +18,7 @@ use crate::formats::fap::{FapReader, FapSequence};
 pub const SENTENCE: &str = "Hello! I am the Xface-rs talking head. I can smile, blink, and speak.";
 /// The project's own FAP sequence (a smile, a blink, an "ah", a glance), for machines without
 /// Festival.
-pub const HELLO_FAP: &str = include_str!("../../../configs/examples/hello.fap");
+pub const HELLO_FAP: &str = include_str!("../../configs/examples/hello.fap");
 
 /// The demo's animation.
 pub struct Performance {

@@ -1,0 +1,128 @@
+//! An animation playing on a face, frame by frame: the one loop every command, the server, the
+//! window, `compare` and the editor's preview run.
+//!
+//! [`Playback`] is a [`Sampler`] and a face (clear → sample → deform), the pose reused, and the
+//! audio that goes with it.
+
+use std::path::{Path, PathBuf};
+
+use xface_plugin_api::{FaceState, SourceError};
+
+use crate::animation::sampling::{Sampler, Timing};
+use crate::face::{Face, Pose};
+
+impl Sampler {
+    /// Deforms `face` into `pose` for the state at `time`.
+    pub fn deform(&mut self, time: f64, face: &Face, pose: &mut Pose) -> Result<(), SourceError> {
+        let state = self.state_at(time)?;
+        face.deform_state(state, pose);
+        Ok(())
+    }
+}
+
+/// One frame of a playback.
+#[derive(Clone, Copy, Debug)]
+pub struct Frame<'p> {
+    /// Its index, from 0.
+    pub index: u32,
+    /// Its time in seconds.
+    pub time: f64,
+    /// The face's geometry.
+    pub pose: &'p Pose,
+}
+
+/// An animation playing on a face: its frames as poses, and the audio that goes with them.
+pub struct Playback {
+    sampler: Sampler,
+    face: Face,
+    pose: Pose,
+    audio: Option<PathBuf>,
+}
+
+impl Playback {
+    /// `sampler`'s animation on `face`, silent.
+    pub fn new(face: Face, sampler: Sampler) -> Playback {
+        Playback {
+            pose: face.rest_pose(),
+            face,
+            sampler,
+            audio: None,
+        }
+    }
+
+    /// With this soundtrack (a WAV that starts with the animation).
+    pub fn with_audio(mut self, wav: Option<PathBuf>) -> Playback {
+        self.audio = wav;
+        self
+    }
+
+    /// The soundtrack, if any.
+    pub fn audio(&self) -> Option<&Path> {
+        self.audio.as_deref()
+    }
+
+    /// Replaces the soundtrack.
+    pub fn set_audio(&mut self, wav: Option<PathBuf>) {
+        self.audio = wav;
+    }
+
+    /// The frames played.
+    pub fn timing(&self) -> Timing {
+        self.sampler.timing()
+    }
+
+    /// The face.
+    pub fn face(&self) -> &Face {
+        &self.face
+    }
+
+    /// Plays on another face from now on (e.g. another deformer); the pose starts at its rest.
+    pub fn set_face(&mut self, face: Face) {
+        self.pose = face.rest_pose();
+        self.face = face;
+    }
+
+    /// The sampler.
+    pub fn sampler_mut(&mut self) -> &mut Sampler {
+        &mut self.sampler
+    }
+
+    /// Plays another animation from now on.
+    pub fn set_sampler(&mut self, sampler: Sampler) {
+        self.sampler = sampler;
+    }
+
+    /// The pose made last (the rest pose before any).
+    pub fn pose(&self) -> &Pose {
+        &self.pose
+    }
+
+    /// The face at `time` seconds.
+    pub fn pose_at(&mut self, time: f64) -> Result<&Pose, SourceError> {
+        self.sampler.deform(time, &self.face, &mut self.pose)?;
+        Ok(&self.pose)
+    }
+
+    /// The face in `state` (one sampled before: [`Sampler::states`]).
+    pub fn pose_of(&mut self, state: &FaceState) -> &Pose {
+        self.face.deform_state(state, &mut self.pose);
+        &self.pose
+    }
+
+    /// Frame `index`.
+    pub fn frame(&mut self, index: u32) -> Result<Frame<'_>, SourceError> {
+        let time = self.timing().time_of(index);
+        let pose = self.pose_at(time)?;
+        Ok(Frame { index, time, pose })
+    }
+
+    /// What the source fell back on, once each (drained).
+    pub fn notices(&mut self) -> Vec<String> {
+        self.sampler.notices()
+    }
+
+    /// The face, given back.
+    pub fn into_face(self) -> Face {
+        self.face
+    }
+}
