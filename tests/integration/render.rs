@@ -217,8 +217,8 @@ fn a_frame_renders_the_same_twice() {
     let pixel = |x: usize, y: usize| &a[(y * 128 + x) * 4..(y * 128 + x) * 4 + 3];
     assert_eq!(
         pixel(0, 0),
-        [38, 41, 46],
-        "the background, (0.15, 0.16, 0.18) in sRGB"
+        [38, 40, 46],
+        "the background, the default #26282e (View::default, as --background)"
     );
     assert_ne!(pixel(64, 64), pixel(0, 0));
 }

@@ -37,7 +37,7 @@ impl fmt::Display for Location {
 }
 
 /// 1-based line and character column of a byte offset in `text` (clamped to its end).
-pub fn line_column(text: &str, offset: usize) -> (usize, usize) {
+pub(crate) fn line_column(text: &str, offset: usize) -> (usize, usize) {
     let mut offset = offset.min(text.len());
     while !text.is_char_boundary(offset) {
         offset -= 1;
@@ -61,7 +61,7 @@ pub struct Word<'a> {
 
 impl Word<'_> {
     /// The column just after the word.
-    pub fn end_column(&self) -> usize {
+    pub(crate) fn end_column(&self) -> usize {
         self.column + self.text.chars().count()
     }
 }
@@ -130,7 +130,7 @@ pub fn quoted(token: &str) -> String {
 
 /// Fails at the first element nested deeper than [`crate::limits::MAX_NESTING`], so the
 /// readers that walk an XML tree recursively never run out of stack.
-pub fn check_xml_depth(
+pub(crate) fn check_xml_depth(
     document: &roxmltree::Document<'_>,
     file: &str,
     text: &str,

@@ -102,6 +102,16 @@ fn is_pipe(_: &std::fs::FileType) -> bool {
     false
 }
 
+/// [`refuse_existing`] for each of `paths` (the files one command will write), in order.
+pub fn refuse_any_existing<P: AsRef<Path>>(
+    paths: impl IntoIterator<Item = P>,
+    replace: bool,
+) -> Result<(), WriteError> {
+    paths
+        .into_iter()
+        .try_for_each(|path| refuse_existing(path.as_ref(), replace))
+}
+
 /// Fails when `path` exists and replacing it was not asked for: the check a command makes
 /// before work that would end by writing there.
 pub fn refuse_existing(path: &Path, replace: bool) -> Result<(), WriteError> {

@@ -173,7 +173,7 @@ pub struct Registry {
 }
 
 /// The environment variable listing folders of plugin libraries (like `PATH`).
-pub const PLUGIN_PATH_VARIABLE: &str = "XFACE_PLUGIN_PATH";
+pub(crate) const PLUGIN_PATH_VARIABLE: &str = "XFACE_PLUGIN_PATH";
 
 impl Registry {
     /// No deformers and no sources.
@@ -410,7 +410,7 @@ impl Registry {
 
     /// Loads every library in the folders of `XFACE_PLUGIN_PATH`; returns the failures (a bad
     /// library does not stop the others).
-    pub fn load_plugin_path(&mut self) -> Vec<PluginError> {
+    pub(crate) fn load_plugin_path(&mut self) -> Vec<PluginError> {
         let Some(value) = std::env::var_os(PLUGIN_PATH_VARIABLE) else {
             return Vec::new();
         };

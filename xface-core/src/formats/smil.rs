@@ -143,7 +143,7 @@ pub fn read_smil(text: &str, file: &str) -> Result<SmilScript, SyntaxError> {
 const CLOCK: &str = "a time such as 2s, 500ms, 1.5min or 00:01.5";
 
 /// Reads a SMIL clock value into seconds; the error says what was expected.
-pub fn parse_clock(text: &str) -> Result<f64, String> {
+pub(crate) fn parse_clock(text: &str) -> Result<f64, String> {
     let t = text.trim();
     let bad = || CLOCK.to_owned();
     let number = |s: &str| {

@@ -367,7 +367,7 @@ impl Default for ArkitParams {
 }
 
 /// The `arkit` source.
-pub struct ArkitSourceFactory;
+pub(crate) struct ArkitSourceFactory;
 
 impl SourceFactory for ArkitSourceFactory {
     fn info(&self) -> PluginInfo {

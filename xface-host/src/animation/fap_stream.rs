@@ -125,7 +125,7 @@ fn timing(header: &FapHeader) -> SourceTiming {
 }
 
 /// A FAP stream read as it plays.
-pub struct FapStreamSource<R> {
+pub(crate) struct FapStreamSource<R> {
     reader: FapReader<R>,
     /// Frames `first` and `first + 1` (when read), and the next record read past them.
     window: [FapFrame; 2],
@@ -250,7 +250,7 @@ struct FapParams {
 }
 
 /// The `fap` source: a FAP file, or `-` for standard input.
-pub struct FapSourceFactory;
+pub(crate) struct FapSourceFactory;
 
 impl SourceFactory for FapSourceFactory {
     fn info(&self) -> PluginInfo {

@@ -100,7 +100,7 @@ impl Channel {
     }
 
     /// Adds this channel's state at `time` to `state`.
-    pub fn add_sample(&self, time: f64, state: &mut FaceState) {
+    pub(crate) fn add_sample(&self, time: f64, state: &mut FaceState) {
         let after = self.keys.partition_point(|k| k.time <= time);
         match (
             after.checked_sub(1).map(|i| &self.keys[i]),

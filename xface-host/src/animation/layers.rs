@@ -58,7 +58,7 @@ impl Default for Layered {
 }
 
 /// Combines `layer` into `below` by `mode`.
-pub fn combine(below: &mut FaceState, layer: &FaceState, mode: LayerMode) {
+pub(crate) fn combine(below: &mut FaceState, layer: &FaceState, mode: LayerMode) {
     for (fap, value) in layer.faps.low_level() {
         let value = match mode {
             LayerMode::Set => value,

@@ -125,12 +125,12 @@ impl Timing {
     }
 
     /// The time of frame `index`, in seconds.
-    pub fn time_of(&self, index: u32) -> f64 {
+    pub(crate) fn time_of(&self, index: u32) -> f64 {
         f64::from(index) / self.fps
     }
 
     /// The time of frame `index`, when the playback has that frame.
-    pub fn frame_time(&self, index: u32) -> Result<f64, TimingError> {
+    pub(crate) fn frame_time(&self, index: u32) -> Result<f64, TimingError> {
         let last = self.frame_count() - 1;
         if index > last {
             return Err(TimingError::NoSuchFrame {
@@ -143,7 +143,7 @@ impl Timing {
     }
 
     /// `time`, when it is within the playback: a number of seconds from 0 to the length.
-    pub fn check_time(&self, time: f64) -> Result<f64, TimingError> {
+    pub(crate) fn check_time(&self, time: f64) -> Result<f64, TimingError> {
         if !(0.0..=self.duration).contains(&time) {
             return Err(TimingError::NoSuchTime {
                 time,
@@ -153,9 +153,45 @@ impl Timing {
         Ok(time)
     }
 
+    /// The time of a still (`xface render` to a PNG, `xface deform`). For an `endless`
+    /// animation, whose timing only stands in for one, every frame and every time from 0 on is
+    /// in it.
+    pub fn still_time(&self, still: Still, endless: bool) -> Result<f64, TimingError> {
+        match still {
+            Still::Frame(index) if endless => Ok(self.time_of(index)),
+            Still::Frame(index) => self.frame_time(index),
+            Still::Time(time) if endless && time.is_finite() && time >= 0.0 => Ok(time),
+            Still::Time(time) => self.check_time(time),
+        }
+    }
+
     /// The frame showing at `time`.
     pub fn frame_at(&self, time: f64) -> u32 {
         (time.max(0.0) * self.fps).floor().min(f64::from(u32::MAX)) as u32
+    }
+}
+
+/// Where a still is taken from an animation.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Still {
+    /// A frame, from 0.
+    Frame(u32),
+    /// A time, in seconds.
+    Time(f64),
+}
+
+impl Still {
+    /// The still `--frame` or `--time` asks for, if either does (`--frame` first).
+    pub fn of(frame: Option<u32>, time: Option<f64>) -> Option<Still> {
+        frame.map(Still::Frame).or(time.map(Still::Time))
+    }
+
+    /// The flag that asked for it, to name in an error.
+    pub fn flag(&self) -> &'static str {
+        match self {
+            Still::Frame(_) => "--frame",
+            Still::Time(_) => "--time",
+        }
     }
 }
 
@@ -194,7 +230,7 @@ impl Sampler {
     }
 
     /// The state at `time` seconds.
-    pub fn state_at(&mut self, time: f64) -> Result<&FaceState, SourceError> {
+    pub(crate) fn state_at(&mut self, time: f64) -> Result<&FaceState, SourceError> {
         self.state.clear();
         self.source.sample(time, &mut self.state)?;
         Ok(&self.state)
@@ -339,6 +375,17 @@ mod tests {
                 format!("{shown} s is not in the animation: it runs from 0 to 4 s")
             );
         }
+    }
+
+    #[test]
+    fn a_still_of_an_endless_animation_is_any_frame_or_time_from_0() {
+        let stand_in = Timing::new(25.0, 0.0).unwrap();
+        assert_eq!(stand_in.still_time(Still::Frame(50), true), Ok(2.0));
+        assert_eq!(stand_in.still_time(Still::Time(7.5), true), Ok(7.5));
+        assert!(stand_in.still_time(Still::Time(-1.0), true).is_err());
+        assert!(stand_in.still_time(Still::Frame(50), false).is_err());
+        assert_eq!(Still::of(Some(3), Some(1.0)), Some(Still::Frame(3)));
+        assert_eq!(Still::of(None, Some(1.0)).map(|s| s.flag()), Some("--time"));
     }
 
     #[test]

@@ -64,17 +64,17 @@ pub enum SmilError {
 }
 
 /// The most speeches a script may have (each is a synthesis).
-pub const MAX_SCRIPT_SPEECHES: usize = 1000;
+pub(crate) const MAX_SCRIPT_SPEECHES: usize = 1000;
 /// The highest sample rate of a recorded speech, in Hz.
 const MAX_SAMPLE_RATE: u32 = 192_000;
 /// The most channels of a recorded speech.
 const MAX_CHANNELS: u16 = 8;
 
 /// Speaks `text` in `language` into files at `stem` (`stem.wav` and phonemes).
-pub type Speaker<'a> = dyn FnMut(&str, &str, &Path) -> Result<Speech, String> + 'a;
+pub(crate) type Speaker<'a> = dyn FnMut(&str, &str, &Path) -> Result<Speech, String> + 'a;
 
 /// Finds a speech's recorded `file` (relative to the script, or confined by a server).
-pub type FileResolver<'a> = dyn Fn(&str) -> Result<PathBuf, String> + 'a;
+pub(crate) type FileResolver<'a> = dyn Fn(&str) -> Result<PathBuf, String> + 'a;
 
 /// What [`build`] wrote.
 #[derive(Clone, Debug)]
@@ -630,7 +630,7 @@ pub fn speak(
 }
 
 /// [`speak`] for a script file; its recorded WAVs are looked for beside it.
-pub fn speak_file(path: &Path, engine: &TtsEngine, stem: &Path) -> Result<Built, SmilError> {
+pub(crate) fn speak_file(path: &Path, engine: &TtsEngine, stem: &Path) -> Result<Built, SmilError> {
     let text = crate::files::read_input_text(path)
         .map_err(|e| SmilError::Output(format!("cannot read {}: {e}", path.display())))?;
     let folder = path.parent().unwrap_or(Path::new(".")).to_owned();
@@ -652,7 +652,7 @@ pub fn speak_file(path: &Path, engine: &TtsEngine, stem: &Path) -> Result<Built,
 }
 
 /// A speaker using `engine`. Festival, as installed here, speaks English only.
-pub fn tts_speaker(
+pub(crate) fn tts_speaker(
     engine: &TtsEngine,
 ) -> impl FnMut(&str, &str, &Path) -> Result<Speech, String> + '_ {
     move |text, language, stem| {
@@ -667,7 +667,7 @@ pub fn tts_speaker(
 
 /// Xface's affect names (alice's) as the built-in head's expressions; others pass as
 /// written (a face may name its targets so).
-pub fn expression_alias(affect: &str) -> String {
+pub(crate) fn expression_alias(affect: &str) -> String {
     let key: String = affect
         .chars()
         .filter(|c| c.is_alphanumeric())
@@ -686,7 +686,7 @@ pub fn expression_alias(affect: &str) -> String {
 }
 
 /// Xface's gaze names (`LookLeft`) as the built-in head's modifiers (`look_left`).
-pub fn gaze_alias(gaze: &str) -> String {
+pub(crate) fn gaze_alias(gaze: &str) -> String {
     let key: String = gaze
         .chars()
         .filter(|c| c.is_alphanumeric())

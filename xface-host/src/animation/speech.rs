@@ -195,7 +195,7 @@ impl Default for PhonemeParams {
 }
 
 /// The `phonemes` source: lip sync from a phoneme timing file.
-pub struct PhonemeSourceFactory;
+pub(crate) struct PhonemeSourceFactory;
 
 impl SourceFactory for PhonemeSourceFactory {
     fn info(&self) -> PluginInfo {
@@ -242,7 +242,7 @@ impl SourceFactory for PhonemeSourceFactory {
 
 /// The keyframe timeline of lip sync for a phoneme timeline (what [`lipsync`] reports is in
 /// its notices).
-pub fn lipsync_timeline(
+pub(crate) fn lipsync_timeline(
     phonemes: &PhonemeTimeline,
     format: PhonemeFormat,
     language: &str,
@@ -260,7 +260,7 @@ pub fn lipsync_timeline(
 
 /// The lip-sync timeline of a phoneme file, its format chosen by `choice`; how it was read is
 /// in the timeline's notices.
-pub fn phoneme_file_timeline(
+pub(crate) fn phoneme_file_timeline(
     path: &Path,
     choice: FormatChoice,
     language: &str,
@@ -293,7 +293,7 @@ pub fn anim_timeline(
 
 /// [`anim_timeline`] where the phoneme files the script names are found by `resolve` (a
 /// server confines them to its folders); its error says why a file may not be read.
-pub fn anim_timeline_confined(
+pub(crate) fn anim_timeline_confined(
     path: &Path,
     context: &SourceContext,
     options: LipSyncOptions,
@@ -452,7 +452,7 @@ struct AnimParams {
 }
 
 /// The `anim` source: an Xface `.anim` script.
-pub struct AnimSourceFactory;
+pub(crate) struct AnimSourceFactory;
 
 impl SourceFactory for AnimSourceFactory {
     fn info(&self) -> PluginInfo {

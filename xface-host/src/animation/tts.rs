@@ -13,7 +13,7 @@ use crate::formats::phonemes::{
 };
 
 /// The most characters one synthesis speaks (some twenty minutes of speech).
-pub const MAX_TEXT_CHARS: usize = 20_000;
+pub(crate) const MAX_TEXT_CHARS: usize = 20_000;
 
 /// Which synthesiser.
 #[derive(Clone, PartialEq, Eq, Debug, Default)]
@@ -95,7 +95,7 @@ impl TtsEngine {
 
 /// Synthesises `text` into `<stem>.wav` and `<stem>.segs` (or `<stem>.pho` for a command);
 /// the script and text files it needs go to a temporary folder.
-pub fn synthesise(text: &str, engine: &TtsEngine, stem: &Path) -> Result<Speech, TtsError> {
+pub(crate) fn synthesise(text: &str, engine: &TtsEngine, stem: &Path) -> Result<Speech, TtsError> {
     let text = text.trim();
     if text.is_empty() {
         return Err(TtsError::EmptyText);

@@ -35,7 +35,7 @@ const EYE_OPENING: f32 = 11.0;
 /// How far from the lid's middle (feature point 3.1) opening the eye lifts the skin: the
 /// reach of the upper eyelid's zone in the config. At most the distance from 3.1 to the eye's
 /// corners, which stay put.
-pub const EYELID_REACH: f32 = 18.0;
+pub(crate) const EYELID_REACH: f32 = 18.0;
 /// The eyeballs: radius, and height of their centres.
 const EYE_RADIUS: f32 = 12.5;
 const EYE_CENTRE_Y: f32 = 4.5;

@@ -31,7 +31,7 @@ use crate::mesh::{Mesh, Part, distance, parse_obj};
 /// The head's mesh, carried in the binary.
 const OBJ: &str = include_str!("../../../configs/makehuman-head/anny_head_neutral.obj");
 /// Where [`OBJ`] is in the repository.
-pub const OBJ_NAME: &str = "configs/makehuman-head/anny_head_neutral.obj";
+pub(crate) const OBJ_NAME: &str = "configs/makehuman-head/anny_head_neutral.obj";
 
 /// The skin's feature points: found from the head's 52 ARKit blendshapes and its symmetry by
 /// the rules of `tests/data/makehuman-head.placement.ron` (`xface face place`; a test keeps

@@ -23,7 +23,7 @@ use crate::mpeg4::FeaturePointId;
 /// built into the binary: the face every command uses when given none.
 pub const HEAD_CONFIG: &str = include_str!("../../../configs/makehuman-head.face.ron");
 /// The name [`HEAD_CONFIG`] goes by in messages.
-pub const HEAD_CONFIG_NAME: &str = "configs/makehuman-head.face.ron";
+pub(crate) const HEAD_CONFIG_NAME: &str = "configs/makehuman-head.face.ron";
 
 /// The faces the binary carries, by the name `--face builtin:NAME` gives them: name, config
 /// file (as messages name it), config text. The first is the default.
@@ -48,12 +48,14 @@ pub fn carried(
 }
 
 /// What a face argument starts with to name a face the binary carries.
-pub const FACE_PREFIX: &str = "builtin:";
+pub(crate) const FACE_PREFIX: &str = "builtin:";
 
 /// The face the binary carries that `face` (`builtin:NAME`) names: its config file's name and
 /// text; `None` when `face` does not start with `builtin:`, an error naming the faces there
 /// are when NAME is none of them.
-pub fn carried_face(face: &str) -> Option<Result<(&'static str, &'static str), UnknownBuiltin>> {
+pub(crate) fn carried_face(
+    face: &str,
+) -> Option<Result<(&'static str, &'static str), UnknownBuiltin>> {
     let name = face.strip_prefix(FACE_PREFIX)?;
     Some(
         FACES
@@ -65,7 +67,7 @@ pub fn carried_face(face: &str) -> Option<Result<(&'static str, &'static str), U
 }
 
 /// The built-in meshes.
-pub const BUILTINS: [&str; 2] = ["makehuman-head", "head"];
+pub(crate) const BUILTINS: [&str; 2] = ["makehuman-head", "head"];
 
 /// Shape parameters of the built-in head.
 #[derive(Clone, Copy, PartialEq, Debug, Serialize, Deserialize)]

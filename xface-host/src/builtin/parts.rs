@@ -71,7 +71,7 @@ impl PartsBuilder {
     }
 
     /// The vertices of `part` (mesh indices).
-    pub fn vertices_of(&self, part: &'static str) -> std::ops::Range<u32> {
+    pub(crate) fn vertices_of(&self, part: &'static str) -> std::ops::Range<u32> {
         let Some(index) = self.parts.iter().position(|(name, ..)| *name == part) else {
             return 0..0;
         };
@@ -84,7 +84,7 @@ impl PartsBuilder {
 
     /// A closed surface over the unit sphere (rings from +z to -z): `shape` gives the position
     /// and colour for each unit direction. Returns the +z pole.
-    pub fn sphere(
+    pub(crate) fn sphere(
         &mut self,
         part: &'static str,
         rings: usize,
@@ -140,7 +140,7 @@ impl PartsBuilder {
     /// A dental arch: a band of rectangular cross-section, `thickness` deep, swept along a
     /// circle of `radius` around `centre` (front at +z) from `top` to `bottom`. Returns the
     /// front-midline vertices at the top and bottom of its outer face.
-    pub fn arch(
+    pub(crate) fn arch(
         &mut self,
         part: &'static str,
         centre: Vec3,

@@ -198,9 +198,7 @@ pub fn say(args: SayArgs, registry: &Registry) -> anyhow::Result<ExitCode> {
     let engine = tts_engine(args.tts_command.as_ref());
     let fap_path = args.output.with_extension("fap");
     let [wav, phonemes] = engine.outputs(&args.output);
-    for path in [wav, phonemes, fap_path.clone()] {
-        xface_host::files::refuse_existing(&path, args.force)?;
-    }
+    xface_host::files::refuse_any_existing([wav, phonemes, fap_path.clone()], args.force)?;
     let loaded = open(args.face.as_deref(), registry, &Default::default())?;
     let context = context_of(&loaded.file.config);
     let sources = SourceArgs {

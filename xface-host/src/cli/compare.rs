@@ -3,23 +3,16 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use xface_host::animation::inputs::{AnimationSpec, Spoken};
 use xface_host::compare::study::{Study, contenders, reference_index};
 use xface_host::plugins::Registry;
 
-use super::animate::SourceArgs;
+use super::args::AnimationArgs;
 use super::{Bar, print_notices};
 
 #[derive(clap::Args, Debug)]
 pub struct CompareArgs {
-    /// The face config (.face.ron); the built-in head when left out.
-    #[arg(long)]
-    face: Option<PathBuf>,
     #[command(flatten)]
-    sources: SourceArgs,
-    /// Speak this text with Festival and compare on the speech.
-    #[arg(long)]
-    say: Option<String>,
+    animation: AnimationArgs,
     /// A deformer to compare (repeatable; at least one), e.g. raised-cosine, rbf, ffd, or a
     /// plugin's.
     #[arg(long = "deformer", value_name = "NAME", required = true)]
@@ -33,12 +26,6 @@ pub struct CompareArgs {
     /// The deformer the others are measured against (default: the first).
     #[arg(long)]
     reference: Option<String>,
-    /// Frames per second to sample the animation at (default: its own, else 25).
-    #[arg(long)]
-    fps: Option<f64>,
-    /// Length in seconds, for animations that do not end.
-    #[arg(long)]
-    duration: Option<f64>,
     /// Size of each picture of the contact sheet and the side-by-side video, in pixels (16 to
     /// 2048).
     #[arg(long, default_value_t = 256, value_parser = clap::value_parser!(u32).range(16..=2048))]
@@ -66,14 +53,8 @@ pub fn run(
         Some(name) => reference_index(&contenders, name)?,
     };
     let study = Study {
-        face: args.face.clone(),
-        animation: AnimationSpec {
-            inputs: args.sources.inputs(),
-            spoken: args.say.clone().map_or(Spoken::Nothing, Spoken::Say),
-            fps: args.fps,
-            duration: args.duration,
-            ..AnimationSpec::default()
-        },
+        face: args.animation.face.clone(),
+        animation: args.animation.spec(),
         contenders,
         regions: args.regions.clone(),
         reference,

@@ -6,7 +6,7 @@ use std::process::ExitCode;
 use anyhow::{Context, bail};
 use xface_host::animation::context_of;
 use xface_host::animation::keyframes::Timeline;
-use xface_host::animation::sampling::{Sampler, TimingError};
+use xface_host::animation::sampling::{Sampler, Still, TimingError};
 use xface_host::play::export::{ObjExport, check_failures, largest_displacement, write_obj_frames};
 use xface_host::play::playback::Playback;
 use xface_host::plugins::Registry;
@@ -86,22 +86,17 @@ pub fn run(args: DeformArgs, registry: &Registry) -> anyhow::Result<ExitCode> {
     };
     args.sources.refuse_as_output(output)?;
     let timing = playback.timing();
-    let (time, what) = match (args.frame, args.time, &args.target) {
-        (_, _, Some(_)) => (0.0, String::new()),
-        // An animation without end has every frame and time from 0 on.
-        (Some(frame), _, None) if !ends => (timing.time_of(frame), format!("frame {frame} of ")),
-        (Some(frame), _, None) => {
-            let time = timing.frame_time(frame).context("--frame")?;
-            (time, format!("frame {frame} of "))
+    let (time, what) = match (Still::of(args.frame, args.time), &args.target) {
+        (_, Some(_)) => (0.0, String::new()),
+        (Some(still), None) => {
+            let time = timing.still_time(still, !ends).context(still.flag())?;
+            let what = match still {
+                Still::Frame(frame) => format!("frame {frame} of "),
+                Still::Time(time) => format!("{time} s of "),
+            };
+            (time, what)
         }
-        (None, Some(time), None) if !ends && time.is_finite() && time >= 0.0 => {
-            (time, format!("{time} s of "))
-        }
-        (None, Some(time), None) => {
-            let time = timing.check_time(time).context("--time")?;
-            (time, format!("{time} s of "))
-        }
-        (None, None, None) => bail!("give --frame N or --time T (or --all-frames DIR)"),
+        (None, None) => bail!("give --frame N or --time T (or --all-frames DIR)"),
     };
     let export = ObjExport::new(playback.face())?;
     let pose = playback.pose_at(time)?;

@@ -14,12 +14,12 @@ use std::time::Instant;
 use xface_host::animation::context_of;
 use xface_host::animation::sampling::Sampler;
 use xface_host::demo::{SENTENCE, install_missing, performance};
-use xface_host::files::refuse_existing;
+use xface_host::files::{refuse_any_existing, refuse_existing};
 use xface_host::play::playback::Playback;
 use xface_host::plugins::Registry;
 use xface_host::render::video::{self, VideoOptions, VideoOutput};
-use xface_host::render::{View, config_camera};
 
+use super::args::ViewArgs;
 use super::{Bar, open};
 
 #[derive(clap::Args, Debug)]
@@ -27,9 +27,8 @@ pub struct DemoArgs {
     /// The video to write (a folder of PNG frames instead when ffmpeg is missing).
     #[arg(short, long, default_value = "demo.mp4")]
     output: PathBuf,
-    /// Image size, WIDTHxHEIGHT.
-    #[arg(long, default_value = "640x640", value_parser = super::render::parse_size)]
-    size: (u32, u32),
+    #[command(flatten)]
+    view: ViewArgs,
     /// Do not install missing system packages, even as root.
     #[arg(long)]
     no_install: bool,
@@ -50,9 +49,8 @@ pub fn run(args: DemoArgs, registry: &Registry) -> anyhow::Result<ExitCode> {
     let loaded = open(None, registry, &Default::default())?;
     let context = context_of(&loaded.file.config);
     let stem = super::render::speech_stem(&args.output);
-    for path in xface_host::animation::tts::TtsEngine::Festival.outputs(&stem) {
-        refuse_existing(&path, args.force)?;
-    }
+    let festival = xface_host::animation::tts::TtsEngine::Festival;
+    refuse_any_existing(festival.outputs(&stem), args.force)?;
     if args.output.extension().is_some() {
         refuse_existing(&args.output, args.force)?;
     }
@@ -67,14 +65,7 @@ pub fn run(args: DemoArgs, registry: &Registry) -> anyhow::Result<ExitCode> {
         .unwrap_or(FALLBACK_SECONDS);
     let sampler = Sampler::of(performance.source, Some(FPS), Some(length))?;
     let mut playback = Playback::new(loaded.face, sampler).with_audio(performance.wav);
-    let (width, height) = args.size;
-    let view = View {
-        width,
-        height,
-        background: xface_host::render::DEFAULT_BACKGROUND,
-        samples: 4,
-        camera: config_camera(&loaded.file.config),
-    };
+    let view = args.view.view(&loaded.file);
     let options = VideoOptions {
         force: args.force,
         time: 0.0,

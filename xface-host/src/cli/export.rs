@@ -6,73 +6,30 @@ use std::time::Instant;
 
 use anyhow::Context;
 use xface_host::animation::sampling::Progress;
-use xface_host::files::refuse_existing;
 use xface_host::gltf::{self, Gltf, GltfOptions, GltfSummary};
 use xface_host::plugins::Registry;
 
-use super::animate::SourceArgs;
-use super::render::{AnimationArgs, speech_stem};
+use super::args::AnimationArgs;
+use super::render::speech_stem;
 use super::{Bar, DeformerOverride, open, print_bytes};
 
 #[derive(clap::Args, Debug)]
 pub struct ExportArgs {
-    /// The face config (.face.ron); the built-in head when left out.
-    #[arg(long)]
-    face: Option<PathBuf>,
     #[command(flatten)]
-    sources: SourceArgs,
-    /// Speak this text with Festival (or --tts-command) and export the speech's animation.
-    #[arg(long)]
-    say: Option<String>,
-    /// Export an SMIL-Agent script's performance.
-    #[arg(long, conflicts_with = "say")]
-    smil: Option<PathBuf>,
-    /// A TTS command for --say and --smil (see `xface say --help`).
-    #[arg(long)]
-    tts_command: Option<String>,
-    /// Audio that goes with the animation, copied beside the output (glTF has no audio).
-    #[arg(long)]
-    wav: Option<PathBuf>,
-    /// Frames per second of the weight animation (default: the animation's own rate, else 25).
-    #[arg(long)]
-    fps: Option<f64>,
-    /// Length in seconds, for animations that do not end.
-    #[arg(long)]
-    duration: Option<f64>,
+    animation: AnimationArgs,
+    #[command(flatten)]
+    deformer: DeformerOverride,
     /// Fail instead of baking what morph targets cannot play exactly (regions whose deformer
     /// has no linear weights) as per-frame morph targets.
     #[arg(long)]
     no_bake: bool,
-    /// What to write: OUT.glb (one file) or OUT.gltf (JSON, with OUT.bin beside it).
+    /// What to write: OUT.glb (one file) or OUT.gltf (JSON, with OUT.bin beside it). glTF has
+    /// no audio: --wav or the speech's WAV is copied beside it.
     #[arg(short, long)]
     output: PathBuf,
     /// Replace existing files.
     #[arg(long)]
     force: bool,
-    #[command(flatten)]
-    deformer: DeformerOverride,
-}
-
-impl ExportArgs {
-    fn animated(&self) -> bool {
-        let inputs = self.sources.inputs();
-        !inputs.describe().is_empty() || self.say.is_some() || self.smil.is_some()
-    }
-
-    fn into_animation(self) -> AnimationArgs {
-        AnimationArgs {
-            face: self.face,
-            sources: self.sources,
-            say: self.say,
-            smil: self.smil,
-            tts_command: self.tts_command,
-            wav: self.wav,
-            fps: self.fps,
-            duration: self.duration,
-            deformer: self.deformer,
-            ..AnimationArgs::default()
-        }
-    }
 }
 
 pub fn run(args: ExportArgs, registry: &Registry) -> anyhow::Result<ExitCode> {
@@ -84,12 +41,13 @@ pub fn run(args: ExportArgs, registry: &Registry) -> anyhow::Result<ExitCode> {
             bake: !args.no_bake,
         },
     );
-    args.sources.refuse_as_output(&output)?;
-    refuse_existing(&output, force)?;
-    let (document, audio) = if args.animated() {
-        export_animation(args, &output, options, registry)?
+    let stem = speech_stem(&output);
+    args.animation.refuse_outputs(Some(&output), &stem, force)?;
+    let (document, audio) = if args.animation.animated() {
+        export_animation(&args, &output, options, registry)?
     } else {
-        let loaded = open(args.face.as_deref(), registry, &args.deformer.options()?)?;
+        let load = args.deformer.options()?;
+        let loaded = open(args.animation.face.as_deref(), registry, &load)?;
         let document = gltf::build(&loaded.face, None, options, &mut Bar::frames())?;
         (document, None)
     };
@@ -112,18 +70,15 @@ pub fn run(args: ExportArgs, registry: &Registry) -> anyhow::Result<ExitCode> {
 
 /// The animation sampled and exported; its audio, copied beside `output` when it is elsewhere.
 fn export_animation(
-    args: ExportArgs,
+    args: &ExportArgs,
     output: &Path,
     options: GltfOptions,
     registry: &Registry,
 ) -> anyhow::Result<(Gltf, Option<PathBuf>)> {
     let force = args.force;
-    let animation = args.into_animation();
     let stem = speech_stem(output);
-    for path in animation.spec().speech_outputs(&stem) {
-        refuse_existing(&path, force)?;
-    }
-    let (mut playback, _) = animation.playback(&stem, registry)?;
+    let load = args.deformer.options()?;
+    let (mut playback, _) = args.animation.playback(&stem, registry, &load)?;
     let mut bar = Bar::frames();
     let document = gltf::export_playback(&mut playback, options, &mut bar)?;
     bar.finish();

@@ -22,6 +22,7 @@ macro_rules! out {
 }
 
 mod animate;
+mod args;
 mod bench;
 mod builtin;
 mod client;

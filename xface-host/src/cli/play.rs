@@ -7,12 +7,17 @@ use anyhow::Context;
 use xface_host::plugins::Registry;
 use xface_host::render::window::{self, PlayOptions, ScreenLook, WindowError};
 
-use super::render::AnimationArgs;
+use super::DeformerOverride;
+use super::args::{AnimationArgs, ViewArgs};
 
 #[derive(clap::Args, Debug)]
 pub struct PlayArgs {
     #[command(flatten)]
     pub animation: AnimationArgs,
+    #[command(flatten)]
+    pub view: ViewArgs,
+    #[command(flatten)]
+    pub deformer: DeformerOverride,
     /// Start again from the beginning at the end.
     #[arg(long = "loop")]
     pub repeat: bool,
@@ -28,13 +33,15 @@ pub fn run(args: PlayArgs, registry: &Registry) -> anyhow::Result<ExitCode> {
         );
     }
     let scratch = tempfile::tempdir().context("a temporary folder for the speech")?;
-    let (playback, config) = args
-        .animation
-        .playback(&scratch.path().join("speech"), registry)?;
-    let view = args.animation.view(&config);
+    let (playback, config) = args.animation.playback(
+        &scratch.path().join("speech"),
+        registry,
+        &args.deformer.options()?,
+    )?;
+    let view = args.view.view(&config);
     let options = PlayOptions {
         look: ScreenLook {
-            size: args.animation.size,
+            size: args.view.size,
             samples: view.samples,
             camera: view.camera,
             background: view.background,

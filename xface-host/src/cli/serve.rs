@@ -10,25 +10,31 @@ use std::process::ExitCode;
 use std::time::Duration;
 
 use anyhow::bail;
-use xface_host::net::protocol::DEFAULT_PORT;
 use xface_host::net::server::{Server, ServerConfig, ServerEvent, ServerHandle};
 use xface_host::plugins::Registry;
 use xface_host::render::window::{self, has_display};
 
 use super::DeformerOverride;
-use super::render::parse_size;
+use super::args::{parse_size, size_text};
 
 /// The largest value of a size setting (KiB or MiB): 2^20, so that in bytes it cannot wrap.
 const MAX_SIZE_SETTING: u64 = 1 << 20;
+const KIB: u64 = 1024;
+const MIB: u64 = 1024 * 1024;
+
+/// The library's defaults, which the flags' defaults are.
+fn defaults() -> ServerConfig {
+    ServerConfig::default()
+}
 
 #[derive(clap::Args, Debug)]
 pub struct ServeArgs {
     /// The TCP port; 0 picks a free one (the line `listening on ADDRESS` says which).
-    #[arg(long, default_value_t = DEFAULT_PORT)]
+    #[arg(long, default_value_t = defaults().address.port())]
     port: u16,
     /// The address to listen on. Loopback by default: another address lets other machines
     /// drive this player.
-    #[arg(long, default_value = "127.0.0.1")]
+    #[arg(long, default_value_t = defaults().address.ip())]
     bind: IpAddr,
     /// The face config (.face.ron); the built-in head when left out.
     #[arg(long)]
@@ -57,37 +63,37 @@ pub struct ServeArgs {
     #[arg(long)]
     fast: bool,
     /// Image size of renders, WIDTHxHEIGHT.
-    #[arg(long, default_value = "640x640", value_parser = parse_size)]
+    #[arg(long, default_value = size_text(defaults().size), value_parser = parse_size)]
     size: (u32, u32),
     /// The longest message accepted, in KiB (a longer one gets ERROR and the socket closed).
-    #[arg(long, default_value_t = 4096, value_parser = clap::value_parser!(u64).range(1..=MAX_SIZE_SETTING))]
+    #[arg(long, default_value_t = defaults().max_message as u64 / KIB, value_parser = clap::value_parser!(u64).range(1..=MAX_SIZE_SETTING))]
     max_message_kib: u64,
     /// The largest UPLOAD_WAV accepted, in MiB.
-    #[arg(long, default_value_t = 64, value_parser = clap::value_parser!(u64).range(1..=MAX_SIZE_SETTING))]
+    #[arg(long, default_value_t = defaults().max_upload / MIB, value_parser = clap::value_parser!(u64).range(1..=MAX_SIZE_SETTING))]
     max_upload_mib: u64,
     /// Close a client's socket after this many seconds without a byte from it while none of
     /// its tasks is waiting or running.
-    #[arg(long, default_value_t = 300)]
+    #[arg(long, default_value_t = defaults().idle_timeout.as_secs())]
     idle_timeout: u64,
     /// The most clients connected at once; more are refused with ERROR.
-    #[arg(long, default_value_t = 64)]
+    #[arg(long, default_value_t = defaults().max_clients)]
     max_clients: usize,
     /// Obey KILL_APP. By default it gets ERROR, so one client cannot stop the player for all.
     #[arg(long)]
     allow_kill: bool,
     /// The most tasks of one client waiting or running; more get ERROR.
-    #[arg(long, default_value_t = 256)]
+    #[arg(long, default_value_t = defaults().max_queued_tasks)]
     max_queued_tasks: usize,
     /// What one client's uploads may take in all, in MiB (each client uploads into a folder
     /// of its own).
-    #[arg(long, default_value_t = 256, value_parser = clap::value_parser!(u64).range(1..=MAX_SIZE_SETTING))]
+    #[arg(long, default_value_t = defaults().upload_quota / MIB, value_parser = clap::value_parser!(u64).range(1..=MAX_SIZE_SETTING))]
     upload_quota_mib: u64,
     /// The most files one client may upload.
-    #[arg(long, default_value_t = 256)]
+    #[arg(long, default_value_t = defaults().max_upload_files)]
     max_upload_files: usize,
     /// Seconds a message may take to arrive once its first byte has; a client that trickles
     /// slower is closed.
-    #[arg(long, default_value_t = 30)]
+    #[arg(long, default_value_t = defaults().message_deadline.as_secs())]
     message_deadline: u64,
 }
 
@@ -107,14 +113,14 @@ pub fn run(args: ServeArgs, registry: Registry) -> anyhow::Result<ExitCode> {
         upload_dir: args.upload_dir.clone(),
         fast: args.fast,
         size: args.size,
-        max_message: usize::try_from(args.max_message_kib.saturating_mul(1024))
+        max_message: usize::try_from(args.max_message_kib.saturating_mul(KIB))
             .unwrap_or(usize::MAX),
-        max_upload: args.max_upload_mib.saturating_mul(1024 * 1024),
+        max_upload: args.max_upload_mib.saturating_mul(MIB),
         idle_timeout: Duration::from_secs(args.idle_timeout.max(1)),
         max_clients: args.max_clients.max(1),
         allow_kill: args.allow_kill,
         max_queued_tasks: args.max_queued_tasks.max(1),
-        upload_quota: args.upload_quota_mib.saturating_mul(1024 * 1024),
+        upload_quota: args.upload_quota_mib.saturating_mul(MIB),
         max_upload_files: args.max_upload_files,
         message_deadline: Duration::from_secs(args.message_deadline.max(1)),
     };

@@ -48,7 +48,7 @@ pub struct FrameMetrics {
 }
 
 /// The rest mesh's measures the per-frame metrics compare with.
-pub struct RestGeometry {
+pub(crate) struct RestGeometry {
     triangles: Vec<[u32; 3]>,
     rest_normals: Vec<Vec3>,
     rest_areas: Vec<f32>,

@@ -53,7 +53,7 @@ pub fn value(row: &FrameMetrics, metric: &str) -> f64 {
 mod json_float {
     use serde::{Deserialize, Deserializer, Serializer};
 
-    pub fn serialize<S: Serializer>(value: &f64, serializer: S) -> Result<S::Ok, S::Error> {
+    pub(crate) fn serialize<S: Serializer>(value: &f64, serializer: S) -> Result<S::Ok, S::Error> {
         if value.is_finite() {
             serializer.serialize_f64(*value)
         } else {
@@ -61,7 +61,7 @@ mod json_float {
         }
     }
 
-    pub fn deserialize<'de, D: Deserializer<'de>>(deserializer: D) -> Result<f64, D::Error> {
+    pub(crate) fn deserialize<'de, D: Deserializer<'de>>(deserializer: D) -> Result<f64, D::Error> {
         #[derive(Deserialize)]
         #[serde(untagged)]
         enum Written {
@@ -158,7 +158,7 @@ impl InputFile {
     }
 
     /// Hashes bytes that stand for an input.
-    pub fn of_bytes(role: &str, path: &str, bytes: &[u8]) -> InputFile {
+    pub(crate) fn of_bytes(role: &str, path: &str, bytes: &[u8]) -> InputFile {
         use sha2::Digest;
         let digest = sha2::Sha256::digest(bytes);
         InputFile {
@@ -315,7 +315,7 @@ pub(crate) fn format_number(v: f64, integer: bool) -> String {
 }
 
 /// The columns of `metrics.csv`, in order.
-pub const CSV_COLUMNS: [&str; 17] = [
+pub(crate) const CSV_COLUMNS: [&str; 17] = [
     "deformer",
     "frame",
     "time",
@@ -337,7 +337,7 @@ pub const CSV_COLUMNS: [&str; 17] = [
 
 /// Writes `metrics.csv`: one row per deformer and frame, whole or not at all
 /// ([`crate::files::write_atomic`]).
-pub fn write_csv(path: &Path, results: &[Result]) -> std::result::Result<(), String> {
+pub(crate) fn write_csv(path: &Path, results: &[Result]) -> std::result::Result<(), String> {
     let mut writer = csv::Writer::from_writer(Vec::new());
     let fail = |e: csv::Error| format!("{}: {e}", path.display());
     writer.write_record(CSV_COLUMNS).map_err(fail)?;
@@ -355,7 +355,7 @@ pub fn write_csv(path: &Path, results: &[Result]) -> std::result::Result<(), Str
 }
 
 /// One row of `metrics.csv`, the fields in [`CSV_COLUMNS`] order.
-pub fn csv_fields(deformer: &str, row: &FrameMetrics) -> Vec<String> {
+pub(crate) fn csv_fields(deformer: &str, row: &FrameMetrics) -> Vec<String> {
     CSV_COLUMNS
         .iter()
         .map(|&column| match column {
@@ -466,7 +466,10 @@ pub(crate) fn register_font() -> bool {
 
 /// Draws one plot per metric of [`METRICS`], one line per deformer, as PNG and SVG; returns the
 /// files written (none when no font is found, with the reason).
-pub fn write_plots(folder: &Path, results: &[Result]) -> std::result::Result<Vec<PathBuf>, String> {
+pub(crate) fn write_plots(
+    folder: &Path,
+    results: &[Result],
+) -> std::result::Result<Vec<PathBuf>, String> {
     if !register_font() {
         return Err(
             "no TrueType font found for the plot labels (install fonts-dejavu-core)".into(),
@@ -577,7 +580,7 @@ pub(crate) fn escape(text: &str) -> String {
 
 /// `index.html`: the table, the 3D viewer, the side-by-side video, the contact sheet and the
 /// plots, readable offline.
-pub fn write_html(
+pub(crate) fn write_html(
     folder: &Path,
     summary: &Summary,
     table: &str,

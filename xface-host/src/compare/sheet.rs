@@ -65,7 +65,7 @@ impl Pictures<'_> {
 
 /// Five frames under each face (rows), then the difference from the reference's face of each
 /// other face as a heat map (rows), into `path`.
-pub fn contact_sheet(pictures: &Pictures, path: &Path) -> Result<(), RenderError> {
+pub(crate) fn contact_sheet(pictures: &Pictures, path: &Path) -> Result<(), RenderError> {
     let Pictures {
         faces,
         labels,

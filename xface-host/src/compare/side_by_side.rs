@@ -59,7 +59,7 @@ impl Layout {
 
 /// Every frame under each face, side by side in the pictures' order, into the video `path`
 /// with `audio` muxed in; `progress(done, total)` counts the pictures drawn.
-pub fn side_by_side(
+pub(crate) fn side_by_side(
     pictures: &Pictures,
     audio: Option<&Path>,
     path: &Path,

@@ -299,7 +299,7 @@ impl Study {
 }
 
 /// The side-by-side video in the report folder.
-pub const VIDEO_FILE: &str = "side-by-side.mp4";
+pub(crate) const VIDEO_FILE: &str = "side-by-side.mp4";
 
 fn io_error(path: &Path, error: &dyn std::fmt::Display) -> CompareError {
     CompareError::Io {

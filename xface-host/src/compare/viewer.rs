@@ -21,7 +21,7 @@ const BUNDLE: &str = include_str!("../../assets/viewer/viewer.bundle.js");
 
 /// Writes `viewer/` into the report folder: `viewer.js`, `models.js` and `N.glb` per
 /// contender (in `results`' order); `reference` is the label the heat map measures against.
-pub fn write_viewer(
+pub(crate) fn write_viewer(
     folder: &Path,
     results: &[Result],
     states: &[FaceState],

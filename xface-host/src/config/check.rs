@@ -69,7 +69,7 @@ impl MeshStatus {
     }
 
     /// The mesh file, for a mesh read from one.
-    pub fn file_path(&self) -> Option<&std::path::Path> {
+    pub(crate) fn file_path(&self) -> Option<&std::path::Path> {
         match self {
             MeshStatus::Loaded { path, .. } => Some(path),
             MeshStatus::Generated { .. } | MeshStatus::NotLoaded { .. } => None,

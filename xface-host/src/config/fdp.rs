@@ -35,7 +35,7 @@ const DEFAULT_LEFT_PIVOT: [f32; 3] = [-33.8, -33.2, -28.8];
 const DEFAULT_RIGHT_PIVOT: [f32; 3] = [33.8, -33.2, -28.8];
 
 /// The deformer that reproduces Xface.
-pub const XFACE_DEFORMER: &str = "raised-cosine";
+pub(crate) const XFACE_DEFORMER: &str = "raised-cosine";
 
 /// Why an `.fdp` could not become a config, or a config an `.fdp`.
 #[derive(Clone, PartialEq, Eq, Debug, thiserror::Error)]

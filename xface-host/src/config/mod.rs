@@ -195,7 +195,7 @@ impl ConfigFile {
 
     /// A problem at a `(line, column)` (from 1) inside the value at `path`, such as a place
     /// in a deformer's params.
-    pub fn problem_within(
+    pub(crate) fn problem_within(
         &self,
         path: &[Step],
         within: Option<(u32, u32)>,
@@ -270,7 +270,7 @@ impl PathRebase {
 
 /// Removes `.` and `name/..` from a path without touching the file system (the file need not
 /// exist).
-pub fn normalize(path: &Path) -> PathBuf {
+pub(crate) fn normalize(path: &Path) -> PathBuf {
     use std::path::Component;
     let mut out = PathBuf::new();
     for component in path.components() {
@@ -305,7 +305,7 @@ fn path_text(path: &[Step]) -> String {
 }
 
 /// The first line of every config [`to_ron`] writes.
-pub const CONFIG_HEADER: &str =
+pub(crate) const CONFIG_HEADER: &str =
     "// Xface-rs face config, schema v1. Paths are relative to this file.";
 
 /// A config value as one line of RON with its struct names, e.g.

@@ -231,7 +231,7 @@ pub struct DeformerChoice {
 /// A deformer or source named on a command line or in a task: `NAME` or `NAME:PARAMS`
 /// (PARAMS in RON, e.g. `idle:(seed: 7)`), as the name and the params text: the one splitter,
 /// behind [`DeformerChoice::parse`], `compare`'s contenders and a layer's source.
-pub fn split_choice(spec: &str) -> (&str, Option<&str>) {
+pub(crate) fn split_choice(spec: &str) -> (&str, Option<&str>) {
     match spec.split_once(':') {
         Some((name, params)) => (name.trim(), Some(params.trim())),
         None => (spec.trim(), None),
@@ -262,7 +262,7 @@ impl DeformerChoice {
     }
 
     /// The params as RON text, when given.
-    pub fn params_text(&self) -> Option<&str> {
+    pub(crate) fn params_text(&self) -> Option<&str> {
         self.params.as_ref().map(|p| p.get_ron())
     }
 

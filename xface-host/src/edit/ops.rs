@@ -165,7 +165,7 @@ pub fn unassign_point(config: &mut FaceConfig, point: FeaturePointId, part: &str
 
 /// The vertex of `part` nearest the mirror image of `vertex` across the face's symmetry plane
 /// `x = 0` (the MPEG-4 face frame: +x is the face's left); ties go to the lowest index.
-pub fn mirror_vertex(mesh: &Mesh, part: &Part, vertex: u32) -> Option<u32> {
+pub(crate) fn mirror_vertex(mesh: &Mesh, part: &Part, vertex: u32) -> Option<u32> {
     let p = part.position(mesh, vertex)?;
     Some(vertex_nearest(mesh, part, [-p[0], p[1], p[2]]))
 }
@@ -212,7 +212,7 @@ pub fn mirror_target(
 }
 
 /// The role the config gives a part (`Other` when it names none).
-pub fn part_role(config: &FaceConfig, part: &str) -> PartRole {
+pub(crate) fn part_role(config: &FaceConfig, part: &str) -> PartRole {
     config
         .meshes
         .iter()
@@ -431,7 +431,7 @@ pub fn default_region_name(point: FeaturePointId) -> &'static str {
 
 /// The region a point no region has goes into: its area's ([`default_region_name`]), or, when
 /// that region is on another part (the eyeballs beside the lids), `area (part)`.
-pub fn region_for(
+pub(crate) fn region_for(
     config: &FaceConfig,
     meshes: &FaceCheck,
     point: FeaturePointId,
@@ -449,7 +449,7 @@ pub fn region_for(
 }
 
 /// Where `point`'s zone is: the region's index and the point's index in it.
-pub fn find_zone(
+pub(crate) fn find_zone(
     config: &FaceConfig,
     region: &str,
     point: FeaturePointId,
@@ -464,7 +464,7 @@ pub fn find_zone(
 }
 
 /// The regions whose zones include `point`, by name.
-pub fn regions_of(config: &FaceConfig, point: FeaturePointId) -> Vec<String> {
+pub(crate) fn regions_of(config: &FaceConfig, point: FeaturePointId) -> Vec<String> {
     let name = point.to_string();
     config
         .regions

@@ -366,7 +366,7 @@ fn rebase_paths(config: &mut FaceConfig, rebase: &PathRebase) {
 
 /// Lines of RON text that hold a comment (`//` or `/*` outside a string), other than the
 /// header the writer puts on every config.
-pub fn comment_lines(text: &str) -> usize {
+pub(crate) fn comment_lines(text: &str) -> usize {
     text.lines()
         .filter(|line| line.trim() != CONFIG_HEADER)
         .filter(|line| {

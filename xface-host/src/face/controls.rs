@@ -12,7 +12,7 @@ use crate::mpeg4::{FapMotion, Fapu, fap_info};
 
 /// One control channel: a FAP influence, with everything but the FAP value folded in.
 #[derive(Clone, Copy, PartialEq, Debug)]
-pub struct Control {
+pub(crate) struct Control {
     /// The FAP that drives it.
     pub fap: FapId,
     /// `2·weight·unit`: the displacement per unit of FAP value.
@@ -23,7 +23,7 @@ pub struct Control {
 
 /// Why an influence moves nothing under the standard's conventions.
 #[derive(Clone, Copy, PartialEq, Eq, Debug)]
-pub enum Ignored {
+pub(crate) enum Ignored {
     /// The FAP turns a rigid part (eyeballs, head, tongue roll) rather than translating a point.
     Rotation,
     /// The FAP dilates a pupil.

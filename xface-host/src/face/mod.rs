@@ -256,7 +256,7 @@ impl Face {
     }
 
     /// Mesh `m` as OBJ text at rest: the file it was read from, or a built-in mesh written out.
-    pub fn rest_obj(&self, m: usize) -> std::io::Result<String> {
+    pub(crate) fn rest_obj(&self, m: usize) -> std::io::Result<String> {
         match &self.mesh_files[m] {
             Some(path) => crate::files::read_input_text(path),
             None => {
@@ -521,7 +521,7 @@ impl Face {
     }
 
     /// Recomputes the normals a frame can have changed (area-weighted vertex normals).
-    pub fn update_normals(&self, pose: &mut Pose) {
+    pub(crate) fn update_normals(&self, pose: &mut Pose) {
         if pose.normals.len() != self.rest.len() {
             pose.normals = self.normals.rest.clone();
         }

@@ -64,7 +64,7 @@ impl Builder {
     }
 
     /// Three floats per element, with their bounds (glTF asks them of positions).
-    pub fn vec3s(
+    pub(crate) fn vec3s(
         &mut self,
         data: &[Vec3],
         target: Option<json::buffer::Target>,
@@ -81,7 +81,7 @@ impl Builder {
     }
 
     /// Two floats per element.
-    pub fn vec2s(&mut self, data: &[[f32; 2]]) -> Index<json::Accessor> {
+    pub(crate) fn vec2s(&mut self, data: &[[f32; 2]]) -> Index<json::Accessor> {
         let view = self.view(
             bytemuck::cast_slice(data),
             Some(json::buffer::Target::ArrayBuffer),
@@ -97,7 +97,7 @@ impl Builder {
     }
 
     /// Four floats per element (rotations as quaternions).
-    pub fn vec4s(&mut self, data: &[[f32; 4]]) -> Index<json::Accessor> {
+    pub(crate) fn vec4s(&mut self, data: &[[f32; 4]]) -> Index<json::Accessor> {
         let view = self.view(bytemuck::cast_slice(data), None);
         self.accessor(
             Some(view),
@@ -110,7 +110,7 @@ impl Builder {
     }
 
     /// Floats, with their bounds when asked (animation inputs need them).
-    pub fn scalars(
+    pub(crate) fn scalars(
         &mut self,
         data: &[f32],
         with_bounds: bool,
@@ -150,7 +150,11 @@ impl Builder {
 
     /// `count` three-float elements, zero but at `entries` (index ascending, value): a sparse
     /// accessor, so a morph target stores only the vertices it moves.
-    pub fn sparse_vec3s(&mut self, count: usize, entries: &[(u32, Vec3)]) -> Index<json::Accessor> {
+    pub(crate) fn sparse_vec3s(
+        &mut self,
+        count: usize,
+        entries: &[(u32, Vec3)],
+    ) -> Index<json::Accessor> {
         let indices: Vec<u32> = entries.iter().map(|&(i, _)| i).collect();
         let values: Vec<Vec3> = entries.iter().map(|&(_, v)| v).collect();
         let index_view = self.view(bytemuck::cast_slice(&indices), None);

@@ -39,7 +39,7 @@ use buffer::Builder;
 
 /// The vertex attribute that names each vertex's face vertex (its index in the face's meshes,
 /// in order, as `xface deform` writes them).
-pub const FACE_VERTEX: &str = "_XFACE_VERTEX";
+pub(crate) const FACE_VERTEX: &str = "_XFACE_VERTEX";
 
 /// How many units of its FAP a FAP morph target holds: the weight is the FAP's value over
 /// this. Not one unit, as the glTF weights would then be the FAP values themselves (hundreds),

@@ -37,7 +37,7 @@ pub enum Status {
 
 impl Status {
     /// The status of its number.
-    pub fn from_number(number: u32) -> Option<Status> {
+    pub(crate) fn from_number(number: u32) -> Option<Status> {
         [
             Status::Unknown,
             Status::Queued,
@@ -53,7 +53,7 @@ impl Status {
     }
 
     /// Whether no more notifications follow for the task.
-    pub fn is_final(self) -> bool {
+    pub(crate) fn is_final(self) -> bool {
         matches!(self, Status::Finished | Status::Discarded | Status::Error)
     }
 }
@@ -547,7 +547,7 @@ impl Framer {
     }
 
     /// Bytes buffered and not yet taken.
-    pub fn buffered(&self) -> usize {
+    pub(crate) fn buffered(&self) -> usize {
         self.buffer.len() - self.start
     }
 }

@@ -118,7 +118,7 @@ pub unsafe fn quiet_mesa_device_select() {
 
 impl Gpu {
     /// An instance of `backends`, or those `WGPU_BACKEND` names when it is set.
-    pub fn instance(backends: wgpu::Backends) -> wgpu::Instance {
+    pub(crate) fn instance(backends: wgpu::Backends) -> wgpu::Instance {
         let mut descriptor = wgpu::InstanceDescriptor::new_without_display_handle_from_env();
         if std::env::var_os("WGPU_BACKEND").is_none() {
             descriptor.backends = backends;
@@ -163,7 +163,7 @@ impl Gpu {
     }
 
     /// The adapter's name and backend, e.g. `llvmpipe (LLVM 19.1.7, 256 bits) (Vulkan)`.
-    pub fn adapter_name(&self) -> String {
+    pub(crate) fn adapter_name(&self) -> String {
         let info = self.adapter.get_info();
         format!("{} ({:?})", info.name, info.backend)
     }
@@ -388,7 +388,7 @@ impl FaceRenderer {
 
     /// Paints every face vertex in a linear colour (a heat map, say), or back to the face's own
     /// colours with `None`; untextured surfaces only show it fully.
-    pub fn set_colors(&mut self, gpu: &Gpu, colors: Option<&[[f32; 3]]>) {
+    pub(crate) fn set_colors(&mut self, gpu: &Gpu, colors: Option<&[[f32; 3]]>) {
         let statics: Vec<StaticVertex> = match colors {
             Some(colors) => self
                 .scene
@@ -407,7 +407,7 @@ impl FaceRenderer {
     }
 
     /// Uploads a pose (positions, normals, the head's rotation) for the next draw.
-    pub fn update(&mut self, gpu: &Gpu, pose: &Pose, aspect: f32) {
+    pub(crate) fn update(&mut self, gpu: &Gpu, pose: &Pose, aspect: f32) {
         self.scene.gather(pose, &mut self.dynamic);
         gpu.queue
             .write_buffer(&self.dynamic_buffer, 0, bytemuck::cast_slice(&self.dynamic));
@@ -476,7 +476,7 @@ impl FaceRenderer {
     /// `depth`, then draws every surface. `viewport` is where the whole frame lies in the
     /// targets (x, y, width, height): off their corner when they hold only a part of it;
     /// `None` when they are the frame.
-    pub fn encode(
+    pub(crate) fn encode(
         &self,
         encoder: &mut wgpu::CommandEncoder,
         color: &wgpu::TextureView,
@@ -912,7 +912,7 @@ impl Default for View {
         View {
             width: 640,
             height: 640,
-            background: [0.15, 0.16, 0.18],
+            background: super::DEFAULT_BACKGROUND,
             samples: 4,
             camera: None,
         }
@@ -1030,7 +1030,7 @@ impl Offscreen {
 
     /// Paints the face in per-vertex linear colours until called with `None`
     /// ([`FaceRenderer::set_colors`]).
-    pub fn set_colors(&mut self, colors: Option<&[[f32; 3]]>) {
+    pub(crate) fn set_colors(&mut self, colors: Option<&[[f32; 3]]>) {
         self.renderer.set_colors(&self.gpu, colors);
     }
 
@@ -1199,7 +1199,11 @@ impl Offscreen {
 
 /// Refuses an image of `width`×`height` pixels over [`crate::limits::MAX_IMAGE_PIXELS`],
 /// before anything is allocated for it.
-pub fn check_image_size(what: &'static str, width: u64, height: u64) -> Result<(), RenderError> {
+pub(crate) fn check_image_size(
+    what: &'static str,
+    width: u64,
+    height: u64,
+) -> Result<(), RenderError> {
     if width.saturating_mul(height) > crate::limits::MAX_IMAGE_PIXELS {
         return Err(RenderError::TooLarge {
             what,

@@ -20,7 +20,7 @@ pub use gpu::{FaceRenderer, Gpu, Offscreen, PixelRect, RenderError, Targets, Vie
 pub use scene::{Camera, Scene};
 
 /// The background of renders and windows when none is chosen: `#26282e`.
-pub const DEFAULT_BACKGROUND: [f32; 3] = [38.0 / 255.0, 40.0 / 255.0, 46.0 / 255.0];
+pub(crate) const DEFAULT_BACKGROUND: [f32; 3] = [38.0 / 255.0, 40.0 / 255.0, 46.0 / 255.0];
 
 /// The camera a face config names, if it names one.
 pub fn config_camera(config: &crate::config::FaceConfig) -> Option<Camera> {

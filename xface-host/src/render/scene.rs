@@ -28,7 +28,7 @@ pub struct StaticVertex {
 /// A corner's per-frame data.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
-pub struct DynamicVertex {
+pub(crate) struct DynamicVertex {
     /// Position in the head's frame.
     pub position: [f32; 3],
     /// Unit normal.
@@ -86,7 +86,7 @@ pub struct Scene {
 }
 
 /// sRGB component to linear.
-pub fn srgb_to_linear(c: f32) -> f32 {
+pub(crate) fn srgb_to_linear(c: f32) -> f32 {
     if c <= 0.04045 {
         c / 12.92
     } else {
@@ -207,7 +207,7 @@ impl Scene {
     }
 
     /// Fills `out` (one entry per render vertex) from a pose, without allocating once sized.
-    pub fn gather(&self, pose: &Pose, out: &mut Vec<DynamicVertex>) {
+    pub(crate) fn gather(&self, pose: &Pose, out: &mut Vec<DynamicVertex>) {
         out.resize(self.corners.len(), DynamicVertex::default());
         for (slot, &v) in out.iter_mut().zip(&self.corners) {
             slot.position = pose.positions[v as usize];

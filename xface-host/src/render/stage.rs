@@ -38,7 +38,7 @@ impl Showing<'_> {
     }
 
     /// The title to show.
-    pub fn title(&self) -> &str {
+    pub(crate) fn title(&self) -> &str {
         &self.shown.title
     }
 
@@ -87,12 +87,12 @@ impl Stage {
     }
 
     /// Asks the window to close.
-    pub fn quit(&self) {
+    pub(crate) fn quit(&self) {
         self.lock().quit = true;
     }
 
     /// Whether the window was asked to close.
-    pub fn quitting(&self) -> bool {
+    pub(crate) fn quitting(&self) -> bool {
         self.lock().quit
     }
 
@@ -103,7 +103,7 @@ impl Stage {
     }
 
     /// Whether something was published since the last frame drawn.
-    pub fn dirty(&self) -> bool {
+    pub(crate) fn dirty(&self) -> bool {
         self.lock().dirty
     }
 

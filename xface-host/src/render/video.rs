@@ -301,7 +301,11 @@ pub fn write(
 }
 
 /// Writes RGBA8 rows as a PNG.
-pub fn save_png(path: &Path, (width, height): (u32, u32), pixels: &[u8]) -> Result<(), VideoError> {
+pub(crate) fn save_png(
+    path: &Path,
+    (width, height): (u32, u32),
+    pixels: &[u8],
+) -> Result<(), VideoError> {
     use image::ImageEncoder;
     // Encoded in memory, then written through the one checked path (every write and the sync
     // checked, renamed into place): a full disk is an error, never a 0-byte PNG.
@@ -317,12 +321,12 @@ pub fn save_png(path: &Path, (width, height): (u32, u32), pixels: &[u8]) -> Resu
 }
 
 /// The name of frame `index` in a folder of frames.
-pub fn frame_file(index: u32) -> String {
+pub(crate) fn frame_file(index: u32) -> String {
     format!("frame_{index:05}.png")
 }
 
 /// Copies the soundtrack into `folder` (beside frames), unless it is there already.
-pub fn copy_audio(wav: &Path, folder: &Path, force: bool) -> Result<(), VideoError> {
+pub(crate) fn copy_audio(wav: &Path, folder: &Path, force: bool) -> Result<(), VideoError> {
     let copy = folder.join(wav.file_name().unwrap_or("audio.wav".as_ref()));
     if copy == wav {
         return Ok(());
@@ -361,7 +365,7 @@ fn write_frames(
 /// The longest animation (in frames) whose states a render of frames keeps ([`write()`]), to
 /// draw only the part of the frame they cover: a state is a few hundred bytes (more with many
 /// morph weights), so some megabytes; a longer one is drawn whole, sampled as it plays.
-pub const MOST_FRAMES_KEPT: u32 = 15_000;
+pub(crate) const MOST_FRAMES_KEPT: u32 = 15_000;
 
 /// The part of `offscreen`'s frame that `playback`'s face covers in any of `states` (each posed,
 /// [`Offscreen::pixel_bounds`]); `None` when that is not bounded.

@@ -186,17 +186,17 @@ impl Screen {
     }
 
     /// Shows `title` in the window's title bar.
-    pub fn set_title(&self, title: &str) {
+    pub(crate) fn set_title(&self, title: &str) {
         self.window.set_title(title);
     }
 
     /// Asks for a redraw event.
-    pub fn request_redraw(&self) {
+    pub(crate) fn request_redraw(&self) {
         self.window.request_redraw();
     }
 
     /// Follows the window's new size.
-    pub fn resize(&mut self, width: u32, height: u32) {
+    pub(crate) fn resize(&mut self, width: u32, height: u32) {
         self.config.width = width.max(1);
         self.config.height = height.max(1);
         self.surface.configure(&self.gpu.device, &self.config);

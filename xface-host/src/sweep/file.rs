@@ -30,7 +30,7 @@ use crate::formats::phonemes::PhonemeFormat;
 use crate::limits::{MAX_GLOB_ENTRIES, MAX_SWEEP_SETTINGS};
 
 /// The name a sweep file gives the built-in head.
-pub const BUILTIN_FACE: &str = "builtin";
+pub(crate) const BUILTIN_FACE: &str = "builtin";
 
 /// A sweep: faces × inputs, each run under every deformer setting.
 #[derive(Clone, Debug, Deserialize, Serialize)]
@@ -239,7 +239,7 @@ impl SweepFile {
     }
 
     /// The faces: config paths, sorted within each pattern, or `None` for the built-in head.
-    pub fn face_paths(&self, folder: &Path) -> Result<Vec<Option<PathBuf>>, SweepError> {
+    pub(crate) fn face_paths(&self, folder: &Path) -> Result<Vec<Option<PathBuf>>, SweepError> {
         let mut faces = Vec::new();
         for pattern in &self.faces {
             if pattern == BUILTIN_FACE {
@@ -252,7 +252,7 @@ impl SweepFile {
     }
 
     /// The inputs, each file of each pattern, sorted within it.
-    pub fn input_files(
+    pub(crate) fn input_files(
         &self,
         folder: &Path,
     ) -> Result<Vec<(SweepInput, Option<PathBuf>)>, SweepError> {

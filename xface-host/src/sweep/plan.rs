@@ -288,7 +288,7 @@ fn text_hash(input: &SweepInput) -> String {
 }
 
 /// The hash of a face config (a built-in face's is of the config the library carries).
-pub fn face_hash(face: Option<&Path>) -> Result<String, SweepError> {
+pub(crate) fn face_hash(face: Option<&Path>) -> Result<String, SweepError> {
     match (face, crate::builtin::carried(face)) {
         (Some(path), None) => hash(path),
         (_, carried) => {
@@ -300,7 +300,7 @@ pub fn face_hash(face: Option<&Path>) -> Result<String, SweepError> {
 }
 
 /// The hash an input has now: its file's, or its text's.
-pub fn input_hash(input: &SweepInput) -> Result<String, SweepError> {
+pub(crate) fn input_hash(input: &SweepInput) -> Result<String, SweepError> {
     match input.pattern() {
         Some(path) => hash(Path::new(path)),
         None => Ok(text_hash(input)),

@@ -30,14 +30,14 @@ use crate::render::video::{self, VideoOptions, VideoOutput};
 use crate::render::{View, config_camera};
 
 /// The folder of the tasks' results in a study.
-pub const TASKS_FOLDER: &str = "tasks";
+pub(crate) const TASKS_FOLDER: &str = "tasks";
 /// A finished task's summary, in its folder.
-pub const RESULT_FILE: &str = "result.json";
+pub(crate) const RESULT_FILE: &str = "result.json";
 /// A finished task's metrics, in its folder.
-pub const METRICS_FILE: &str = "metrics.csv";
+pub(crate) const METRICS_FILE: &str = "metrics.csv";
 
 /// Where task `id`'s results are.
-pub fn task_folder(study: &Path, id: u32) -> PathBuf {
+pub(crate) fn task_folder(study: &Path, id: u32) -> PathBuf {
     study.join(TASKS_FOLDER).join(id.to_string())
 }
 
@@ -63,7 +63,7 @@ pub enum TaskState {
 }
 
 /// The state of task `id`.
-pub fn task_state(study: &Path, id: u32) -> TaskState {
+pub(crate) fn task_state(study: &Path, id: u32) -> TaskState {
     if task_folder(study, id).join(RESULT_FILE).exists() {
         TaskState::Finished
     } else if failure_log(study, id).exists() {
@@ -323,7 +323,7 @@ fn write_outputs(
 }
 
 /// A label as a file name: `rbf (support: 1.5)` → `rbf-support-1.5`.
-pub fn slug(label: &str) -> String {
+pub(crate) fn slug(label: &str) -> String {
     let mut slug = String::new();
     for c in label.chars() {
         if c.is_ascii_alphanumeric() || c == '.' || c == '_' {

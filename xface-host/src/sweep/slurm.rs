@@ -11,7 +11,7 @@ use super::plan::Plan;
 use super::run::{TaskState, task_state};
 
 /// The job script's name in a study folder.
-pub const SBATCH_FILE: &str = "sweep.sbatch";
+pub(crate) const SBATCH_FILE: &str = "sweep.sbatch";
 
 /// What the job asks of Slurm, plain data.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
@@ -121,7 +121,7 @@ fn script(study: &Path, tasks: &[u32], options: &SlurmOptions) -> Result<String,
 
 /// Task numbers as Slurm's `--array` wants them: runs of consecutive numbers as ranges
 /// (`0-3,5,7-9`).
-pub fn array_spec(tasks: &[u32]) -> String {
+pub(crate) fn array_spec(tasks: &[u32]) -> String {
     let mut sorted = tasks.to_vec();
     sorted.sort_unstable();
     sorted.dedup();

@@ -384,7 +384,7 @@ impl EditorApp {
     }
 
     /// Starts playing a FAP file or an `.anim` script through the preview.
-    pub fn play_file(&mut self, file: &str) {
+    pub(crate) fn play_file(&mut self, file: &str) {
         let source: Result<Box<dyn AnimationSource>, SourceError> = if file.ends_with(".anim") {
             let context = context_of(self.session.config());
             anim_timeline(Path::new(file), &context, LipSyncOptions::default())
@@ -501,7 +501,7 @@ impl EditorApp {
     }
 
     /// A click (or a drag step) in the view at `at`, through the current tool.
-    pub fn click_at(&mut self, at: egui::Pos2, image_rect: egui::Rect) {
+    pub(crate) fn click_at(&mut self, at: egui::Pos2, image_rect: egui::Rect) {
         if self.tool == Tool::Look {
             return;
         }
@@ -517,7 +517,7 @@ impl EditorApp {
     }
 
     /// Places the selected point on `vertex` of the chosen part (and its twin, when mirroring).
-    pub fn assign_selected(&mut self, vertex: u32) {
+    pub(crate) fn assign_selected(&mut self, vertex: u32) {
         let Some(point) = self.selected else {
             self.status = "select a feature point first".to_owned();
             return;

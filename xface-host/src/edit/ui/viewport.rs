@@ -12,7 +12,7 @@ pub const IMAGE_SIZE: u32 = 560;
 
 /// A camera turning about a point.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Orbit {
+pub(crate) struct Orbit {
     /// Turn about +y, radians (0: from the front, +z).
     pub yaw: f32,
     /// Tilt, radians (positive: from above).
@@ -27,7 +27,7 @@ pub struct Orbit {
 
 impl Orbit {
     /// The orbit through a camera (the renderer's framing of the face).
-    pub fn from_camera(camera: Camera) -> Orbit {
+    pub(crate) fn from_camera(camera: Camera) -> Orbit {
         let offset = camera.eye - camera.target;
         let distance = offset.length().max(1e-6);
         Orbit {
@@ -51,13 +51,13 @@ impl Orbit {
     }
 
     /// Turns by a mouse drag of `delta` pixels.
-    pub fn rotate(&mut self, delta: egui::Vec2) {
+    pub(crate) fn rotate(&mut self, delta: egui::Vec2) {
         self.yaw -= delta.x * 0.01;
         self.pitch = (self.pitch + delta.y * 0.01).clamp(-1.5, 1.5);
     }
 
     /// Moves the target with a drag of `delta` pixels in a view `height` pixels high.
-    pub fn pan(&mut self, delta: egui::Vec2, height: f32) {
+    pub(crate) fn pan(&mut self, delta: egui::Vec2, height: f32) {
         let camera = self.camera();
         let forward = (camera.target - camera.eye).normalize_or_zero();
         let right = forward.cross(Vec3::Y).normalize_or_zero();
@@ -67,13 +67,13 @@ impl Orbit {
     }
 
     /// Moves closer (`steps` > 0) or away.
-    pub fn zoom(&mut self, steps: f32) {
+    pub(crate) fn zoom(&mut self, steps: f32) {
         self.distance *= (-steps * 0.0015).exp();
     }
 }
 
 /// The view's renderer and what it shows.
-pub struct Viewport {
+pub(crate) struct Viewport {
     offscreen: Option<Offscreen>,
     /// Why there is no picture (no GPU adapter), when there is none.
     pub error: Option<String>,
@@ -130,7 +130,7 @@ impl Viewport {
     }
 
     /// Back to the first framing.
-    pub fn reset_camera(&mut self) {
+    pub(crate) fn reset_camera(&mut self) {
         self.orbit = self.home;
     }
 
@@ -209,7 +209,7 @@ impl Viewport {
     }
 
     /// The ray from the camera through a point of the image rectangle.
-    pub fn ray(&self, at: egui::Pos2, image_rect: egui::Rect) -> Option<(Vec3, Vec3)> {
+    pub(crate) fn ray(&self, at: egui::Pos2, image_rect: egui::Rect) -> Option<(Vec3, Vec3)> {
         let x = (at.x - image_rect.left()) / image_rect.width() * 2.0 - 1.0;
         let y = 1.0 - (at.y - image_rect.top()) / image_rect.height() * 2.0;
         let inverse = self.view_projection.inverse();
@@ -224,7 +224,7 @@ const HELP: &str = "drag: turn · right-drag or shift-drag: pan · scroll: zoom 
 
 /// The nearest triangle a ray hits: its index and the distance along the ray
 /// (Möller–Trumbore, both sides).
-pub fn hit_triangle(
+pub(crate) fn hit_triangle(
     origin: Vec3,
     direction: Vec3,
     positions: &[Vec3],

@@ -20,7 +20,7 @@ const TICK: Duration = Duration::from_secs(1);
 const WRITE_TIMEOUT: Duration = Duration::from_secs(10);
 
 /// Where a client's notifications go: its writer thread.
-pub type Outbox = SyncSender<Vec<u8>>;
+pub(crate) type Outbox = SyncSender<Vec<u8>>;
 
 /// Notifications waiting for a client; one that reads none of them gets no more.
 const OUTBOX_CAPACITY: usize = 1024;
@@ -32,7 +32,7 @@ pub fn notify(outbox: &Outbox, notification: &Notification) {
 
 /// Takes a new connection: refuses it when too many clients are connected, else greets it
 /// and starts its threads.
-pub fn accept(stream: TcpStream, settings: Arc<Settings>, to_player: Sender<Request>) {
+pub(crate) fn accept(stream: TcpStream, settings: Arc<Settings>, to_player: Sender<Request>) {
     let peer = stream
         .peer_addr()
         .map_or_else(|_| "?".into(), |a| a.to_string());

@@ -46,7 +46,7 @@ use crate::render::{Camera, DEFAULT_BACKGROUND, Offscreen, RenderError, View, co
 const KEPT_SOUNDTRACK: &str = "soundtrack.wav";
 
 /// What the readers (and the handle) send the player.
-pub enum Request {
+pub(crate) enum Request {
     Connect {
         client: u64,
         outbox: Outbox,
@@ -125,7 +125,7 @@ enum Ending {
     Shutdown,
 }
 
-pub struct Player {
+pub(crate) struct Player {
     settings: Arc<Settings>,
     registry: Registry,
     config: ConfigFile,
