@@ -244,7 +244,7 @@ impl BoundDeformer for BrokenBound {
     }
 }
 
-fn registry_with_broken() -> Registry {
+pub(crate) fn registry_with_broken() -> Registry {
     let mut registry = Registry::with_builtins();
     registry
         .register_deformer(Arc::new(Broken), Origin::BuiltIn)

@@ -486,3 +486,24 @@ fn a_face_with_nothing_to_draw_is_an_error_not_a_panic() {
     );
     assert!(!dir.path().join("still.png").exists() && !dir.path().join("face.glb").exists());
 }
+
+#[test]
+fn a_deformer_that_fails_while_the_server_plays_is_the_tasks_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let grid = workspace().join("configs/examples/grid.face.ron");
+    let server = spawn(dir.path(), crate::hostile::registry_with_broken(), |c| {
+        c.face = Some(grid);
+        c.load.deformer = Some(xface_host::config::DeformerChoice::new("broken", None).unwrap());
+    });
+    let mut client = connect(&server);
+    assert_eq!(
+        run(&mut client, &crate::server_support::hello()).last(),
+        Some(&Status::Finished)
+    );
+    let play = Outgoing::plain(TaskName::ResumePlayback, vec![]);
+    assert_eq!(run(&mut client, &play).last(), Some(&Status::Error));
+    wait_for(&server, |e| {
+        matches!(e, ServerEvent::TaskFailed { error, .. }
+            if error.contains("could not be deformed") && error.contains("deformer `broken`"))
+    });
+}

@@ -7,15 +7,9 @@
 
 use std::sync::Arc;
 
-use xface_host::animation::fap_stream::{Sampling, open_fap};
-use xface_host::animation::sampling::Sampler;
 use xface_host::compare::report::{summarise, table};
 use xface_host::compare::{Contender, compare, load_contenders};
-use xface_host::config::{ConfigFile, DeformerChoice};
-use xface_host::plugin_api::{
-    BoundDeformer, Deformer, DeformerError, LinearDeformer, PluginInfo, Region, SparseWeights,
-};
-use xface_host::plugins::{Origin, Registry};
+use xface_host::prelude::*;
 
 /// A tent falloff: each influence moves its zone by `1 − d / d_max` of its displacement.
 struct Tent;

@@ -10,12 +10,8 @@
 
 use std::path::PathBuf;
 
-use xface_host::animation::fap_stream::{Sampling, open_fap};
-use xface_host::animation::sampling::Sampler;
-use xface_host::face::{LoadOptions, open_face};
 use xface_host::play::export::write_obj_frames;
-use xface_host::play::playback::Playback;
-use xface_host::plugins::Registry;
+use xface_host::prelude::*;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut args = std::env::args().skip(1);

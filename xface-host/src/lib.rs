@@ -71,6 +71,8 @@
 //!   control over Xface's protocol (`xface serve`, `xface client`).
 //! - [`sweep`]: studies over faces, inputs and deformer settings, here or on Slurm.
 //! - `demo` (feature `cli`): the project's main job, `xface demo`.
+//!
+//! [`prelude`] has the types an embedding program uses most, in one `use`.
 
 pub mod animation;
 pub mod builtin;
@@ -87,6 +89,7 @@ pub mod net;
 pub mod placement;
 pub mod play;
 pub mod plugins;
+pub mod prelude;
 #[cfg(feature = "render")]
 pub mod render;
 #[cfg(feature = "sweep")]

@@ -125,7 +125,7 @@ impl Timing {
     }
 
     /// The time of frame `index`, in seconds.
-    pub(crate) fn time_of(&self, index: u32) -> f64 {
+    pub fn time_of(&self, index: u32) -> f64 {
         f64::from(index) / self.fps
     }
 
@@ -165,9 +165,18 @@ impl Timing {
         }
     }
 
-    /// The frame showing at `time`.
+    /// The frame showing at `time`; a frame's own time ([`Timing::time_of`]) is that frame.
     pub fn frame_at(&self, time: f64) -> u32 {
-        (time.max(0.0) * self.fps).floor().min(f64::from(u32::MAX)) as u32
+        let frames = time.max(0.0) * self.fps;
+        // `k / fps * fps` can come out a hair under `k` (at 23.976 fps, frame 29 did): a time
+        // that close to a frame's start is that frame.
+        let nearest = frames.round();
+        let frame = if (frames - nearest).abs() < 1e-9 * nearest.max(1.0) {
+            nearest
+        } else {
+            frames.floor()
+        };
+        frame.min(f64::from(u32::MAX)) as u32
     }
 }
 
@@ -374,6 +383,24 @@ mod tests {
                 timing.check_time(time).unwrap_err().to_string(),
                 format!("{shown} s is not in the animation: it runs from 0 to 4 s")
             );
+        }
+    }
+
+    #[test]
+    fn every_frame_s_own_time_shows_that_frame() {
+        for fps in [
+            23.976, 24.0, 25.0, 29.97, 30.0, 60.0, 12.5, 7.0, 0.5, 1000.0,
+        ] {
+            let timing = Timing::new(fps, 4000.0 / fps).unwrap();
+            for k in timing.frames() {
+                assert_eq!(
+                    timing.frame_at(timing.time_of(k)),
+                    k,
+                    "{fps} fps, frame {k}"
+                );
+            }
+            assert_eq!(timing.frame_at(timing.time_of(10) + 0.5 / fps), 10);
+            assert_eq!(timing.frame_at(timing.time_of(11) - 1e-6), 10);
         }
     }
 

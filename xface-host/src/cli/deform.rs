@@ -7,8 +7,8 @@ use anyhow::{Context, bail};
 use xface_host::animation::context_of;
 use xface_host::animation::keyframes::Timeline;
 use xface_host::animation::sampling::{Sampler, Still, TimingError};
-use xface_host::play::export::{ObjExport, check_failures, largest_displacement, write_obj_frames};
-use xface_host::play::playback::Playback;
+use xface_host::play::export::{ObjExport, largest_displacement, write_obj_frames};
+use xface_host::play::playback::{Playback, check_failures};
 use xface_host::plugins::Registry;
 
 use super::animate::SourceArgs;

@@ -33,7 +33,7 @@ use xface_plugin_api::{FaceState, Vec3};
 use crate::animation::sampling::Progress;
 use crate::face::rigid::Head;
 use crate::face::{Face, UnitField};
-use crate::play::playback::Playback;
+use crate::play::playback::{FrameError, Playback, check_failures};
 use crate::render::scene::Scene;
 use buffer::Builder;
 
@@ -94,13 +94,8 @@ pub enum GltfError {
         vertices: usize,
     },
     /// A frame could not be played (a deformer failed).
-    #[error("frame {frame}: {reason}")]
-    Frame {
-        /// The frame.
-        frame: usize,
-        /// Why.
-        reason: String,
-    },
+    #[error(transparent)]
+    Frame(#[from] FrameError),
     /// The animation could not be sampled.
     #[error(transparent)]
     Source(#[from] xface_plugin_api::SourceError),
@@ -388,12 +383,7 @@ fn play(
     let mut baked_count = 0usize;
     for (k, state) in frames.states.iter().enumerate() {
         face.deform_state(state, &mut pose);
-        if let Some((region, error)) = pose.failures.first() {
-            return Err(GltfError::Frame {
-                frame: k,
-                reason: format!("region `{region}`: {error}"),
-            });
-        }
+        check_failures(&pose, u32::try_from(k).unwrap_or(u32::MAX))?;
         let faps = face.played_faps(state);
         let values: Vec<f32> = fields.iter().map(|f| faps.value_or_zero(f.fap)).collect();
         let largest_value = values.iter().fold(0.0f32, |m, v| m.max(v.abs()));

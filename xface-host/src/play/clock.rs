@@ -7,7 +7,7 @@
 
 use std::path::PathBuf;
 use std::process::{Child, Command, Stdio};
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 /// Wall-clock animation time that can pause and jump.
 #[derive(Clone, Copy, Debug, Default)]
@@ -31,6 +31,12 @@ impl Clock {
     pub fn start_at(&mut self, time: f64) {
         self.offset = time.max(0.0);
         self.started = Some(Instant::now());
+    }
+
+    /// How long until the clock reads `time`: zero when it has passed, `None` while paused.
+    pub fn until(&self, time: f64) -> Option<Duration> {
+        self.running()
+            .then(|| Duration::from_secs_f64((time - self.now()).max(0.0)))
     }
 
     /// Stops where it is.
@@ -132,6 +138,21 @@ impl Drop for Soundtrack {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_time_until_a_frame_counts_from_where_the_clock_started() {
+        let mut clock = Clock::default();
+        assert_eq!(clock.until(1.0), None);
+        clock.start_at(2.0);
+        let until = clock.until(2.5).unwrap();
+        assert!(
+            until <= Duration::from_millis(500) && until > Duration::from_millis(400),
+            "{until:?}"
+        );
+        assert_eq!(clock.until(1.0), Some(Duration::ZERO));
+        clock.pause();
+        assert_eq!(clock.until(3.0), None);
+    }
 
     #[test]
     fn the_clock_pauses_and_jumps() {

@@ -3,9 +3,9 @@
 
 use std::path::{Path, PathBuf};
 
-use xface_plugin_api::{DeformerError, SourceError, Vec3};
+use xface_plugin_api::{SourceError, Vec3};
 
-use super::playback::Playback;
+use super::playback::{FrameError, Frames, Playback};
 use crate::animation::sampling::Progress;
 use crate::face::{Face, Pose};
 use crate::files::{WriteError, write_atomic};
@@ -37,16 +37,9 @@ pub enum ExportError {
     /// The animation could not be sampled.
     #[error(transparent)]
     Source(#[from] SourceError),
-    /// A region's deformer failed on a frame (its vertices would be at rest).
-    #[error("frame {frame}: region `{region}` could not be deformed: {error}")]
-    Deformer {
-        /// The frame.
-        frame: u32,
-        /// The region.
-        region: String,
-        /// Why.
-        error: DeformerError,
-    },
+    /// A frame could not be played.
+    #[error(transparent)]
+    Frame(#[from] FrameError),
 }
 
 /// Writes poses of one face as OBJ files.
@@ -104,18 +97,6 @@ impl ObjExport {
     }
 }
 
-/// Fails when a region's deformer failed on this frame.
-pub fn check_failures(pose: &Pose, frame: u32) -> Result<(), ExportError> {
-    match pose.failures.first() {
-        Some((region, error)) => Err(ExportError::Deformer {
-            frame,
-            region: region.clone(),
-            error: error.clone(),
-        }),
-        None => Ok(()),
-    }
-}
-
 /// Every frame of `playback` as OBJ files `STEM_NNNNN.obj` in `folder`; returns the frames.
 pub fn write_obj_frames(
     playback: &mut Playback,
@@ -130,10 +111,10 @@ pub fn write_obj_frames(
     })?;
     let export = ObjExport::new(playback.face())?;
     let timing = playback.timing();
-    progress.start(timing.frame_count());
-    for index in timing.frames() {
-        playback.frame(index)?;
-        check_failures(playback.pose(), index)?;
+    let mut frames = Frames::all(timing);
+    progress.start(frames.remaining());
+    while let Some(frame) = frames.next(playback) {
+        let index = frame?.index;
         let path = folder.join(format!("{stem}_{index:05}.obj"));
         export.write(playback.face(), playback.pose(), &path, force)?;
         progress.tick();

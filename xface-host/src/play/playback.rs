@@ -1,12 +1,15 @@
-//! An animation playing on a face, frame by frame: the one loop every command, the server, the
+//! An animation playing on a face, frame by frame: the one step every command, the server, the
 //! window, `compare` and the editor's preview run.
 //!
 //! [`Playback`] is a [`Sampler`] and a face (clear → sample → deform), the pose reused, and the
-//! audio that goes with it.
+//! audio that goes with it. [`Frames`] walks its frames in order: the one loop over frames of
+//! a video, an OBJ export and the server's player, where a frame a deformer failed on is an
+//! error ([`FrameError`]), never a region left at rest without a word.
 
+use std::ops::Range;
 use std::path::{Path, PathBuf};
 
-use xface_plugin_api::{FaceState, SourceError};
+use xface_plugin_api::{DeformerError, FaceState, SourceError};
 
 use crate::animation::sampling::{Sampler, Timing};
 use crate::face::{Face, Pose};
@@ -17,6 +20,88 @@ impl Sampler {
         let state = self.state_at(time)?;
         face.deform_state(state, pose);
         Ok(())
+    }
+}
+
+/// A frame that could not be played.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum FrameError {
+    /// The animation could not be sampled.
+    #[error(transparent)]
+    Source(#[from] SourceError),
+    /// A region's deformer failed on the frame (a NaN, a value past `f32`, an error of its
+    /// own): drawn or written, its vertices would sit at rest.
+    #[error("frame {frame}: region `{region}` could not be deformed: {error}")]
+    Deformer {
+        /// The frame.
+        frame: u32,
+        /// The region.
+        region: String,
+        /// Why.
+        error: DeformerError,
+    },
+}
+
+/// Fails when a region's deformer failed on `pose`, frame `frame`.
+pub fn check_failures(pose: &Pose, frame: u32) -> Result<(), FrameError> {
+    match pose.failures.first() {
+        Some((region, error)) => Err(FrameError::Deformer {
+            frame,
+            region: region.clone(),
+            error: error.clone(),
+        }),
+        None => Ok(()),
+    }
+}
+
+/// The frames of a playback still to play, in order. It holds only where it is, so the
+/// playback is free between frames (a player publishes, renders and waits there).
+#[derive(Clone, Debug)]
+pub struct Frames {
+    next: u32,
+    end: u32,
+}
+
+impl Frames {
+    /// Every frame of `timing`.
+    pub fn all(timing: Timing) -> Frames {
+        Frames::of(timing, 0..timing.frame_count())
+    }
+
+    /// Frames `range` of `timing` (what of it is in the timing).
+    pub fn of(timing: Timing, range: Range<u32>) -> Frames {
+        let end = range.end.min(timing.frame_count());
+        Frames {
+            next: range.start.min(end),
+            end,
+        }
+    }
+
+    /// Frames left to play.
+    pub fn remaining(&self) -> u32 {
+        self.end - self.next
+    }
+
+    /// The next frame played on `playback`'s face, or `None` after the last.
+    pub fn next<'p>(
+        &mut self,
+        playback: &'p mut Playback,
+    ) -> Option<Result<Frame<'p>, FrameError>> {
+        if self.next >= self.end {
+            return None;
+        }
+        let index = self.next;
+        self.next += 1;
+        Some(
+            playback
+                .frame(index)
+                .map_err(FrameError::from)
+                .and_then(|frame| {
+                    check_failures(frame.pose, index)?;
+                    Ok(frame)
+                }),
+        )
     }
 }
 

@@ -17,9 +17,9 @@ use xface_plugin_api::{FaceState, SourceError};
 use super::gpu::DrawTimes;
 use super::{Offscreen, PixelRect, RenderError, View};
 pub use crate::animation::sampling::Progress;
+use crate::animation::sampling::Recorded;
 use crate::files::{WriteError, refuse_existing, write_atomic};
-use crate::play::export::check_failures;
-use crate::play::playback::Playback;
+use crate::play::playback::{FrameError, Frames, Playback, check_failures};
 
 /// What a path asks to be written, by its extension.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -79,10 +79,10 @@ pub enum VideoError {
     /// The animation could not be sampled.
     #[error(transparent)]
     Source(#[from] SourceError),
-    /// A region's deformer failed on a frame (a NaN, a value past `f32`): drawn, the region
-    /// would sit at rest without a word.
+    /// A frame could not be played (a deformer failed on it: drawn, the region would sit at
+    /// rest without a word).
     #[error(transparent)]
-    Deformer(#[from] crate::play::export::ExportError),
+    Frame(#[from] FrameError),
     /// A file exists, or could not be written.
     #[error(transparent)]
     Write(#[from] WriteError),
@@ -391,7 +391,7 @@ fn each_frame(
     playback: &mut Playback,
     offscreen: &mut Offscreen,
     progress: &mut dyn Progress,
-    mut encode: impl FnMut(u32, &[u8]) -> Result<bool, VideoError>,
+    encode: impl FnMut(u32, &[u8]) -> Result<bool, VideoError>,
 ) -> Result<RenderTimings, VideoError> {
     let timing = playback.timing();
     let mut timings = RenderTimings::default();
@@ -405,26 +405,36 @@ fn each_frame(
         None
     };
     timings.bounds = started.elapsed();
-    progress.start(timing.frame_count());
-    // Each step draws the next frame (none after the last) and encodes the one before it.
+    // Frames sampled for the bounds play again from those states (a stream cannot go back).
+    let sampled = kept.map(|states| Recorded::new(states, timing).into_sampler());
+    let original = sampled.map(|s| std::mem::replace(playback.sampler_mut(), s));
+    let drawn = draw_each(playback, offscreen, progress, &mut timings, encode);
+    if let Some(original) = original {
+        playback.set_sampler(original);
+    }
+    drawn?;
+    progress.finish();
+    Ok(timings)
+}
+
+/// Draws every frame of `playback` and encodes it: each step draws the next frame (none after
+/// the last) and encodes the one before it.
+fn draw_each(
+    playback: &mut Playback,
+    offscreen: &mut Offscreen,
+    progress: &mut dyn Progress,
+    timings: &mut RenderTimings,
+    mut encode: impl FnMut(u32, &[u8]) -> Result<bool, VideoError>,
+) -> Result<(), VideoError> {
+    let mut frames = Frames::all(playback.timing());
+    progress.start(frames.remaining());
     let mut previous = None;
-    for next in timing.frames().map(Some).chain([None]) {
+    loop {
         let started = Instant::now();
-        let pose = match (next, &kept) {
-            (Some(index), Some(states)) => {
-                let state = states.get(index as usize).ok_or_else(|| {
-                    SourceError::Input(format!("no state sampled for frame {index}"))
-                })?;
-                Some(playback.pose_of(state))
-            }
-            (Some(index), None) => Some(playback.frame(index)?.pose),
-            (None, _) => None,
-        };
-        if let (Some(pose), Some(index)) = (pose, next) {
-            check_failures(pose, index)?;
-        }
+        let next = frames.next(playback).transpose()?;
+        let index = next.map(|frame| frame.index);
         timings.pose += started.elapsed();
-        let pixels = offscreen.render_ahead(pose)?;
+        let pixels = offscreen.render_ahead(next.map(|frame| frame.pose))?;
         if let (Some(index), Some(pixels)) = (previous, pixels) {
             let started = Instant::now();
             let go_on = encode(index, pixels)?;
@@ -434,10 +444,12 @@ fn each_frame(
             }
             progress.tick();
         }
-        previous = next;
+        if index.is_none() {
+            break;
+        }
+        previous = index;
     }
-    progress.finish();
-    Ok(timings)
+    Ok(())
 }
 
 fn write_gif(

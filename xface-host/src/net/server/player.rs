@@ -35,8 +35,8 @@ use crate::files::{WriteError, write_atomic};
 use crate::formats::fap::{FapError, FapReader, FapSequence};
 use crate::net::confine::{PathError, upload_path};
 use crate::net::protocol::{Notification, Status, Task, TaskName};
-use crate::play::clock::Soundtrack;
-use crate::play::playback::Playback;
+use crate::play::clock::{Clock, Soundtrack};
+use crate::play::playback::{FrameError, Frames, Playback, check_failures};
 use crate::plugins::Registry;
 use crate::render::stage::Stage;
 use crate::render::video::{self, VideoError, VideoOptions, VideoOutput};
@@ -94,6 +94,8 @@ enum TaskError {
     Render(#[from] RenderError),
     #[error(transparent)]
     Video(#[from] VideoError),
+    #[error(transparent)]
+    Frame(#[from] FrameError),
     #[error(transparent)]
     Speech(#[from] TtsError),
     #[error(transparent)]
@@ -787,6 +789,7 @@ impl Player {
     /// `RENDER_FRAME`: the current frame, written as a PNG when the server renders.
     fn render_frame(&mut self) -> TaskResult {
         self.playback.frame(self.frame)?;
+        check_failures(self.playback.pose(), self.frame)?;
         self.publish("frame rendered");
         if self.settings.config.output.is_some() {
             let path = self.fresh_output("frame", ".png")?;
@@ -849,16 +852,19 @@ impl Player {
             audio.start(timing.time_of(first));
             self.audio = Some(audio);
         }
-        let started = Instant::now();
+        // The frames keep to the clock real-time players share (the window's too).
+        let mut clock = Clock::default();
+        clock.start_at(timing.time_of(first));
         let mut ending = Ending::End;
-        for frame in first..frames {
+        let mut to_play = Frames::of(timing, first..frames);
+        while let Some(played) = to_play.next(&mut self.playback) {
+            let frame = played?.index;
             self.frame = frame;
-            self.playback.frame(frame)?;
             self.publish("playing");
             if let Some(folder) = &folder {
                 self.render_pose(&folder.join(video::frame_file(frame)))?;
             }
-            let due = started + Duration::from_secs_f64(timing.time_of(frame + 1 - first));
+            let due = Instant::now() + clock.until(timing.time_of(frame + 1)).unwrap_or_default();
             if let Some(end) = self.during_playback(client, inbox, due) {
                 ending = end;
                 break;
