@@ -388,7 +388,7 @@ impl FaceRenderer {
 
     /// Paints every face vertex in a linear colour (a heat map, say), or back to the face's own
     /// colours with `None`; untextured surfaces only show it fully.
-    pub(crate) fn set_colors(&mut self, gpu: &Gpu, colors: Option<&[[f32; 3]]>) {
+    pub fn set_colors(&mut self, gpu: &Gpu, colors: Option<&[[f32; 3]]>) {
         let statics: Vec<StaticVertex> = match colors {
             Some(colors) => self
                 .scene
@@ -1030,7 +1030,7 @@ impl Offscreen {
 
     /// Paints the face in per-vertex linear colours until called with `None`
     /// ([`FaceRenderer::set_colors`]).
-    pub(crate) fn set_colors(&mut self, colors: Option<&[[f32; 3]]>) {
+    pub fn set_colors(&mut self, colors: Option<&[[f32; 3]]>) {
         self.renderer.set_colors(&self.gpu, colors);
     }
 
@@ -1199,11 +1199,7 @@ impl Offscreen {
 
 /// Refuses an image of `width`×`height` pixels over [`crate::limits::MAX_IMAGE_PIXELS`],
 /// before anything is allocated for it.
-pub(crate) fn check_image_size(
-    what: &'static str,
-    width: u64,
-    height: u64,
-) -> Result<(), RenderError> {
+pub fn check_image_size(what: &'static str, width: u64, height: u64) -> Result<(), RenderError> {
     if width.saturating_mul(height) > crate::limits::MAX_IMAGE_PIXELS {
         return Err(RenderError::TooLarge {
             what,

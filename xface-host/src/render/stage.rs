@@ -38,7 +38,7 @@ impl Showing<'_> {
     }
 
     /// The title to show.
-    pub(crate) fn title(&self) -> &str {
+    pub fn title(&self) -> &str {
         &self.shown.title
     }
 
@@ -87,12 +87,12 @@ impl Stage {
     }
 
     /// Asks the window to close.
-    pub(crate) fn quit(&self) {
+    pub fn quit(&self) {
         self.lock().quit = true;
     }
 
     /// Whether the window was asked to close.
-    pub(crate) fn quitting(&self) -> bool {
+    pub fn quitting(&self) -> bool {
         self.lock().quit
     }
 
@@ -103,7 +103,7 @@ impl Stage {
     }
 
     /// Whether something was published since the last frame drawn.
-    pub(crate) fn dirty(&self) -> bool {
+    pub fn dirty(&self) -> bool {
         self.lock().dirty
     }
 
