@@ -37,7 +37,7 @@ const FLOORS: &[&[&str]] = &[
 
 /// The most `pub` items the host's library and `xface-core` may have together. It only comes
 /// down: lower it when items become private (the aim is 600).
-const PUB_ITEMS_CEILING: usize = 901;
+const PUB_ITEMS_CEILING: usize = 900;
 
 fn rust_files(dir: &Path) -> Vec<PathBuf> {
     let mut files = Vec::new();

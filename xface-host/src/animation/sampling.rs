@@ -194,14 +194,6 @@ impl Still {
     pub fn of(frame: Option<u32>, time: Option<f64>) -> Option<Still> {
         frame.map(Still::Frame).or(time.map(Still::Time))
     }
-
-    /// The flag that asked for it, to name in an error.
-    pub fn flag(&self) -> &'static str {
-        match self {
-            Still::Frame(_) => "--frame",
-            Still::Time(_) => "--time",
-        }
-    }
 }
 
 /// A source sampled at the frames of a [`Timing`]: the state is cleared, then the source fills
@@ -412,7 +404,7 @@ mod tests {
         assert!(stand_in.still_time(Still::Time(-1.0), true).is_err());
         assert!(stand_in.still_time(Still::Frame(50), false).is_err());
         assert_eq!(Still::of(Some(3), Some(1.0)), Some(Still::Frame(3)));
-        assert_eq!(Still::of(None, Some(1.0)).map(|s| s.flag()), Some("--time"));
+        assert_eq!(Still::of(None, Some(1.0)), Some(Still::Time(1.0)));
     }
 
     #[test]

@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 
 use xface_host::animation::context_of;
 use xface_host::animation::inputs::{AnimationSpec, Spoken};
+use xface_host::animation::sampling::Still;
 use xface_host::config::ConfigFile;
 use xface_host::face::LoadOptions;
 use xface_host::play::playback::Playback;
@@ -124,6 +125,14 @@ impl ViewArgs {
             samples: self.msaa,
             camera: config_camera(&config.config),
         }
+    }
+}
+
+/// The flag that asked for `still`, to name in an error.
+pub fn still_flag(still: Still) -> &'static str {
+    match still {
+        Still::Frame(_) => "--frame",
+        Still::Time(_) => "--time",
     }
 }
 

@@ -12,6 +12,7 @@ use xface_host::play::playback::{Playback, check_failures};
 use xface_host::plugins::Registry;
 
 use super::animate::SourceArgs;
+use super::args::still_flag;
 use super::{Bar, DeformerOverride, open, print_notices};
 
 #[derive(clap::Args, Debug)]
@@ -89,7 +90,7 @@ pub fn run(args: DeformArgs, registry: &Registry) -> anyhow::Result<ExitCode> {
     let (time, what) = match (Still::of(args.frame, args.time), &args.target) {
         (_, Some(_)) => (0.0, String::new()),
         (Some(still), None) => {
-            let time = timing.still_time(still, !ends).context(still.flag())?;
+            let time = timing.still_time(still, !ends).context(still_flag(still))?;
             let what = match still {
                 Still::Frame(frame) => format!("frame {frame} of "),
                 Still::Time(time) => format!("{time} s of "),

@@ -11,7 +11,7 @@ use xface_host::animation::sampling::Still;
 use xface_host::plugins::Registry;
 use xface_host::render::video::{self, VideoOptions, VideoOutput};
 
-use super::args::{AnimationArgs, ViewArgs};
+use super::args::{AnimationArgs, ViewArgs, still_flag};
 use super::{Bar, DeformerOverride, print_notices};
 
 #[derive(clap::Args, Debug)]
@@ -49,7 +49,7 @@ pub fn run(args: RenderArgs, registry: &Registry) -> anyhow::Result<ExitCode> {
     let (mut playback, config) = animation.playback(&stem, registry, &args.deformer.options()?)?;
     let timing = playback.timing();
     let time = match Still::of(args.frame, args.time) {
-        Some(still) => timing.still_time(still, false).context(still.flag())?,
+        Some(still) => timing.still_time(still, false).context(still_flag(still))?,
         None => 0.0,
     };
     let options = VideoOptions {

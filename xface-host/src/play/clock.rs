@@ -33,10 +33,12 @@ impl Clock {
         self.started = Some(Instant::now());
     }
 
-    /// How long until the clock reads `time`: zero when it has passed, `None` while paused.
+    /// How long until the clock reads `time`: zero when it has passed (or `time` is NaN), the
+    /// longest `Duration` for a time past it, `None` while paused.
     pub fn until(&self, time: f64) -> Option<Duration> {
+        let seconds = (time - self.now()).max(0.0);
         self.running()
-            .then(|| Duration::from_secs_f64((time - self.now()).max(0.0)))
+            .then(|| Duration::try_from_secs_f64(seconds).unwrap_or(Duration::MAX))
     }
 
     /// Stops where it is.
@@ -150,6 +152,8 @@ mod tests {
             "{until:?}"
         );
         assert_eq!(clock.until(1.0), Some(Duration::ZERO));
+        assert_eq!(clock.until(f64::NAN), Some(Duration::ZERO));
+        assert_eq!(clock.until(f64::INFINITY), Some(Duration::MAX));
         clock.pause();
         assert_eq!(clock.until(3.0), None);
     }

@@ -864,7 +864,9 @@ impl Player {
             if let Some(folder) = &folder {
                 self.render_pose(&folder.join(video::frame_file(frame)))?;
             }
-            let due = Instant::now() + clock.until(timing.time_of(frame + 1)).unwrap_or_default();
+            let now = Instant::now();
+            let wait = clock.until(timing.time_of(frame + 1)).unwrap_or_default();
+            let due = now.checked_add(wait).unwrap_or(now);
             if let Some(end) = self.during_playback(client, inbox, due) {
                 ending = end;
                 break;
