@@ -17,6 +17,7 @@ mod fap_files;
 mod fdp_import;
 mod fuzz_regressions;
 mod gltf;
+mod ground_truth;
 mod hostile;
 mod hostile_surfaces;
 mod interop;

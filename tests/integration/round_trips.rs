@@ -248,6 +248,7 @@ fn face_config() -> impl Strategy<Value = FaceConfig> {
             meshes,
             fapu,
             fap_conventions,
+            millimetres_per_unit: None,
             every_region,
             presets,
             feature_points,

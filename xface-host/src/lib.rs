@@ -83,6 +83,7 @@ pub mod config;
 pub mod demo;
 pub mod edit;
 pub mod face;
+pub mod fit;
 #[cfg(feature = "gltf")]
 pub mod gltf;
 pub mod net;

@@ -69,6 +69,33 @@ pub fn eye_faps(eye: Eye, yaw: f64, pitch: f64) -> [(FapId, f32); 2] {
     ]
 }
 
+/// A rotation as a matrix of rows, `m[row][column]`, acting on column vectors.
+pub type Rotation = [[f64; 3]; 3];
+
+/// The head's rotation for a turn, as the face plays FAPs 48–50: roll first, then pitch, then
+/// yaw (`R = Ry(yaw)·Rx(pitch)·Rz(roll)`).
+pub fn rotation_of_turn(turn: Turn) -> Rotation {
+    let (sy, cy) = turn.yaw.sin_cos();
+    let (sp, cp) = turn.pitch.sin_cos();
+    let (sr, cr) = turn.roll.sin_cos();
+    [
+        [cy * cr + sy * sp * sr, -cy * sr + sy * sp * cr, sy * cp],
+        [cp * sr, cp * cr, -sp],
+        [-sy * cr + cy * sp * sr, sy * sr + cy * sp * cr, cy * cp],
+    ]
+}
+
+/// The turn whose [`rotation_of_turn`] is `rotation` (a proper rotation), with the pitch
+/// within ±90°: how a fitted or tracked head pose becomes FAPs 48–50.
+pub fn turn_of_rotation(rotation: &Rotation) -> Turn {
+    let m = rotation;
+    Turn {
+        pitch: (-m[1][2]).clamp(-1.0, 1.0).asin(),
+        yaw: m[0][2].atan2(m[2][2]),
+        roll: m[1][0].atan2(m[1][1]),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -108,5 +135,24 @@ mod tests {
             eye_faps(Eye::Right, 0.0, 0.0).map(|(f, _)| f.number()),
             [24, 26]
         );
+    }
+
+    #[test]
+    fn a_turn_comes_back_from_its_rotation() {
+        let turn = Turn {
+            yaw: 0.3,
+            pitch: -0.2,
+            roll: 0.1,
+        };
+        let back = turn_of_rotation(&rotation_of_turn(turn));
+        assert!((back.yaw - 0.3).abs() < 1e-12, "{back:?}");
+        assert!((back.pitch + 0.2).abs() < 1e-12, "{back:?}");
+        assert!((back.roll - 0.1).abs() < 1e-12, "{back:?}");
+        // A positive pitch takes the nose (+z) down.
+        let pitch = rotation_of_turn(Turn {
+            pitch: std::f64::consts::FRAC_PI_2,
+            ..Turn::default()
+        });
+        assert!((pitch[1][2] + 1.0).abs() < 1e-12, "{pitch:?}");
     }
 }

@@ -112,6 +112,61 @@ impl FapInfo {
     }
 }
 
+/// The values a FAP takes: the bounds the fitter keeps each FAP within, and the span a
+/// tolerance "of its range" is a share of ([`FapInfo::range`]).
+#[derive(Clone, Copy, PartialEq, Debug)]
+pub struct FapRange {
+    /// The smallest value (0 for a unidirectional FAP).
+    pub min: f32,
+    /// The largest value.
+    pub max: f32,
+}
+
+impl FapRange {
+    /// `max − min`.
+    pub fn span(&self) -> f32 {
+        self.max - self.min
+    }
+
+    /// The value moved into the range.
+    pub fn clamp(&self, value: f32) -> f32 {
+        value.clamp(self.min, self.max)
+    }
+}
+
+/// How far a translating FAP goes each way, in its unit: 3 FAPU. The largest value in Xface's
+/// six FAP files is 870 (0.85 MNS, `raise_b_midlip`), the largest the 52 ARKit blendshapes of
+/// the MakeHuman head fit to is 1,690 (1.65 MNS, `thrust_jaw` for `jawOpen`), and a wide open
+/// mouth moves the chin about 3 MNS.
+pub const TRANSLATION_REACH: f32 = 3.0 * 1024.0;
+/// How far the head turns each way (FAPs 48–50), in AU: a quarter turn.
+pub const HEAD_REACH: f32 = std::f32::consts::FRAC_PI_2 / super::fapu::ANGLE_UNIT;
+/// How far an eyeball turns each way (FAPs 23–26), in AU: 45°, past the eye's mechanical
+/// limit of about 40° from straight ahead.
+pub const EYE_REACH: f32 = std::f32::consts::FRAC_PI_4 / super::fapu::ANGLE_UNIT;
+
+impl FapInfo {
+    /// The values the FAP takes, `None` for FAP 1 and FAP 2 (viseme and expression numbers).
+    ///
+    /// The standard's units are chosen so that about one unit of the face's own measures
+    /// spans a FAP's motion on a real face; the reach is [`TRANSLATION_REACH`] for every FAP
+    /// that translates or dilates, [`EYE_REACH`] and [`HEAD_REACH`] for the turns (the
+    /// tongue's roll as the head), and a unidirectional FAP (`open_jaw`) starts at 0.
+    pub fn range(&self) -> Option<FapRange> {
+        let reach = match self.motion() {
+            FapMotion::HighLevel => return None,
+            FapMotion::Translation(_) | FapMotion::Dilation => TRANSLATION_REACH,
+            FapMotion::Rotation(_) if self.group == 3 => EYE_REACH,
+            FapMotion::Rotation(_) => HEAD_REACH,
+        };
+        let min = match self.directionality {
+            Directionality::Unidirectional => 0.0,
+            Directionality::Bidirectional => -reach,
+        };
+        Some(FapRange { min, max: reach })
+    }
+}
+
 /// The row for a FAP.
 pub fn fap_info(fap: FapId) -> &'static FapInfo {
     &FAP_TABLE[fap.index()]

@@ -34,6 +34,7 @@ mod export;
 mod face;
 mod fap;
 mod fdp;
+mod fit;
 mod pho;
 mod play;
 mod plugins;
@@ -84,6 +85,9 @@ enum Command {
     /// Export the face, its morph targets and its animation as glTF 2.0 (.glb or .gltf), for
     /// Blender, three.js and any glTF viewer.
     Export(Box<export::ExportArgs>),
+    /// Fit FAP values to target shapes (OBJs, feature-point positions, a blendshape take):
+    /// the inverse of deforming, written as a FAP file.
+    Fit(Box<fit::FitArgs>),
     /// Time the per-frame path of a face playing a FAP file.
     Bench(bench::BenchArgs),
     /// Sample animation sources (FAP, .anim, phonemes, ARKit, layers) into a FAP file.
@@ -200,6 +204,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Deform(args) => deform::run(args, &registry(&cli.plugins)?),
         Command::Export(args) => export::run(*args, &registry(&cli.plugins)?),
         Command::Bench(args) => bench::run(args, &registry(&cli.plugins)?),
+        Command::Fit(args) => fit::run(*args, &registry(&cli.plugins)?),
         Command::Bake(args) => animate::bake(args, &registry(&cli.plugins)?),
         Command::Compare(args) => {
             compare::run(*args, &registry(&cli.plugins)?, std::env::args().collect())

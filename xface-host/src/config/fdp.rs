@@ -209,6 +209,7 @@ pub fn import_fdp(
         meshes,
         fapu: FapuConfig::Explicit(import_fapu(&fdp.fapu)?),
         fap_conventions: conventions,
+        millimetres_per_unit: None,
         every_region: None,
         presets: Default::default(),
         feature_points,

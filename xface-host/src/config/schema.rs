@@ -52,6 +52,10 @@ pub struct FaceConfig {
     /// Whose reading of FAP units and directions to follow.
     #[serde(default)]
     pub fap_conventions: FapConventions,
+    /// How long one unit of the meshes is, in millimetres (100 for a head in decimetres), so
+    /// that distances can be given in mm; `None` gives them in mesh units and FAPU only.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub millimetres_per_unit: Option<f64>,
     /// A deformer for every region, overriding each region's own (to switch a whole face for
     /// comparison).
     #[serde(default, skip_serializing_if = "Option::is_none")]

@@ -144,6 +144,7 @@ impl EditSession {
             }],
             fapu: FapuConfig::Computed,
             fap_conventions: Default::default(),
+            millimetres_per_unit: None,
             every_region: None,
             presets: Default::default(),
             feature_points: Vec::new(),

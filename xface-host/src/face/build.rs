@@ -353,8 +353,10 @@ impl<'a> Builder<'a> {
             morphs,
             controls,
             control_vertices,
+            feature_points: self.placed_feature_points(&parts),
             fapu: self.check.fapu?,
             conventions: self.file.config.fap_conventions,
+            millimetres_per_unit: self.file.config.millimetres_per_unit,
             fused,
             nonlinear,
             moving,
@@ -645,6 +647,20 @@ impl<'a> Builder<'a> {
             });
         }
         eyes
+    }
+
+    fn placed_feature_points(&self, parts: &[PartRef<'_>]) -> Vec<(FeaturePointId, u32)> {
+        self.file
+            .config
+            .feature_points
+            .iter()
+            .filter_map(|f| {
+                let point = f.point.parse::<FeaturePointId>().ok()?;
+                let part = find(parts, &f.part)?;
+                ((f.vertex as usize) < part.part.vertices.len())
+                    .then(|| (point, part.face_vertex(f.vertex)))
+            })
+            .collect()
     }
 
     fn head(&mut self, parts: &[PartRef<'_>]) -> Option<Head> {

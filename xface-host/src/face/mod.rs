@@ -54,10 +54,14 @@ pub struct Face {
     controls: Vec<Control>,
     /// The face vertex of each control's feature point.
     control_vertices: Vec<u32>,
+    /// Every placed feature point and its face vertex, in config order.
+    feature_points: Vec<(crate::mpeg4::FeaturePointId, u32)>,
     /// The face's FAPU.
     pub fapu: crate::mpeg4::Fapu,
     /// How it plays FAPs (under Xface's, every frame gets Xface's lip FAP copies first).
     pub conventions: FapConventions,
+    /// How long one mesh unit is in millimetres, when the config says.
+    pub millimetres_per_unit: Option<f64>,
     fused: FusedWeights,
     /// Indices into `regions` of the regions without linear weights.
     nonlinear: Vec<usize>,
@@ -287,6 +291,11 @@ impl Face {
         self.moving.len()
     }
 
+    /// Every feature point the config places, with its face vertex, in config order.
+    pub fn feature_points(&self) -> &[(crate::mpeg4::FeaturePointId, u32)] {
+        &self.feature_points
+    }
+
     /// The face vertices a frame can move, ascending.
     pub fn moving(&self) -> &[u32] {
         &self.moving
@@ -343,19 +352,22 @@ impl Face {
 
     /// Steps 1–3 of a frame (controls, deformers, rigid parts), without the normals.
     pub fn deform_positions(&self, frame: &FapFrame, pose: &mut Pose) {
-        if pose.positions.len() != self.rest.len() || pose.controls.len() != self.controls.len() {
-            *pose = self.rest_pose();
-        }
-        let adjusted;
-        let frame = match self.conventions {
+        match self.conventions {
             FapConventions::Xface => {
                 let mut copy = frame.clone();
                 crate::mpeg4::xface_lip_copies(&mut copy);
-                adjusted = copy;
-                &adjusted
+                self.deform_played(&copy, pose);
             }
-            FapConventions::Mpeg4 => frame,
-        };
+            FapConventions::Mpeg4 => self.deform_played(frame, pose),
+        }
+    }
+
+    /// [`Face::deform_positions`] of FAP values as they are played, without the conventions'
+    /// adjustments (Xface's lip copies): what the fitter measures the map of FAPs with.
+    pub(crate) fn deform_played(&self, frame: &FapFrame, pose: &mut Pose) {
+        if pose.positions.len() != self.rest.len() || pose.controls.len() != self.controls.len() {
+            *pose = self.rest_pose();
+        }
         for (control, out) in self.controls.iter().zip(pose.controls.iter_mut()) {
             *out = control.displacement(frame);
         }
