@@ -135,9 +135,9 @@ impl FapRange {
 }
 
 /// How far a translating FAP goes each way, in its unit: 3 FAPU. The largest value in Xface's
-/// six FAP files is 870 (0.85 MNS, `raise_b_midlip`), the largest the 52 ARKit blendshapes of
-/// the MakeHuman head fit to is 1,690 (1.65 MNS, `thrust_jaw` for `jawOpen`), and a wide open
-/// mouth moves the chin about 3 MNS.
+/// six FAP files is 870 (0.85 MNS, `raise_b_midlip`); fitted to the MakeHuman head's 52 ARKit
+/// blendshapes, the outer lip corners (FAPs 59–60) reach 2,682 for `mouthFrown…` and the bound
+/// for `jawOpen`, whose backward chin no FAP makes (`thrust_jaw` is unidirectional).
 pub const TRANSLATION_REACH: f32 = 3.0 * 1024.0;
 /// How far the head turns each way (FAPs 48–50), in AU: a quarter turn.
 pub const HEAD_REACH: f32 = std::f32::consts::FRAC_PI_2 / super::fapu::ANGLE_UNIT;

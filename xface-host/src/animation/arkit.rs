@@ -3,7 +3,9 @@
 //! `EyeBlinkLeft`, `JawOpen`, …, then `HeadYaw`/`HeadPitch`/`HeadRoll` and
 //! `LeftEyeYaw`/`…Pitch`/`…Roll`, `RightEye…`) and MediaPipe's face blendshapes (camelCase
 //! category names, `_neutral` among them). Blendshape columns drive the face's morph targets of
-//! the same names, ignoring case.
+//! the same names, ignoring case; a blendshape the face has no target of drives FAPs through the
+//! retargeting table ([`super::retarget`]), so a take moves any FAP face (with
+//! [`Retarget::Fap`], every blendshape of the table does, to compare with the face's own).
 //!
 //! Head and eye angles are the app's radians, read as turns about ARKit's face axes (which are
 //! MPEG-4's) and converted by [`crate::mpeg4::angles`]: the head drives FAPs 48–50 and the eyes
@@ -21,10 +23,11 @@ use std::path::Path;
 
 use serde::Deserialize;
 use xface_plugin_api::{
-    AnimationSource, FaceState, PluginInfo, SourceContext, SourceError, SourceFactory,
+    AnimationSource, FaceState, FapId, PluginInfo, SourceContext, SourceError, SourceFactory,
     SourceTiming, parse_params,
 };
 
+use super::retarget::{Retarget, RetargetTable};
 use crate::mpeg4::angles::{Eye, Turn, eye_faps, head_faps};
 
 /// One of a turn's angles.
@@ -39,6 +42,8 @@ enum Angle {
 #[derive(Clone, Debug, PartialEq)]
 enum Column {
     Target(String),
+    /// FAP values at a weight of 1, from the retargeting table.
+    Faps(Vec<(FapId, f32)>),
     /// An angle of the head's turn, in radians.
     Head(Angle),
     /// An angle of an eye's turn, in radians.
@@ -131,15 +136,26 @@ pub struct ArkitSource {
 
 impl ArkitSource {
     /// Reads a CSV take; `frame_rate` reads the frame field of `HH:MM:SS:FF` timecodes.
+    /// Blendshapes the face has no target of are retargeted through FAPs ([`Retarget::Auto`]).
     pub fn read(
         path: &Path,
         frame_rate: f64,
         context: &SourceContext,
     ) -> Result<ArkitSource, SourceError> {
+        ArkitSource::read_retargeted(path, frame_rate, context, Retarget::Auto)
+    }
+
+    /// [`ArkitSource::read`], choosing how blendshapes are retargeted.
+    pub fn read_retargeted(
+        path: &Path,
+        frame_rate: f64,
+        context: &SourceContext,
+        retarget: Retarget,
+    ) -> Result<ArkitSource, SourceError> {
         let file = path.display().to_string();
         let bytes = crate::files::read_input(path)
             .map_err(|e| SourceError::Input(format!("{file}: {e}")))?;
-        ArkitSource::parse(&bytes, &file, frame_rate, context)
+        ArkitSource::parse_retargeted(&bytes, &file, frame_rate, context, retarget)
     }
 
     /// Parses a CSV take's bytes; `file` names it in messages.
@@ -148,6 +164,17 @@ impl ArkitSource {
         file: &str,
         frame_rate: f64,
         context: &SourceContext,
+    ) -> Result<ArkitSource, SourceError> {
+        ArkitSource::parse_retargeted(bytes, file, frame_rate, context, Retarget::Auto)
+    }
+
+    /// [`ArkitSource::parse`], choosing how blendshapes are retargeted.
+    pub fn parse_retargeted(
+        bytes: &[u8],
+        file: &str,
+        frame_rate: f64,
+        context: &SourceContext,
+        retarget: Retarget,
     ) -> Result<ArkitSource, SourceError> {
         let mut reader = csv::ReaderBuilder::new()
             .trim(csv::Trim::All)
@@ -161,6 +188,7 @@ impl ArkitSource {
         let mut columns = Vec::new();
         let mut used = Vec::new();
         let mut ignored = Vec::new();
+        let mut retargeted = Vec::new();
         for (i, header) in headers.iter().enumerate().skip(1) {
             if is_metadata(header) {
                 continue;
@@ -168,15 +196,21 @@ impl ArkitSource {
             let target = context
                 .morph_targets
                 .iter()
-                .find(|t| t.eq_ignore_ascii_case(header));
-            match (angle_column(header), target) {
-                (Some(Column::Eye(_, Angle::Roll)), _) => {
+                .find(|t| t.eq_ignore_ascii_case(header))
+                .filter(|_| retarget == Retarget::Auto);
+            let table = RetargetTable::builtin().faps(header);
+            match (angle_column(header), target, table) {
+                (Some(Column::Eye(_, Angle::Roll)), _, _) => {
                     ignored.push(format!("{header} (MPEG-4 has no eye roll)"));
                     continue;
                 }
-                (Some(column), _) => columns.push(column),
-                (None, Some(t)) => columns.push(Column::Target(t.clone())),
-                (None, None) => {
+                (Some(column), _, _) => columns.push(column),
+                (None, Some(t), _) => columns.push(Column::Target(t.clone())),
+                (None, None, Some(faps)) => {
+                    retargeted.push(header.to_owned());
+                    columns.push(Column::Faps(faps));
+                }
+                (None, None, None) => {
                     ignored.push(header.to_owned());
                     continue;
                 }
@@ -184,6 +218,14 @@ impl ArkitSource {
             used.push(i);
         }
         let mut notices = Vec::new();
+        if !retargeted.is_empty() {
+            notices.push(format!(
+                "{file}: {} blendshape(s) drive FAPs through the retargeting table ({}): {}",
+                retargeted.len(),
+                crate::animation::retarget::TABLE_FILE,
+                retargeted.join(", ")
+            ));
+        }
         if !ignored.is_empty() {
             notices.push(format!(
                 "{file}: columns that drive nothing on this face: {}",
@@ -306,6 +348,12 @@ impl AnimationSource for ArkitSource {
             let value = va + (vb - va) * f;
             match column {
                 Column::Target(name) => state.add_weight(name, value),
+                Column::Faps(faps) => {
+                    for &(fap, at_one) in faps {
+                        let sum = state.faps.value_or_zero(fap) + value * at_one;
+                        state.faps.set(fap, sum);
+                    }
+                }
                 Column::Head(angle) => {
                     head_angles[*angle as usize] = true;
                     set_angle(&mut head, *angle, value);
@@ -355,6 +403,7 @@ fn set_angle(turn: &mut Turn, angle: Angle, radians: f32) {
 struct ArkitParams {
     file: String,
     frame_rate: f64,
+    retarget: String,
 }
 
 impl Default for ArkitParams {
@@ -362,6 +411,7 @@ impl Default for ArkitParams {
         ArkitParams {
             file: String::new(),
             frame_rate: 60.0,
+            retarget: "auto".to_owned(),
         }
     }
 }
@@ -378,6 +428,11 @@ impl SourceFactory for ArkitSourceFactory {
         )
         .param("file", "\"\"", "the CSV take")
         .param("frame_rate", "60.0", "frames per second of its HH:MM:SS:FF timecodes")
+        .param(
+            "retarget",
+            "\"auto\"",
+            "\"auto\": the face's targets of the blendshapes' names, the FAP table for the rest; \"fap\": the FAP table for all",
+        )
     }
 
     fn create(
@@ -392,10 +447,21 @@ impl SourceFactory for ArkitSourceFactory {
         if p.frame_rate.is_nan() || p.frame_rate <= 0.0 {
             return Err(SourceError::param("frame_rate", "must be above 0"));
         }
-        Ok(Box::new(ArkitSource::read(
+        let retarget = match p.retarget.as_str() {
+            "auto" => Retarget::Auto,
+            "fap" => Retarget::Fap,
+            other => {
+                return Err(SourceError::param(
+                    "retarget",
+                    format!("expected \"auto\" or \"fap\", found \"{other}\""),
+                ));
+            }
+        };
+        Ok(Box::new(ArkitSource::read_retargeted(
             Path::new(&p.file),
             p.frame_rate,
             context,
+            retarget,
         )?))
     }
 }

@@ -13,6 +13,7 @@ use super::fap_stream::{Sampling, open_fap};
 use super::keyframes::Timeline;
 use super::layers::{LayerMode, Layered};
 use super::lipsync::LipSyncOptions;
+use super::retarget::Retarget;
 use super::sampling::{Sampler, TimingError};
 use super::smil::{self, SmilError};
 use super::speech::{FormatChoice, anim_timeline, lipsync_timeline, read_phoneme_file};
@@ -88,6 +89,8 @@ pub struct Inputs {
     pub lipsync: LipSyncOptions,
     /// An ARKit blendshape take (CSV).
     pub arkit: Option<PathBuf>,
+    /// How the take's blendshapes reach the face.
+    pub retarget: Retarget,
     /// Sources on top, bottom first.
     pub layers: Vec<Layer>,
 }
@@ -103,6 +106,7 @@ impl Default for Inputs {
             language: "english".to_owned(),
             lipsync: LipSyncOptions::default(),
             arkit: None,
+            retarget: Retarget::Auto,
             layers: Vec::new(),
         }
     }
@@ -174,7 +178,8 @@ impl Inputs {
             );
         }
         if let Some(arkit) = &self.arkit {
-            let take = ArkitSource::read(arkit, ARKIT_FRAME_RATE, context)?;
+            let take =
+                ArkitSource::read_retargeted(arkit, ARKIT_FRAME_RATE, context, self.retarget)?;
             layers.push(Box::new(take), LayerMode::Set);
         }
         if let Some(extra) = extra {

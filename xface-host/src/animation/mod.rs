@@ -20,6 +20,7 @@ pub mod inputs;
 pub mod keyframes;
 pub mod layers;
 pub mod lipsync;
+pub mod retarget;
 pub mod sampling;
 pub mod smil;
 pub mod speech;

@@ -9,6 +9,7 @@ use xface_host::animation::fap_stream::Sampling;
 use xface_host::animation::inputs::{Inputs, Layer};
 use xface_host::animation::layers::LayerMode;
 use xface_host::animation::lipsync::LipSyncOptions;
+use xface_host::animation::retarget::Retarget;
 use xface_host::animation::sampling::Sampler;
 use xface_host::animation::tts::TtsEngine;
 use xface_host::formats::phonemes::PhonemeFormat;
@@ -47,6 +48,10 @@ pub struct SourceArgs {
     /// An ARKit blendshape take (CSV: timecode, then one column per blendshape).
     #[arg(long)]
     arkit: Option<PathBuf>,
+    /// How the take's blendshapes reach the face: `auto`, its morph targets of the same names
+    /// and the ARKit → FAP table for the rest; `fap`, the table for every blendshape.
+    #[arg(long, value_enum, default_value_t, requires = "arkit")]
+    retarget: RetargetArg,
     /// A source on top whose FAPs and weights replace those below: NAME or NAME:PARAMS
     /// (e.g. `idle:(seed: 3)`, from `xface plugins list`). Repeatable.
     #[arg(long, value_name = "SOURCE")]
@@ -61,6 +66,14 @@ enum SamplingArg {
     #[default]
     Hold,
     Linear,
+}
+
+/// `--retarget`.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, Default)]
+enum RetargetArg {
+    #[default]
+    Auto,
+    Fap,
 }
 
 impl SourceArgs {
@@ -91,6 +104,10 @@ impl SourceArgs {
                 ..LipSyncOptions::default()
             },
             arkit: self.arkit.clone(),
+            retarget: match self.retarget {
+                RetargetArg::Auto => Retarget::Auto,
+                RetargetArg::Fap => Retarget::Fap,
+            },
             layers: layers
                 .chain(added)
                 .map(|(spec, mode)| Layer {

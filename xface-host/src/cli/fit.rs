@@ -8,6 +8,7 @@ use xface_host::animation::context_of;
 use xface_host::animation::inputs::Inputs;
 use xface_host::animation::sampling::Sampler;
 use xface_host::fit::sequence::{fap_file, fit_files, fit_played, obj_files};
+use xface_host::fit::table::fit_mesh_targets;
 use xface_host::fit::{DEFAULT_TIKHONOV, Fit, FitOptions, Fitter, TargetShape};
 use xface_host::mpeg4::FeaturePointId;
 use xface_host::plugins::Registry;
@@ -19,8 +20,13 @@ pub struct FitArgs {
     /// The targets: an OBJ with the topology of one of the face's meshes, feature-point
     /// positions (`.csv` with `point,x,y,z`, or `.ron` `{"2.1": (x, y, z)}`), several files
     /// (one frame each, in order) or a folder of OBJs (frames by file name).
-    #[arg(required_unless_present = "arkit")]
+    #[arg(required_unless_present_any = ["arkit", "morph_targets"])]
     targets: Vec<PathBuf>,
+    /// Fit each of the face's mesh-defined morph targets at a weight of 1 and write the
+    /// retargeting table (RON; `configs/arkit-retarget.ron` is made so, from the MakeHuman
+    /// head of `tests/data`) instead of a FAP file.
+    #[arg(long, conflicts_with_all = ["targets", "arkit"])]
+    morph_targets: bool,
     /// Fit every frame of a blendshape take played on the face's own morph targets instead.
     #[arg(long, conflicts_with = "targets")]
     arkit: Option<PathBuf>,
@@ -47,6 +53,10 @@ pub struct FitArgs {
     /// Take the target as it is: no rigid motion fitted, FAPs 48–50 left out.
     #[arg(long)]
     no_rigid: bool,
+    /// Fit every vertex a FAP moves, not only the feature points: the values whose deformation
+    /// of this face comes closest to the whole target (OBJ targets).
+    #[arg(long)]
+    dense: bool,
     #[command(flatten)]
     deformer: DeformerOverride,
 }
@@ -59,9 +69,26 @@ pub fn run(args: FitArgs, registry: &Registry) -> anyhow::Result<ExitCode> {
         tikhonov: args.tikhonov,
         stable_points: args.stable.clone(),
         rigid: !args.no_rigid,
+        dense: args.dense,
     };
     let fitter = Fitter::new(&loaded.face, options)?;
     print_map(&fitter)?;
+    if args.morph_targets {
+        let dense = if args.dense { " --dense" } else { "" };
+        let command = format!(
+            "xface fit --morph-targets{dense} --face {} -o {}",
+            face_name(&args),
+            args.output.display()
+        );
+        let table = fit_mesh_targets(&fitter, &command, &mut Bar::frames())?;
+        write_file(&args.output, table.to_ron(&command)?, args.force)?;
+        outln!(
+            "wrote {}: FAP values of {} morph targets",
+            args.output.display(),
+            table.blendshapes.len()
+        );
+        return Ok(ExitCode::SUCCESS);
+    }
     let started = std::time::Instant::now();
     let fits = match (&args.arkit, args.targets.as_slice()) {
         (Some(take), _) => {
@@ -107,6 +134,12 @@ pub fn run(args: FitArgs, registry: &Registry) -> anyhow::Result<ExitCode> {
         elapsed.as_secs_f64() * 1e3 / fits.len().max(1) as f64
     );
     Ok(ExitCode::SUCCESS)
+}
+
+fn face_name(args: &FitArgs) -> String {
+    args.face
+        .as_ref()
+        .map_or("builtin:makehuman".into(), |f| f.display().to_string())
 }
 
 fn fap_list(faps: &[xface_host::plugin_api::FapId]) -> String {

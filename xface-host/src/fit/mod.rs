@@ -14,6 +14,7 @@
 mod rigid;
 pub mod sequence;
 mod solver;
+pub mod table;
 pub mod target;
 
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
@@ -37,6 +38,11 @@ pub struct FitOptions {
     pub stable_points: Option<Vec<FeaturePointId>>,
     /// Fit and remove the head's rigid motion (FAPs 48–50); off, the target is taken as it is.
     pub rigid: bool,
+    /// Fit every vertex a FAP moves that the target gives, not only the feature points: the
+    /// FAP values whose deformation of this face comes closest to the whole target (a
+    /// retargeting table made for this face), rather than those that put the feature points
+    /// where the target has them (the standard's meaning, which carries to other faces).
+    pub dense: bool,
 }
 
 impl Default for FitOptions {
@@ -45,6 +51,7 @@ impl Default for FitOptions {
             tikhonov: DEFAULT_TIKHONOV,
             stable_points: None,
             rigid: true,
+            dense: false,
         }
     }
 }
@@ -144,9 +151,12 @@ pub struct Fitter<'f> {
     ranges: Vec<FapRange>,
     /// Probed FAPs that move no feature point of the face.
     unmoving: Vec<FapId>,
-    /// The map's rows, three per point.
+    /// The face's feature points, the first of [`Fitter::rows`].
     points: Vec<(FeaturePointId, u32)>,
-    /// Mesh units per unit of FAP value, `3·points × faps`.
+    /// The face vertices of the map's rows (three each): the feature points, then (fitting
+    /// densely) every other vertex a FAP moves.
+    rows: Vec<u32>,
+    /// Mesh units per unit of FAP value, `3·rows × faps`.
     map: DMatrix<f64>,
     /// Face vertices no FAP moves, ascending.
     stable_vertices: Vec<u32>,
@@ -170,40 +180,47 @@ impl<'f> Fitter<'f> {
             return Err(FitError::Tikhonov(options.tikhonov));
         }
         let points: Vec<(FeaturePointId, u32)> = face.feature_points().to_vec();
-        let mut moved = vec![false; face.vertex_count()];
-        let mut pose = face.rest_pose();
-        let rest = face.rest_positions();
+        let probes = probe_each_fap(face);
         let threshold = 1e-7 * f64::from(face.size());
-        let (mut faps, mut ranges, mut columns, mut unmoving) =
-            (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-        for fap in (1..=68u32)
-            .filter_map(FapId::new)
-            .filter(|f| !is_head_turn(*f))
-        {
-            let Some(range) = fap_info(fap).range() else {
-                continue;
-            };
-            let probe = range.max * PROBE_SHARE;
-            let mut frame = FapFrame::new();
-            frame.set(fap, probe);
-            face.deform_played(&frame, &mut pose);
-            for &v in face.moving() {
-                let (p, r) = (pose.positions[v as usize], rest[v as usize]);
-                if (0..3).any(|k| f64::from((p[k] - r[k]).abs()) > threshold) {
+        let mut moved = vec![false; face.vertex_count()];
+        for (_, _, displacements) in &probes {
+            for (&v, d) in face.moving().iter().zip(displacements) {
+                if d.iter().any(|c| c.abs() > threshold) {
                     moved[v as usize] = true;
                 }
             }
-            let column: Vec<f64> = points
+        }
+        let mut rows: Vec<u32> = points.iter().map(|&(_, v)| v).collect();
+        if options.dense {
+            let is_point: std::collections::BTreeSet<u32> = rows.iter().copied().collect();
+            rows.extend(
+                face.moving()
+                    .iter()
+                    .copied()
+                    .filter(|v| moved[*v as usize] && !is_point.contains(v)),
+            );
+        }
+        let slot: std::collections::HashMap<u32, usize> = face
+            .moving()
+            .iter()
+            .enumerate()
+            .map(|(i, &v)| (v, i))
+            .collect();
+        let (mut faps, mut ranges, mut columns, mut unmoving) =
+            (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        for (fap, range, displacements) in probes {
+            let probe = f64::from(range.max * PROBE_SHARE);
+            let column: Vec<f64> = rows
                 .iter()
-                .flat_map(|&(_, v)| {
-                    let (p, r) = (pose.positions[v as usize], rest[v as usize]);
-                    (0..3).map(move |k| f64::from(p[k] - r[k]) / f64::from(probe))
+                .flat_map(|v| {
+                    let d = slot.get(v).map_or([0.0; 3], |&i| displacements[i]);
+                    d.map(|c| c / probe)
                 })
                 .collect();
-            if column
+            let moves_a_point = column[..3 * points.len()]
                 .iter()
-                .any(|d| d.abs() * f64::from(probe) > threshold)
-            {
+                .any(|d| d.abs() * probe > threshold);
+            if moves_a_point {
                 faps.push(fap);
                 ranges.push(range);
                 columns.push(column);
@@ -214,7 +231,7 @@ impl<'f> Fitter<'f> {
         if faps.is_empty() {
             return Err(FitError::NothingMoves(face.name.clone()));
         }
-        let map = DMatrix::from_fn(3 * points.len(), faps.len(), |i, j| columns[j][i]);
+        let map = DMatrix::from_fn(3 * rows.len(), faps.len(), |i, j| columns[j][i]);
         let stable_vertices: Vec<u32> = (0..face.vertex_count() as u32)
             .filter(|&v| !moved[v as usize])
             .collect();
@@ -248,13 +265,14 @@ impl<'f> Fitter<'f> {
             ranges,
             unmoving,
             points,
+            rows,
             map,
             stable_vertices,
             stable_points,
             rank: 0,
             indistinct: Vec::new(),
         };
-        let all = vec![true; fitter.points.len()];
+        let all = vec![true; fitter.rows.len()];
         fitter.solver = fitter.solver_for(&all);
         (fitter.rank, fitter.indistinct) = fitter.rank_and_null_space();
         Ok(fitter)
@@ -305,31 +323,25 @@ impl<'f> Fitter<'f> {
     pub fn fit(&self, target: &TargetShape) -> Result<Fit, FitError> {
         let motion = self.rigid_motion(target);
         let rest = self.face.rest_positions();
-        let given: Vec<bool> = self
-            .points
-            .iter()
-            .map(|&(id, v)| target.point(id, v).is_some())
+        let wanted: Vec<Option<Vec3>> = (0..self.rows.len())
+            .map(|row| self.target_of_row(target, row))
             .collect();
-        if !given.contains(&true) {
+        if wanted[..self.points.len()].iter().all(Option::is_none) {
             return Err(FitError::NoFeaturePoints(self.points.len()));
         }
+        let given: Vec<bool> = wanted.iter().map(Option::is_some).collect();
         let mns0 = f64::from(self.face.fapu.mns0);
-        let mut displacement = DVector::zeros(3 * self.points.len());
-        for (row, &(id, v)) in self.points.iter().enumerate() {
-            if let Some(q) = target.point(id, v) {
-                let d = motion.map_or(vector(q), |m| m.undo(vector(q))) - vector(rest[v as usize]);
+        let mut displacement = DVector::zeros(3 * self.rows.len());
+        for (row, q) in wanted.iter().enumerate() {
+            if let Some(q) = q {
+                let v = self.rows[row] as usize;
+                let d = motion.map_or(vector(*q), |m| m.undo(vector(*q))) - vector(rest[v]);
                 for k in 0..3 {
                     displacement[3 * row + k] = d[k];
                 }
             }
         }
-        let right_hand = DVector::from_fn(3 * self.points.len(), |i, _| {
-            if given[i / 3] {
-                displacement[i] / mns0
-            } else {
-                0.0
-            }
-        });
+        let right_hand = &displacement / mns0;
         let built;
         let solver = if given.iter().all(|&g| g) {
             &self.solver
@@ -350,9 +362,9 @@ impl<'f> Fitter<'f> {
             let value = value as f32;
             if value != 0.0 {
                 faps.set(fap, value);
-            }
-            if range.span() > 0.0 && (value <= range.min || value >= range.max) && value != 0.0 {
-                at_bounds.push(fap);
+                if value <= range.min || value >= range.max {
+                    at_bounds.push(fap);
+                }
             }
         }
         let turn = motion.map_or(Turn::default(), |m| turn_of_rotation(&rows(&m.rotation)));
@@ -385,6 +397,15 @@ impl<'f> Fitter<'f> {
             at_bounds,
             motion,
         })
+    }
+
+    /// Where the target has the vertex of map row `row`: a feature point's place for the
+    /// first rows, a vertex's for the others.
+    fn target_of_row(&self, target: &TargetShape, row: usize) -> Option<Vec3> {
+        match self.points.get(row) {
+            Some(&(id, v)) => target.point(id, v),
+            None => target.vertex(self.rows[row]),
+        }
     }
 
     /// The rigid motion of the target's stable vertices (or points) from rest; `None` when it is
@@ -424,7 +445,7 @@ impl<'f> Fitter<'f> {
         [t.x as f32, t.y as f32, t.z as f32]
     }
 
-    /// The solver over the rows of the points `given`, the map in MNS0 per span of each FAP.
+    /// The solver over the rows `given`, the map in MNS0 per span of each FAP.
     fn solver_for(&self, given: &[bool]) -> BoundedLeastSquares {
         let scaled = self.scaled_map(given);
         let lower = DVector::from_iterator(
@@ -439,7 +460,7 @@ impl<'f> Fitter<'f> {
     }
 
     /// The map with each column times its FAP's span and each row over MNS0: how far, in MNS0,
-    /// each point moves when a FAP goes across its range; rows of points not `given` are zero.
+    /// each row's vertex moves when a FAP goes across its range; rows not `given` are zero.
     fn scaled_map(&self, given: &[bool]) -> DMatrix<f64> {
         let mns0 = f64::from(self.face.fapu.mns0);
         DMatrix::from_fn(self.map.nrows(), self.map.ncols(), |i, j| {
@@ -452,7 +473,7 @@ impl<'f> Fitter<'f> {
     }
 
     fn rank_and_null_space(&self) -> (usize, Vec<Vec<FapId>>) {
-        let scaled = self.scaled_map(&vec![true; self.points.len()]);
+        let scaled = self.scaled_map(&vec![true; self.rows.len()]);
         let svd = scaled.svd(false, true);
         let Some(v_t) = svd.v_t else {
             return (0, Vec::new());
@@ -483,6 +504,32 @@ impl<'f> Fitter<'f> {
         groups.sort();
         (rank, groups)
     }
+}
+
+/// Each low-level FAP but the head's turn played alone at [`PROBE_SHARE`] of its reach: the
+/// FAP, its range, and the displacement of each of [`Face::moving`]'s vertices.
+fn probe_each_fap(face: &Face) -> Vec<(FapId, FapRange, Vec<[f64; 3]>)> {
+    let rest = face.rest_positions();
+    let mut pose = face.rest_pose();
+    (1..=68u32)
+        .filter_map(FapId::new)
+        .filter(|f| !is_head_turn(*f))
+        .filter_map(|fap| {
+            let range = fap_info(fap).range()?;
+            let mut frame = FapFrame::new();
+            frame.set(fap, range.max * PROBE_SHARE);
+            face.deform_played(&frame, &mut pose);
+            let displacements = face
+                .moving()
+                .iter()
+                .map(|&v| {
+                    let (p, r) = (pose.positions[v as usize], rest[v as usize]);
+                    [0, 1, 2].map(|k| f64::from(p[k] - r[k]))
+                })
+                .collect();
+            Some((fap, range, displacements))
+        })
+        .collect()
 }
 
 fn is_head_turn(fap: FapId) -> bool {
