@@ -2,16 +2,22 @@
 //! (`compare --truth`), ARKit takes retargeted through FAPs, on the MakeHuman head of ../shared.
 
 use std::path::PathBuf;
+use std::sync::Arc;
 
 use xface_host::animation::context_of;
 use xface_host::animation::inputs::Inputs;
 use xface_host::animation::retarget::{Retarget, RetargetTable};
 use xface_host::animation::sampling::Sampler;
+use xface_host::compare::study::contenders;
+use xface_host::compare::truth::{TruthStudy, TruthSummary};
+use xface_host::config::DeformerChoice;
 use xface_host::face::{Face, LoadOptions, open_face};
-use xface_host::fit::{FitOptions, Fitter, TargetShape};
+use xface_host::fit::{FitMap, FitOptions, Fitter, TargetShape};
 use xface_host::mpeg4::fap_info;
-use xface_host::plugin_api::{FapFrame, FapId};
-use xface_host::plugins::Registry;
+use xface_host::plugin_api::{
+    BoundDeformer, Deformer, DeformerError, FapFrame, FapId, PluginInfo, Region, Vec3,
+};
+use xface_host::plugins::{Origin, Registry};
 use xface_tests::{Noise, shared_file, workspace};
 
 pub(crate) fn makehuman_config() -> Option<PathBuf> {
@@ -67,7 +73,14 @@ fn assert_within_a_hundredth_of_range(known: &FapFrame, fitted: &FapFrame) {
 #[test]
 fn known_fap_values_played_on_the_makehuman_head_are_fitted_back() {
     let Some(face) = makehuman_face() else { return };
-    let fitter = Fitter::new(&face, FitOptions::default()).unwrap();
+    let fitter = Fitter::new(
+        &face,
+        FitOptions {
+            map: FitMap::Face,
+            ..FitOptions::default()
+        },
+    )
+    .unwrap();
     assert_eq!(
         fitter.rank(),
         fitter.faps().len(),
@@ -89,7 +102,14 @@ fn known_fap_values_played_on_the_makehuman_head_are_fitted_back() {
 #[test]
 fn a_head_turn_comes_back_in_faps_48_to_50() {
     let Some(face) = makehuman_face() else { return };
-    let fitter = Fitter::new(&face, FitOptions::default()).unwrap();
+    let fitter = Fitter::new(
+        &face,
+        FitOptions {
+            map: FitMap::Face,
+            ..FitOptions::default()
+        },
+    )
+    .unwrap();
     let mut known = known_values(&fitter, 7);
     let turn = [(48, 6.0f64), (49, -9.0), (50, 3.5)];
     for (fap, degrees) in turn {
@@ -225,5 +245,184 @@ fn retargeted_playback_comes_closer_to_the_blendshapes_than_rest() {
         ratio <= 0.96,
         "RMS error is {:.1} % of the RMS displacement (94.0 % measured)",
         ratio * 100.0
+    );
+}
+
+/// A deformer that moves nothing: it scores the target's own displacement.
+struct Still;
+
+struct StillBound;
+
+impl Deformer for Still {
+    fn info(&self) -> PluginInfo {
+        PluginInfo::new(
+            "still",
+            "0.0.1",
+            "moves nothing (a test of the ground-truth score)",
+        )
+    }
+    fn bind(&self, _: &Region, _: Option<&str>) -> Result<Box<dyn BoundDeformer>, DeformerError> {
+        Ok(Box::new(StillBound))
+    }
+}
+
+impl BoundDeformer for StillBound {
+    fn apply(&self, _: &[Vec3], out: &mut [Vec3]) -> Result<(), DeformerError> {
+        out.fill([0.0; 3]);
+        Ok(())
+    }
+}
+
+const THREE_TARGETS: [&str; 3] = [
+    "anny_head_08_eyeBlinkLeft.obj",
+    "anny_head_24_jawOpen.obj",
+    "anny_head_43_mouthSmileLeft.obj",
+];
+
+/// RMS and max over every vertex of `|deformed − Rᵀ(target − t)|`.
+fn dense(
+    deformed: &[[f32; 3]],
+    target: &[[f32; 3]],
+    rotation: [[f64; 3]; 3],
+    t: [f64; 3],
+) -> (f64, f64) {
+    let (mut sum, mut max) = (0.0f64, 0.0f64);
+    for (p, q) in deformed.iter().zip(target) {
+        let shifted: Vec<f64> = (0..3).map(|k| f64::from(q[k]) - t[k]).collect();
+        let head: Vec<f64> = (0..3)
+            .map(|c| (0..3).map(|r| rotation[r][c] * shifted[r]).sum::<f64>())
+            .collect();
+        // In single precision, as the face holds its positions.
+        let head = [head[0] as f32, head[1] as f32, head[2] as f32];
+        let d = (0..3)
+            .map(|k| f64::from(p[k] - head[k]).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        sum += d * d;
+        max = max.max(d);
+    }
+    ((sum / deformed.len() as f64).sqrt(), max)
+}
+
+#[test]
+fn compare_truth_scores_three_targets_as_an_independent_computation_does() {
+    let Some(config) = makehuman_config() else {
+        return;
+    };
+    let heads = shared_file("data/meshes/makehuman-head").unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let truth = dir.path().join("truth");
+    std::fs::create_dir(&truth).unwrap();
+    for name in THREE_TARGETS {
+        std::fs::copy(heads.join(name), truth.join(name)).unwrap();
+    }
+    let mut registry = Registry::with_builtins();
+    registry
+        .register_deformer(Arc::new(Still), Origin::BuiltIn)
+        .unwrap();
+    let study = TruthStudy {
+        face: Some(config.clone()),
+        truth: truth.clone(),
+        contenders: contenders(&["raised-cosine".to_owned(), "still".to_owned()], &[]).unwrap(),
+        sheet_size: 48,
+        output: dir.path().join("report"),
+        ..TruthStudy::default()
+    };
+    let report = study.run(&registry, &|_, _| {}).unwrap();
+    let text = std::fs::read_to_string(dir.path().join("report/summary.json")).unwrap();
+    assert_eq!(text, serde_json::to_string_pretty(&report.summary).unwrap());
+    let written: TruthSummary = serde_json::from_str(&text).unwrap();
+    let sheet = image::open(dir.path().join("report/truth-sheet.png")).unwrap();
+    assert_eq!(
+        sheet.height() % 48,
+        sheet.height() - 3 * 48,
+        "a row per target: {}",
+        sheet.height()
+    );
+    let csv = std::fs::read_to_string(dir.path().join("report/truth.csv")).unwrap();
+    assert!(csv.starts_with("deformer,target,vertices_of,vertices,rms,max,rms_mm,max_mm,rms_mns0,max_mns0,worst_vertex,worst_region\n"));
+
+    let raised_cosine = open_face(
+        Some(&config),
+        &registry,
+        &LoadOptions {
+            deformer: Some(DeformerChoice::new("raised-cosine", None).unwrap()),
+            ..LoadOptions::default()
+        },
+    )
+    .unwrap()
+    .face;
+    let rest = raised_cosine.rest_positions();
+    let mns0 = f64::from(raised_cosine.fapu.mns0);
+    for target in &written.targets {
+        let shape = xface_host::mesh::load_obj(&truth.join(format!("{}.obj", target.name)))
+            .unwrap()
+            .mesh
+            .positions;
+        let mut frame = FapFrame::new();
+        for (&fap, &value) in &target.faps {
+            frame.set(FapId::new(fap).unwrap(), value);
+        }
+        let mut pose = raised_cosine.rest_pose();
+        raised_cosine.deform(&frame, &mut pose);
+        let score = |deformer: &str| {
+            written
+                .scores
+                .iter()
+                .find(|s| s.deformer == deformer && s.target == target.name)
+                .unwrap()
+        };
+        let (rms, max) = dense(&pose.positions, &shape, target.rotation, target.translation);
+        let ours = score("raised-cosine");
+        assert_eq!(ours.skin.vertices, rest.len());
+        assert!(
+            (ours.skin.rms - rms).abs() < 1e-6,
+            "{}: {} against {rms}",
+            target.name,
+            ours.skin.rms
+        );
+        assert!(
+            (ours.skin.max - max).abs() < 1e-6,
+            "{}: {} against {max}",
+            target.name,
+            ours.skin.max
+        );
+        assert!((ours.skin.rms_mm.unwrap() - rms * 100.0).abs() < 1e-4);
+        assert!((ours.skin.rms_mns0 - rms / mns0).abs() < 1e-6);
+        // Moving nothing scores the target's own displacement from rest (in the head's frame).
+        let (own, own_max) = dense(rest, &shape, target.rotation, target.translation);
+        let still = score("still");
+        assert!(
+            (still.skin.rms - own).abs() < 1e-12,
+            "{}: {} against {own}",
+            target.name,
+            still.skin.rms
+        );
+        assert!((still.skin.max - own_max).abs() < 1e-12);
+        assert!(
+            still.skin.rms > ours.skin.rms,
+            "raised cosine comes closer than nothing on {}",
+            target.name
+        );
+    }
+    let jaw = written
+        .scores
+        .iter()
+        .find(|s| s.deformer == "still" && s.target.ends_with("jawOpen"))
+        .unwrap();
+    assert_eq!(
+        jaw.regions["jaw"].vertices,
+        raised_cosine
+            .regions
+            .iter()
+            .find(|r| r.name == "jaw")
+            .unwrap()
+            .vertices
+            .len()
+    );
+    assert!(
+        report.table.contains("over 3 targets (mm / MNS0)"),
+        "{}",
+        report.table
     );
 }

@@ -127,31 +127,26 @@ impl FapRange {
     pub fn span(&self) -> f32 {
         self.max - self.min
     }
-
-    /// The value moved into the range.
-    pub fn clamp(&self, value: f32) -> f32 {
-        value.clamp(self.min, self.max)
-    }
 }
 
 /// How far a translating FAP goes each way, in its unit: 3 FAPU. The largest value in Xface's
 /// six FAP files is 870 (0.85 MNS, `raise_b_midlip`); fitted to the MakeHuman head's 52 ARKit
 /// blendshapes, the outer lip corners (FAPs 59–60) reach 2,682 for `mouthFrown…` and the bound
 /// for `jawOpen`, whose backward chin no FAP makes (`thrust_jaw` is unidirectional).
-pub const TRANSLATION_REACH: f32 = 3.0 * 1024.0;
+const TRANSLATION_REACH: f32 = 3.0 * 1024.0;
 /// How far the head turns each way (FAPs 48–50), in AU: a quarter turn.
-pub const HEAD_REACH: f32 = std::f32::consts::FRAC_PI_2 / super::fapu::ANGLE_UNIT;
+const HEAD_REACH: f32 = std::f32::consts::FRAC_PI_2 / super::fapu::ANGLE_UNIT;
 /// How far an eyeball turns each way (FAPs 23–26), in AU: 45°, past the eye's mechanical
 /// limit of about 40° from straight ahead.
-pub const EYE_REACH: f32 = std::f32::consts::FRAC_PI_4 / super::fapu::ANGLE_UNIT;
+const EYE_REACH: f32 = std::f32::consts::FRAC_PI_4 / super::fapu::ANGLE_UNIT;
 
 impl FapInfo {
     /// The values the FAP takes, `None` for FAP 1 and FAP 2 (viseme and expression numbers).
     ///
     /// The standard's units are chosen so that about one unit of the face's own measures
-    /// spans a FAP's motion on a real face; the reach is [`TRANSLATION_REACH`] for every FAP
-    /// that translates or dilates, [`EYE_REACH`] and [`HEAD_REACH`] for the turns (the
-    /// tongue's roll as the head), and a unidirectional FAP (`open_jaw`) starts at 0.
+    /// spans a FAP's motion on a real face; the reach is 3 FAPU (3,072) for every FAP that
+    /// translates or dilates, 45° for the eyeballs' turns and 90° for the head's (the tongue's
+    /// roll as the head's), and a unidirectional FAP (`open_jaw`) starts at 0.
     pub fn range(&self) -> Option<FapRange> {
         let reach = match self.motion() {
             FapMotion::HighLevel => return None,

@@ -9,9 +9,8 @@ mod fapu;
 mod feature_points;
 
 pub use faps::{
-    Directionality, EXPRESSIONS, EYE_REACH, FAP_TABLE, FapInfo, FapMotion, FapRange, HEAD_REACH,
-    PositiveMotion, TRANSLATION_REACH, VISEMES, XFACE_LIP_COPIES, fap_by_name, fap_info, fap_twin,
-    xface_lip_copies,
+    Directionality, EXPRESSIONS, FAP_TABLE, FapInfo, FapMotion, FapRange, PositiveMotion, VISEMES,
+    XFACE_LIP_COPIES, fap_by_name, fap_info, fap_twin, xface_lip_copies,
 };
 pub use fapu::{ANGLE_UNIT, FapUnit, Fapu, FapuEstimate, MissingFeaturePoints};
 pub use feature_points::{

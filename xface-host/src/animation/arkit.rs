@@ -169,7 +169,7 @@ impl ArkitSource {
     }
 
     /// [`ArkitSource::parse`], choosing how blendshapes are retargeted.
-    pub fn parse_retargeted(
+    fn parse_retargeted(
         bytes: &[u8],
         file: &str,
         frame_rate: f64,

@@ -19,12 +19,12 @@ use crate::mpeg4::angles::{Eye, eye_faps};
 /// The table's file, as the binary carries it.
 const TABLE: &str = include_str!("../../../configs/arkit-retarget.ron");
 /// Where [`TABLE`] is in the repository.
-pub const TABLE_FILE: &str = "configs/arkit-retarget.ron";
+pub(crate) const TABLE_FILE: &str = "configs/arkit-retarget.ron";
 
 /// How far an eye turns sideways at a weight of 1 of `eyeLookIn…`/`eyeLookOut…`: 30°.
-pub const EYE_LOOK_SIDEWAYS: f64 = std::f64::consts::FRAC_PI_6;
+pub(crate) const EYE_LOOK_SIDEWAYS: f64 = std::f64::consts::FRAC_PI_6;
 /// How far an eye turns up or down at a weight of 1 of `eyeLookUp…`/`eyeLookDown…`: 25°.
-pub const EYE_LOOK_UP_DOWN: f64 = 25.0 * std::f64::consts::PI / 180.0;
+pub(crate) const EYE_LOOK_UP_DOWN: f64 = 25.0 * std::f64::consts::PI / 180.0;
 
 /// Whether a take's blendshapes drive the face's own morph targets or the FAP table.
 #[derive(Clone, Copy, PartialEq, Eq, Debug, Default)]
@@ -81,7 +81,7 @@ impl RetargetTable {
 /// The eye turn an eye-look blendshape gives at a weight of 1, as FAP values: `eyeLookInLeft`
 /// turns the left eye toward the nose (the face's right), `eyeLookOutLeft` away, `Up`/`Down`
 /// pitch both ways. `None` for other names.
-pub fn eye_look_faps(blendshape: &str) -> Option<[(FapId, f32); 2]> {
+pub(crate) fn eye_look_faps(blendshape: &str) -> Option<[(FapId, f32); 2]> {
     let name = blendshape.to_ascii_lowercase();
     let rest = name.strip_prefix("eyelook")?;
     let (direction, eye) = if let Some(d) = rest.strip_suffix("left") {

@@ -3,7 +3,10 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+use xface_host::compare::Contender;
 use xface_host::compare::study::{Study, contenders, reference_index};
+use xface_host::compare::truth::{SHEET_FILE, TruthStudy};
+use xface_host::fit::{DEFAULT_TIKHONOV, FitOptions};
 use xface_host::plugins::Registry;
 
 use super::args::AnimationArgs;
@@ -40,6 +43,14 @@ pub struct CompareArgs {
     /// Replace an existing report.
     #[arg(long)]
     force: bool,
+    /// Score the deformers against real target shapes instead of an animation: every OBJ in
+    /// DIR (with the topology of one of the face's meshes) is fitted to FAP values once, each
+    /// deformer plays them, and its dense error against the whole target is measured.
+    #[arg(long, value_name = "DIR")]
+    truth: Option<PathBuf>,
+    /// The Tikhonov weight of the fits (with --truth; see `xface fit`).
+    #[arg(long, default_value_t = DEFAULT_TIKHONOV, requires = "truth")]
+    tikhonov: f64,
 }
 
 pub fn run(
@@ -48,6 +59,9 @@ pub fn run(
     command: Vec<String>,
 ) -> anyhow::Result<ExitCode> {
     let contenders = contenders(&args.deformers, &args.params)?;
+    if let Some(truth) = &args.truth {
+        return run_truth(&args, truth, contenders, registry, command);
+    }
     let reference = match &args.reference {
         None => 0,
         Some(name) => reference_index(&contenders, name)?,
@@ -105,6 +119,47 @@ pub fn run(
             ", side-by-side.mp4"
         } else {
             ""
+        }
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+fn run_truth(
+    args: &CompareArgs,
+    truth: &std::path::Path,
+    contenders: Vec<Contender>,
+    registry: &Registry,
+    command: Vec<String>,
+) -> anyhow::Result<ExitCode> {
+    let study = TruthStudy {
+        face: args.animation.face.clone(),
+        truth: truth.to_path_buf(),
+        contenders,
+        regions: args.regions.clone(),
+        fit: FitOptions {
+            tikhonov: args.tikhonov,
+            ..FitOptions::default()
+        },
+        sheet_size: args.sheet_size,
+        output: args.output.clone(),
+        force: args.force,
+        command,
+    };
+    let bar = Bar::new("{bar:40} {pos}/{len} targets × deformers {eta}");
+    let progress = |done: u64, total: u64| bar.show(done, total);
+    let report = study.run(registry, &progress)?;
+    bar.0.finish_and_clear();
+    if let Some(reason) = &report.no_sheet {
+        eprintln!("notice: no contact sheet: {reason}");
+    }
+    out!("{}", report.table);
+    outln!(
+        "wrote {}: summary.json, truth.csv{}",
+        args.output.display(),
+        if report.no_sheet.is_none() {
+            format!(", {SHEET_FILE}")
+        } else {
+            String::new()
         }
     );
     Ok(ExitCode::SUCCESS)

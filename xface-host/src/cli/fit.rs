@@ -9,7 +9,7 @@ use xface_host::animation::inputs::Inputs;
 use xface_host::animation::sampling::Sampler;
 use xface_host::fit::sequence::{fap_file, fit_files, fit_played, obj_files};
 use xface_host::fit::table::fit_mesh_targets;
-use xface_host::fit::{DEFAULT_TIKHONOV, Fit, FitOptions, Fitter, TargetShape};
+use xface_host::fit::{DEFAULT_TIKHONOV, Fit, FitMap, FitOptions, Fitter, TargetShape};
 use xface_host::mpeg4::FeaturePointId;
 use xface_host::plugins::Registry;
 
@@ -53,12 +53,22 @@ pub struct FitArgs {
     /// Take the target as it is: no rigid motion fitted, FAPs 48–50 left out.
     #[arg(long)]
     no_rigid: bool,
-    /// Fit every vertex a FAP moves, not only the feature points: the values whose deformation
-    /// of this face comes closest to the whole target (OBJ targets).
-    #[arg(long)]
-    dense: bool,
+    /// The motion fitted through: `standard`, each feature point moved by its own controls
+    /// (values that carry to any face and deformer); `face`, the feature points as this face's
+    /// deformers move them; `dense`, every vertex a FAP moves (OBJ targets).
+    #[arg(long, value_enum, default_value_t)]
+    map: MapArg,
     #[command(flatten)]
     deformer: DeformerOverride,
+}
+
+/// `--map`.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, Default)]
+enum MapArg {
+    #[default]
+    Standard,
+    Face,
+    Dense,
 }
 
 pub fn run(args: FitArgs, registry: &Registry) -> anyhow::Result<ExitCode> {
@@ -69,14 +79,22 @@ pub fn run(args: FitArgs, registry: &Registry) -> anyhow::Result<ExitCode> {
         tikhonov: args.tikhonov,
         stable_points: args.stable.clone(),
         rigid: !args.no_rigid,
-        dense: args.dense,
+        map: match args.map {
+            MapArg::Standard => FitMap::Standard,
+            MapArg::Face => FitMap::Face,
+            MapArg::Dense => FitMap::Dense,
+        },
     };
     let fitter = Fitter::new(&loaded.face, options)?;
     print_map(&fitter)?;
     if args.morph_targets {
-        let dense = if args.dense { " --dense" } else { "" };
+        let map = match args.map {
+            MapArg::Standard => "",
+            MapArg::Face => " --map face",
+            MapArg::Dense => " --map dense",
+        };
         let command = format!(
-            "xface fit --morph-targets{dense} --face {} -o {}",
+            "xface fit --morph-targets{map} --face {} -o {}",
             face_name(&args),
             args.output.display()
         );

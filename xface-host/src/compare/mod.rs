@@ -13,6 +13,7 @@ pub mod report;
 pub mod sheet;
 pub mod side_by_side;
 pub mod study;
+pub mod truth;
 pub mod viewer;
 
 use std::time::Instant;

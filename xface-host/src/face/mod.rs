@@ -487,22 +487,10 @@ impl Face {
             {
                 continue;
             }
-            let mut targets: BTreeMap<u32, Vec3> = BTreeMap::new();
-            for c in region.controls.clone() {
-                let target = targets.entry(self.control_vertices[c]).or_insert([0.0; 3]);
-                (0..3).for_each(|k| target[k] += pose.controls[c][k]);
-            }
-            for (v, mut target) in targets {
+            for (v, target) in self.region_targets(region, pose) {
                 let Ok(i) = region.vertices.binary_search(&v) else {
                     continue;
                 };
-                for (c, zone) in &region.uniform_zones {
-                    let own = self.control_vertices[region.controls.start + c] == v;
-                    if !own && zone.binary_search(&(i as u32)).is_ok() {
-                        let d = pose.controls[region.controls.start + c];
-                        (0..3).for_each(|k| target[k] += d[k]);
-                    }
-                }
                 let d = out[i];
                 let error = (0..3)
                     .map(|k| (d[k] - target[k]).powi(2))
@@ -512,6 +500,44 @@ impl Face {
             }
         }
         errors
+    }
+
+    /// Where the controls of the frame last deformed into `pose` ask each feature point's
+    /// vertex to move, summed over regions (the standard's motion of the feature points, what
+    /// every deformer is asked for): by face vertex, ascending.
+    pub(crate) fn control_targets(&self, pose: &Pose) -> BTreeMap<u32, Vec3> {
+        let mut all: BTreeMap<u32, Vec3> = BTreeMap::new();
+        for region in &self.regions {
+            for (v, d) in self.region_targets(region, pose) {
+                let sum = all.entry(v).or_insert([0.0; 3]);
+                (0..3).for_each(|k| sum[k] += d[k]);
+            }
+        }
+        all
+    }
+
+    /// A region's own targets for its feature points: the sum of each point's control
+    /// displacements plus those of the region's uniform influences whose zone holds it (a tongue
+    /// tip riding on the jaw).
+    fn region_targets(&self, region: &BoundRegion, pose: &Pose) -> BTreeMap<u32, Vec3> {
+        let mut targets: BTreeMap<u32, Vec3> = BTreeMap::new();
+        for c in region.controls.clone() {
+            let target = targets.entry(self.control_vertices[c]).or_insert([0.0; 3]);
+            (0..3).for_each(|k| target[k] += pose.controls[c][k]);
+        }
+        for (&v, target) in targets.iter_mut() {
+            let Ok(i) = region.vertices.binary_search(&v) else {
+                continue;
+            };
+            for (c, zone) in &region.uniform_zones {
+                let own = self.control_vertices[region.controls.start + c] == v;
+                if !own && zone.binary_search(&(i as u32)).is_ok() {
+                    let d = pose.controls[region.controls.start + c];
+                    (0..3).for_each(|k| target[k] += d[k]);
+                }
+            }
+        }
+        targets
     }
 
     /// The rest positions of every face vertex.

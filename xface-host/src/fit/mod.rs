@@ -2,8 +2,10 @@
 //!
 //! The map from FAP values to feature-point motion is measured on the face itself: each
 //! low-level FAP is played alone, at a tenth of its reach, and the motion of every feature point
-//! per unit of value is a column ([`Fitter::new`]). For the fused linear deformers that is the
-//! map exactly; a nonlinear deformer is linearised at rest. The head's turn (FAPs 48–50) is
+//! per unit of value is a column ([`Fitter::new`]) — the motion its controls ask for (the
+//! standard's, [`FitMap::Standard`]), or what the face's deformers give ([`FitMap::Face`],
+//! [`FitMap::Dense`]: for the fused linear deformers that is the map exactly; a nonlinear
+//! deformer is linearised at rest). The head's turn (FAPs 48–50) is
 //! not in it: the target's rigid motion is found first, by a trimmed Kabsch fit on the face's
 //! *stable* points (the vertices and feature points no FAP moves, or the feature points
 //! [`FitOptions::stable_points`] names), undone, and given back as FAPs 48–50 through
@@ -15,7 +17,7 @@ mod rigid;
 pub mod sequence;
 mod solver;
 pub mod table;
-pub mod target;
+mod target;
 
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 use xface_plugin_api::{FapFrame, FapId, Vec3};
@@ -38,11 +40,25 @@ pub struct FitOptions {
     pub stable_points: Option<Vec<FeaturePointId>>,
     /// Fit and remove the head's rigid motion (FAPs 48–50); off, the target is taken as it is.
     pub rigid: bool,
-    /// Fit every vertex a FAP moves that the target gives, not only the feature points: the
-    /// FAP values whose deformation of this face comes closest to the whole target (a
-    /// retargeting table made for this face), rather than those that put the feature points
-    /// where the target has them (the standard's meaning, which carries to other faces).
-    pub dense: bool,
+    /// Which motion of the face the FAP values are fitted through.
+    pub map: FitMap,
+}
+
+/// The map from FAP values to motion that a fit inverts.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum FitMap {
+    /// The standard's: each feature point moves by its own controls (`2·w·FAP·FAPU` along the
+    /// FAP's axis), whatever the deformers do around it. The values carry to any face and every
+    /// deformer is asked for the same feature-point motion.
+    #[default]
+    Standard,
+    /// The face's deformation at its feature points, as its config's deformers give it (where
+    /// zones overlap, a point also moves with its neighbours' FAPs): the values that make this
+    /// face's feature points reach the target.
+    Face,
+    /// The face's deformation at every vertex a FAP moves that the target gives: the values
+    /// whose deformation of this face comes closest to the whole target.
+    Dense,
 }
 
 impl Default for FitOptions {
@@ -51,7 +67,7 @@ impl Default for FitOptions {
             tikhonov: DEFAULT_TIKHONOV,
             stable_points: None,
             rigid: true,
-            dense: false,
+            map: FitMap::default(),
         }
     }
 }
@@ -129,6 +145,13 @@ impl Fit {
         [p.x as f32, p.y as f32, p.z as f32]
     }
 
+    /// The rigid motion fitted, `target ≈ rotation·rest + translation` (the identity when none
+    /// was): what [`Fit::in_head_frame`] undoes.
+    pub fn rigid_motion(&self) -> (Rotation, [f64; 3]) {
+        let t = self.motion.translation;
+        (rows(&self.motion.rotation), [t.x, t.y, t.z])
+    }
+
     /// The root mean square of the feature points' residuals, in mesh units.
     pub fn rms_residual(&self) -> f64 {
         let n = self.residuals.len().max(1) as f64;
@@ -183,7 +206,7 @@ impl<'f> Fitter<'f> {
         let probes = probe_each_fap(face);
         let threshold = 1e-7 * f64::from(face.size());
         let mut moved = vec![false; face.vertex_count()];
-        for (_, _, displacements) in &probes {
+        for Probe { displacements, .. } in &probes {
             for (&v, d) in face.moving().iter().zip(displacements) {
                 if d.iter().any(|c| c.abs() > threshold) {
                     moved[v as usize] = true;
@@ -191,7 +214,7 @@ impl<'f> Fitter<'f> {
             }
         }
         let mut rows: Vec<u32> = points.iter().map(|&(_, v)| v).collect();
-        if options.dense {
+        if options.map == FitMap::Dense {
             let is_point: std::collections::BTreeSet<u32> = rows.iter().copied().collect();
             rows.extend(
                 face.moving()
@@ -208,12 +231,23 @@ impl<'f> Fitter<'f> {
             .collect();
         let (mut faps, mut ranges, mut columns, mut unmoving) =
             (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-        for (fap, range, displacements) in probes {
+        for Probe {
+            fap,
+            range,
+            displacements,
+            targets,
+        } in probes
+        {
             let probe = f64::from(range.max * PROBE_SHARE);
             let column: Vec<f64> = rows
                 .iter()
-                .flat_map(|v| {
-                    let d = slot.get(v).map_or([0.0; 3], |&i| displacements[i]);
+                .enumerate()
+                .flat_map(|(row, v)| {
+                    let d = if options.map == FitMap::Standard && row < points.len() {
+                        targets.get(v).copied().unwrap_or([0.0; 3])
+                    } else {
+                        slot.get(v).map_or([0.0; 3], |&i| displacements[i])
+                    };
                     d.map(|c| c / probe)
                 })
                 .collect();
@@ -306,17 +340,8 @@ impl<'f> Fitter<'f> {
     }
 
     /// The face fitted on.
-    pub fn face(&self) -> &Face {
+    pub(crate) fn face(&self) -> &Face {
         self.face
-    }
-
-    /// How far feature point `row` (of [`Fitter::points`]) moves per unit of `fap`'s value, in
-    /// mesh units; zero for a FAP not fitted.
-    pub fn motion_per_unit(&self, row: usize, fap: FapId) -> Vec3 {
-        match self.faps.iter().position(|&f| f == fap) {
-            Some(j) => [0, 1, 2].map(|k| self.map[(3 * row + k, j)] as f32),
-            None => [0.0; 3],
-        }
     }
 
     /// The FAP values that best make `target`.
@@ -360,7 +385,8 @@ impl<'f> Fitter<'f> {
         let mut at_bounds = Vec::new();
         for ((&fap, &value), range) in self.faps.iter().zip(&values).zip(&self.ranges) {
             let value = value as f32;
-            if value != 0.0 {
+            // What the solver leaves below a thousandth of a unit is rounding, not motion.
+            if value.abs() >= 1e-3 {
                 faps.set(fap, value);
                 if value <= range.min || value >= range.max {
                     at_bounds.push(fap);
@@ -506,9 +532,18 @@ impl<'f> Fitter<'f> {
     }
 }
 
-/// Each low-level FAP but the head's turn played alone at [`PROBE_SHARE`] of its reach: the
-/// FAP, its range, and the displacement of each of [`Face::moving`]'s vertices.
-fn probe_each_fap(face: &Face) -> Vec<(FapId, FapRange, Vec<[f64; 3]>)> {
+/// One FAP played alone at [`PROBE_SHARE`] of its reach.
+struct Probe {
+    fap: FapId,
+    range: FapRange,
+    /// The displacement of each of [`Face::moving`]'s vertices.
+    displacements: Vec<[f64; 3]>,
+    /// Where the controls ask each feature point's vertex to go ([`FitMap::Standard`]).
+    targets: std::collections::HashMap<u32, [f64; 3]>,
+}
+
+/// Each low-level FAP but the head's turn, played alone.
+fn probe_each_fap(face: &Face) -> Vec<Probe> {
     let rest = face.rest_positions();
     let mut pose = face.rest_pose();
     (1..=68u32)
@@ -527,7 +562,17 @@ fn probe_each_fap(face: &Face) -> Vec<(FapId, FapRange, Vec<[f64; 3]>)> {
                     [0, 1, 2].map(|k| f64::from(p[k] - r[k]))
                 })
                 .collect();
-            Some((fap, range, displacements))
+            let targets = face
+                .control_targets(&pose)
+                .into_iter()
+                .map(|(v, d)| (v, d.map(f64::from)))
+                .collect();
+            Some(Probe {
+                fap,
+                range,
+                displacements,
+                targets,
+            })
         })
         .collect()
 }

@@ -12,13 +12,13 @@ pub(super) struct RigidMotion {
 }
 
 impl RigidMotion {
-    pub const IDENTITY: RigidMotion = RigidMotion {
+    pub(super) const IDENTITY: RigidMotion = RigidMotion {
         rotation: Matrix3::new(1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0),
         translation: Vector3::new(0.0, 0.0, 0.0),
     };
 
     /// Where a target point is in the head's own frame: the motion undone.
-    pub fn undo(&self, q: Vector3<f64>) -> Vector3<f64> {
+    pub(super) fn undo(&self, q: Vector3<f64>) -> Vector3<f64> {
         self.rotation.transpose() * (q - self.translation)
     }
 }

@@ -93,7 +93,7 @@ const MOST_MEDIAN_EDGE_CHANGE: f64 = 0.25;
 
 impl TargetShape {
     /// Where face vertex `v` is, if the target gives it.
-    pub fn vertex(&self, v: u32) -> Option<Vec3> {
+    pub(crate) fn vertex(&self, v: u32) -> Option<Vec3> {
         match self {
             TargetShape::Vertices { first, positions } => {
                 positions.get(v.checked_sub(*first)? as usize).copied()
@@ -103,7 +103,7 @@ impl TargetShape {
     }
 
     /// Where feature point `id` (on face vertex `v`) is, if the target gives it.
-    pub fn point(&self, id: FeaturePointId, v: u32) -> Option<Vec3> {
+    pub(crate) fn point(&self, id: FeaturePointId, v: u32) -> Option<Vec3> {
         match self {
             TargetShape::Vertices { .. } => self.vertex(v),
             TargetShape::Points(points) => points.iter().find(|(p, _)| *p == id).map(|(_, q)| *q),
