@@ -18,7 +18,7 @@ use xface_host::plugin_api::{
     BoundDeformer, Deformer, DeformerError, FapFrame, FapId, PluginInfo, Region, Vec3,
 };
 use xface_host::plugins::{Origin, Registry};
-use xface_tests::{Noise, shared_file, workspace};
+use xface_tests::{Noise, shared_file, workspace, xface};
 
 pub(crate) fn makehuman_config() -> Option<PathBuf> {
     shared_file("data/meshes/makehuman-head/anny_head_neutral.obj")?;
@@ -203,10 +203,10 @@ fn a_live_link_take_moves_the_default_faces_jaw_lips_lids_and_brows() {
     }
 }
 
-/// The issue asked for at most 35 %; this config and the standard's FAPs give 94 %: the jaw's
-/// backward travel in `jawOpen` has no FAP (`thrust_jaw` is unidirectional; allowed backward it
-/// would be 56 %), and the lids', brows' and cheeks' zones are smaller than what the
-/// blendshapes move. The bound keeps what was measured from getting worse.
+/// The issue asked for at most 35 %; this config and the standard's FAPs give 88.4 %: the jaw's
+/// backward travel in `jawOpen` has no FAP (`thrust_jaw` is unidirectional), and the lids' and
+/// mouth corners' zones are smaller than what the blendshapes move (docs/ground-truth). The
+/// bound keeps what was measured from getting worse.
 #[test]
 fn retargeted_playback_comes_closer_to_the_blendshapes_than_rest() {
     let Some(config) = makehuman_config() else {
@@ -242,8 +242,8 @@ fn retargeted_playback_comes_closer_to_the_blendshapes_than_rest() {
         "the take moves the face: {displacement}"
     );
     assert!(
-        ratio <= 0.96,
-        "RMS error is {:.1} % of the RMS displacement (94.0 % measured)",
+        ratio <= 0.90,
+        "RMS error is {:.1} % of the RMS displacement (88.4 % measured)",
         ratio * 100.0
     );
 }
@@ -425,4 +425,104 @@ fn compare_truth_scores_three_targets_as_an_independent_computation_does() {
         "{}",
         report.table
     );
+}
+
+#[test]
+fn xface_fit_writes_the_fap_file_and_names_what_it_cannot_read() {
+    let Some(config) = makehuman_config() else {
+        return;
+    };
+    let heads = shared_file("data/meshes/makehuman-head").unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let config = config.display().to_string();
+    let jaw = heads.join("anny_head_24_jawOpen.obj").display().to_string();
+    let ran = xface(
+        &["fit", "--face", &config, &jaw, "-o", "jaw.fap"],
+        dir.path(),
+    );
+    assert_eq!(ran.status.code(), Some(0), "{}", ran.stderr);
+    assert!(
+        ran.stdout
+            .starts_with("map: 36 feature points, 46 FAPs fitted, rank 46\n"),
+        "{}",
+        ran.stdout
+    );
+    assert!(
+        ran.stdout.contains("\nresidual per feature point:\n  2.2 "),
+        "{}",
+        ran.stdout
+    );
+    assert!(
+        ran.stdout.contains(" mm ") && ran.stdout.contains(" MNS\n"),
+        "{}",
+        ran.stdout
+    );
+    let fitted =
+        xface_host::formats::fap::FapSequence::read_file(&dir.path().join("jaw.fap")).unwrap();
+    assert_eq!(fitted.frames.len(), 1);
+    let open_jaw = fitted.frames[0].value_or_zero(FapId::new(3).unwrap());
+    assert!(
+        open_jaw > 1000.0 && open_jaw.fract() == 0.0,
+        "open_jaw {open_jaw}, in whole units"
+    );
+    // An existing output is kept.
+    let again = xface(
+        &["fit", "--face", &config, &jaw, "-o", "jaw.fap"],
+        dir.path(),
+    );
+    assert_eq!(again.status.code(), Some(2));
+
+    std::fs::write(
+        dir.path().join("tri.obj"),
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n",
+    )
+    .unwrap();
+    let (ok, _, stderr) = xface(
+        &["fit", "--face", &config, "tri.obj", "-o", "t.fap"],
+        dir.path(),
+    )
+    .parts();
+    assert!(!ok);
+    assert_eq!(
+        stderr,
+        "error: tri.obj: expected the vertices of one of the face's meshes (4418), found 3\n"
+    );
+
+    // The neutral with its vertices in reverse order: the count fits, the numbering does not.
+    let neutral = std::fs::read_to_string(heads.join("anny_head_neutral.obj")).unwrap();
+    let mut vertices: Vec<&str> = neutral.lines().filter(|l| l.starts_with("v ")).collect();
+    vertices.reverse();
+    let faces: Vec<&str> = neutral.lines().filter(|l| l.starts_with("f ")).collect();
+    std::fs::write(
+        dir.path().join("reversed.obj"),
+        [vertices, faces].concat().join("\n"),
+    )
+    .unwrap();
+    let (ok, _, stderr) = xface(
+        &["fit", "--face", &config, "reversed.obj", "-o", "r.fap"],
+        dir.path(),
+    )
+    .parts();
+    assert!(!ok);
+    assert!(
+        stderr.starts_with("error: reversed.obj: its 4418 vertices are not numbered as mesh 0's: the median edge changes length by "),
+        "{stderr}"
+    );
+
+    std::fs::write(
+        dir.path().join("points.csv"),
+        "point,x,y,z\n2.1,0,6.1,0.9\n2.2,0,abc,1\n",
+    )
+    .unwrap();
+    let (ok, _, stderr) = xface(
+        &["fit", "--face", &config, "points.csv", "-o", "p.fap"],
+        dir.path(),
+    )
+    .parts();
+    assert!(!ok);
+    assert_eq!(
+        stderr,
+        "error: points.csv:3: expected a finite number, found `abc`\n"
+    );
+    assert!(!dir.path().join("p.fap").exists() && !dir.path().join("r.fap").exists());
 }

@@ -77,6 +77,9 @@ pub struct FittedTarget {
     pub faps: BTreeMap<u32, f32>,
     /// RMS of the feature points' residuals after the fit, mesh units.
     pub fp_rms: f64,
+    /// How far the target is from rest over the skin (in the head's frame): what a deformer
+    /// that moved nothing would score.
+    pub displacement: DenseError,
     /// The fitted rigid motion, `target ≈ rotation·rest + translation` (rows).
     pub rotation: [[f64; 3]; 3],
     /// Its translation, mesh units.
@@ -208,7 +211,10 @@ impl TruthStudy {
             mns0: f64::from(reference.fapu.mns0),
             tikhonov: self.fit.tikhonov,
             totals: totals(&loaded, &scores),
-            targets: targets.iter().map(fitted_target).collect(),
+            targets: targets
+                .iter()
+                .map(|t| fitted_target(&reference, t))
+                .collect(),
             scores,
         };
         let json = serde_json::to_string_pretty(&summary)
@@ -294,13 +300,14 @@ fn write(path: &Path, bytes: &[u8]) -> Result<(), CompareError> {
     crate::files::write_atomic(path, bytes, true).map_err(|e| io_error(path, &e))
 }
 
-fn fitted_target(target: &Target) -> FittedTarget {
+fn fitted_target(face: &Face, target: &Target) -> FittedTarget {
     let (rotation, translation) = target.fit.rigid_motion();
     FittedTarget {
         name: target.name.clone(),
         file: target.file.clone(),
         faps: frame_values(&target.fit.faps),
         fp_rms: target.fit.rms_residual(),
+        displacement: score(face, "", target, &face.rest_pose()).skin,
         rotation,
         translation,
     }
@@ -456,8 +463,8 @@ fn table(summary: &TruthSummary) -> String {
     };
     let deformers: Vec<&str> = summary.totals.iter().map(|t| t.deformer.as_str()).collect();
     let mut text = format!(
-        "skin RMS error ({unit}), per target and deformer:\n{:<24}",
-        "target"
+        "skin RMS error ({unit}) per target and deformer; moved: the target's own RMS displacement\n{:<24} {:>10}",
+        "target", "moved"
     );
     for d in &deformers {
         text.push_str(&format!(" {d:>14}"));
@@ -465,7 +472,11 @@ fn table(summary: &TruthSummary) -> String {
     text.push('\n');
     let scale = summary.millimetres_per_unit.unwrap_or(1.0);
     for target in &summary.targets {
-        text.push_str(&format!("{:<24}", target.name));
+        text.push_str(&format!(
+            "{:<24} {:>10.3}",
+            target.name,
+            target.displacement.rms * scale
+        ));
         for d in &deformers {
             let rms = summary
                 .scores
@@ -496,6 +507,39 @@ fn table(summary: &TruthSummary) -> String {
             format!("{} ({})", lengths(summary, t.worst_max.0), t.worst_max.1),
         ]);
     }
+    let moved = |value: fn(&FittedTarget) -> f64| {
+        summary
+            .targets
+            .iter()
+            .map(|t| (value(t), t.name.clone()))
+            .max_by(|a, b| a.0.total_cmp(&b.0))
+            .unwrap_or_default()
+    };
+    let n = summary.targets.len().max(1) as f64;
+    let (worst_rms, worst_max) = (moved(|t| t.displacement.rms), moved(|t| t.displacement.max));
+    rows.push([
+        "(moving nothing)".to_owned(),
+        lengths(
+            summary,
+            summary
+                .targets
+                .iter()
+                .map(|t| t.displacement.rms)
+                .sum::<f64>()
+                / n,
+        ),
+        format!("{} ({})", lengths(summary, worst_rms.0), worst_rms.1),
+        lengths(
+            summary,
+            summary
+                .targets
+                .iter()
+                .map(|t| t.displacement.max)
+                .sum::<f64>()
+                / n,
+        ),
+        format!("{} ({})", lengths(summary, worst_max.0), worst_max.1),
+    ]);
     let widths: Vec<usize> = (0..5)
         .map(|c| rows.iter().map(|r| r[c].chars().count()).max().unwrap_or(0))
         .collect();
@@ -615,17 +659,13 @@ fn truth_sheet(
             .flatten()
             .fold(0.0f32, |a, &b| a.max(b))
             .max(1e-9);
-        let label = match unit {
-            Some(mm) => format!("{} (≤ {:.1} mm)", target.name, f64::from(largest) * mm),
-            None => format!("{} (≤ {largest:.3})", target.name),
+        let scale = match unit {
+            Some(mm) => format!("error ≤ {:.1} mm", f64::from(largest) * mm),
+            None => format!("error ≤ {largest:.3}"),
         };
-        margin.text(
-            &mut sheet,
-            &label,
-            6,
-            y + size / 2,
-            margin.left.saturating_sub(8),
-        );
+        let (room, line) = (margin.left.saturating_sub(8), margin.top / 2);
+        margin.text(&mut sheet, &target.name, 6, y + size / 2 - line, room);
+        margin.text(&mut sheet, &scale, 6, y + size / 2 + line, room);
         for (c, face_poses) in poses.iter().enumerate() {
             let x = margin.left + (1 + c) as u32 * size;
             paste_picture(
