@@ -175,6 +175,19 @@ fn a_live_link_take_moves_the_default_faces_jaw_lips_lids_and_brows() {
     let frames = take_played(face, &loaded.file.config, Retarget::Auto);
     let rest = face.rest_positions();
     let table = RetargetTable::builtin();
+    // MediaPipe's blendshape names are ARKit's: its take drives the same FAPs.
+    let context = context_of(&loaded.file.config);
+    let mediapipe = workspace().join("tests/data/dialects/mediapipe-blendshapes.csv");
+    let mut take =
+        xface_host::animation::arkit::ArkitSource::read(&mediapipe, 30.0, &context).unwrap();
+    let notices = xface_host::plugin_api::AnimationSource::notices(&mut take);
+    assert!(
+        notices
+            .iter()
+            .any(|n| n
+                .contains("drive FAPs through the retargeting table (configs/arkit-retarget.ron)")),
+        "{notices:?}"
+    );
     for blendshape in ["jawOpen", "mouthSmileLeft", "eyeBlinkLeft", "browInnerUp"] {
         // The FAP the table moves most for it, and that FAP's feature point on the face.
         let (fap, value) = table
@@ -525,4 +538,86 @@ fn xface_fit_writes_the_fap_file_and_names_what_it_cannot_read() {
         "error: points.csv:3: expected a finite number, found `abc`\n"
     );
     assert!(!dir.path().join("p.fap").exists() && !dir.path().join("r.fap").exists());
+}
+
+#[test]
+fn the_carried_retargeting_table_is_what_its_command_makes() {
+    let Some(face) = makehuman_face() else { return };
+    let fitter = Fitter::new(&face, FitOptions::default()).unwrap();
+    let made = xface_host::fit::table::fit_mesh_targets(&fitter, "", &mut ()).unwrap();
+    let carried = RetargetTable::builtin();
+    assert!(
+        carried
+            .source
+            .starts_with("xface fit --morph-targets --face tests/data/makehuman-head.face.ron"),
+        "{}",
+        carried.source
+    );
+    assert_eq!(
+        made.blendshapes.keys().collect::<Vec<_>>(),
+        carried.blendshapes.keys().collect::<Vec<_>>()
+    );
+    for (name, values) in &made.blendshapes {
+        let faps: Vec<&u32> = values.keys().collect();
+        assert_eq!(
+            faps,
+            carried.blendshapes[name].keys().collect::<Vec<_>>(),
+            "{name}"
+        );
+        for (fap, value) in values {
+            let shipped = carried.blendshapes[name][fap];
+            // Kept to a tenth of a unit; refitting may round the other way.
+            assert!(
+                (value - shipped).abs() <= 0.1 + 1e-3,
+                "{name} FAP {fap}: {value} made, {shipped} carried"
+            );
+        }
+    }
+}
+
+#[test]
+fn stable_points_in_the_config_must_be_placed_and_carry_the_head_turn() {
+    let Some(config) = makehuman_config() else {
+        return;
+    };
+    let text = std::fs::read_to_string(&config).unwrap();
+    let with = |points: &str| {
+        let edited = text.replacen(
+            "    pivots:",
+            &format!("    stable_points: [{points}],\n    pivots:"),
+            1,
+        );
+        xface_host::config::ConfigFile::parse(edited, &config).unwrap()
+    };
+    let registry = Registry::with_builtins();
+    let unplaced = with("\"9.15\", \"11.1\"");
+    let err = xface_host::face::load_checked(
+        &unplaced,
+        Some(&config),
+        &registry,
+        &LoadOptions::default(),
+    )
+    .err()
+    .unwrap()
+    .to_string();
+    assert!(
+        err.contains("stable point `11.1` is not a feature point the config places"),
+        "{err}"
+    );
+    // The nose's points move little with the lips (9.15 moves with none): a turn fitted on the
+    // bridge of the nose and the top of the nostrils.
+    let named = with("\"9.15\", \"9.1\", \"9.2\", \"9.3\"");
+    let (face, _) =
+        xface_host::face::load_checked(&named, Some(&config), &registry, &LoadOptions::default())
+            .unwrap();
+    assert_eq!(face.stable_points.len(), 4);
+    let fitter = Fitter::new(&face, FitOptions::default()).unwrap();
+    let mut turned = FapFrame::new();
+    turned.set(
+        FapId::new(49).unwrap(),
+        xface_host::mpeg4::angles::fap_of_radians(0.1),
+    );
+    let fit = fitter.fit(&played(&face, &turned)).unwrap();
+    assert!(fit.rigid);
+    assert!((fit.turn.yaw - 0.1).abs() < 1e-4, "{:?}", fit.turn);
 }

@@ -254,6 +254,7 @@ fn face_config() -> impl Strategy<Value = FaceConfig> {
             feature_points,
             regions,
             pivots,
+            stable_points: Vec::new(),
             morph_targets,
             phoneme_maps,
             view,

@@ -215,6 +215,7 @@ pub fn import_fdp(
         feature_points,
         regions,
         pivots,
+        stable_points: Vec::new(),
         morph_targets,
         phoneme_maps: Vec::new(),
         view,

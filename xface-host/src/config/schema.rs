@@ -73,6 +73,10 @@ pub struct FaceConfig {
     /// Rotation centres of the rigid parts.
     #[serde(default)]
     pub pivots: Pivots,
+    /// Feature points that only the head's rigid motion moves (e.g. `"11.1"`, `"11.2"`): what
+    /// `xface fit` fits the head's turn on, instead of the points and vertices no FAP moves.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub stable_points: Vec<String>,
     /// Shapes the keyframe blender can blend: visemes, expressions, modifiers.
     #[serde(default)]
     pub morph_targets: Vec<MorphTargetConfig>,

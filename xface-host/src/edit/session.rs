@@ -150,6 +150,7 @@ impl EditSession {
             feature_points: Vec::new(),
             regions: Vec::new(),
             pivots: Default::default(),
+            stable_points: Vec::new(),
             morph_targets: Vec::new(),
             phoneme_maps: Vec::new(),
             view: None,

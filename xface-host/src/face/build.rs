@@ -354,6 +354,7 @@ impl<'a> Builder<'a> {
             controls,
             control_vertices,
             feature_points: self.placed_feature_points(&parts),
+            stable_points: self.stable_points(),
             fapu: self.check.fapu?,
             conventions: self.file.config.fap_conventions,
             millimetres_per_unit: self.file.config.millimetres_per_unit,
@@ -647,6 +648,32 @@ impl<'a> Builder<'a> {
             });
         }
         eyes
+    }
+
+    /// The config's stable points; a name that is no placed feature point is a problem.
+    fn stable_points(&mut self) -> Vec<FeaturePointId> {
+        let mut points = Vec::new();
+        for (i, name) in self.file.config.stable_points.iter().enumerate() {
+            let placed = name.parse::<FeaturePointId>().ok().filter(|id| {
+                self.file
+                    .config
+                    .feature_points
+                    .iter()
+                    .any(|f| f.point.parse::<FeaturePointId>().ok() == Some(*id))
+            });
+            match placed {
+                Some(id) => points.push(id),
+                None => {
+                    let message =
+                        format!("stable point `{name}` is not a feature point the config places");
+                    let problem = self
+                        .file
+                        .problem(&[Field("stable_points"), Index(i)], message);
+                    self.problems.push(problem);
+                }
+            }
+        }
+        points
     }
 
     fn placed_feature_points(&self, parts: &[PartRef<'_>]) -> Vec<(FeaturePointId, u32)> {

@@ -56,6 +56,8 @@ pub struct Face {
     control_vertices: Vec<u32>,
     /// Every placed feature point and its face vertex, in config order.
     feature_points: Vec<(crate::mpeg4::FeaturePointId, u32)>,
+    /// The config's `stable_points`.
+    pub stable_points: Vec<crate::mpeg4::FeaturePointId>,
     /// The face's FAPU.
     pub fapu: crate::mpeg4::Fapu,
     /// How it plays FAPs (under Xface's, every frame gets Xface's lip FAP copies first).

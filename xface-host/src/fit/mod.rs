@@ -35,8 +35,8 @@ pub struct FitOptions {
     /// The weight on the squared FAP values, each as a share of its range's span, against the
     /// squared residuals in MNS0.
     pub tikhonov: f64,
-    /// The feature points the head's rigid motion is fitted on; `None` takes the points and
-    /// vertices no FAP moves.
+    /// The feature points the head's rigid motion is fitted on; `None` takes the config's
+    /// `stable_points`, or without them the points and vertices no FAP moves.
     pub stable_points: Option<Vec<FeaturePointId>>,
     /// Fit and remove the head's rigid motion (FAPs 48–50); off, the target is taken as it is.
     pub rigid: bool,
@@ -269,7 +269,11 @@ impl<'f> Fitter<'f> {
         let stable_vertices: Vec<u32> = (0..face.vertex_count() as u32)
             .filter(|&v| !moved[v as usize])
             .collect();
-        let stable_points = match &options.stable_points {
+        let named = options
+            .stable_points
+            .clone()
+            .or_else(|| (!face.stable_points.is_empty()).then(|| face.stable_points.clone()));
+        let stable_points = match &named {
             Some(named) => named
                 .iter()
                 .map(|&id| {
@@ -442,7 +446,7 @@ impl<'f> Fitter<'f> {
         }
         let rest = self.face.rest_positions();
         let mut pairs: Vec<(Vector3<f64>, Vector3<f64>)> = Vec::new();
-        if self.options.stable_points.is_none() {
+        if self.options.stable_points.is_none() && self.face.stable_points.is_empty() {
             pairs.extend(self.stable_vertices.iter().filter_map(|&v| {
                 target
                     .vertex(v)
