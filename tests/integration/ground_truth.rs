@@ -478,6 +478,42 @@ fn xface_fit_writes_the_fap_file_and_names_what_it_cannot_read() {
         open_jaw > 1000.0 && open_jaw.fract() == 0.0,
         "open_jaw {open_jaw}, in whole units"
     );
+    // A folder of OBJs is a sequence, in file-name order.
+    std::fs::create_dir(dir.path().join("frames")).unwrap();
+    std::fs::copy(
+        heads.join("anny_head_24_jawOpen.obj"),
+        dir.path().join("frames/b.obj"),
+    )
+    .unwrap();
+    std::fs::copy(
+        heads.join("anny_head_neutral.obj"),
+        dir.path().join("frames/a.obj"),
+    )
+    .unwrap();
+    let ran = xface(
+        &[
+            "fit", "--face", &config, "frames", "--fps", "30", "-o", "seq.fap",
+        ],
+        dir.path(),
+    );
+    assert_eq!(ran.status.code(), Some(0), "{}", ran.stderr);
+    assert!(
+        ran.stdout.contains("feature-point RMS residual: mean "),
+        "{}",
+        ran.stdout
+    );
+    let sequence =
+        xface_host::formats::fap::FapSequence::read_file(&dir.path().join("seq.fap")).unwrap();
+    assert_eq!((sequence.frames.len(), sequence.header.fps), (2, 30.0));
+    assert_eq!(
+        sequence.frames[0].present_count(),
+        0,
+        "the neutral needs no FAP"
+    );
+    assert_eq!(
+        sequence.frames[1].value_or_zero(FapId::new(3).unwrap()),
+        open_jaw
+    );
     // An existing output is kept.
     let again = xface(
         &["fit", "--face", &config, &jaw, "-o", "jaw.fap"],

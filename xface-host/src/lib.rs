@@ -65,9 +65,11 @@
 //!   rigid parts, normals); feature points placed on a mesh by rules.
 //! - [`animation`]: animation sources, the inputs a user names, sampling at a frame rate.
 //! - [`play`]: a face played: the playback loop, the clock, baking, OBJ frames.
-//! - [`render`]: wgpu rendering, offscreen, to video and in a window.
+//! - [`fit`], [`render`]: FAP values fitted to target shapes (`xface fit`); wgpu rendering,
+//!   offscreen, to video and in a window.
 //! - [`gltf`], [`edit`]: a face as glTF 2.0 (`xface export`); editing a face config.
-//! - [`compare`], [`net`]: deformers measured against each other (`xface compare`); remote
+//! - [`compare`], [`net`]: deformers measured against each other and against real target
+//!   shapes (`xface compare`, `--truth`); remote
 //!   control over Xface's protocol (`xface serve`, `xface client`).
 //! - [`sweep`]: studies over faces, inputs and deformer settings, here or on Slurm.
 //! - `demo` (feature `cli`): the project's main job, `xface demo`.

@@ -5,7 +5,7 @@
 //! values move any face by its own proportions. A take's weight `w` of a blendshape adds
 //! `w · value` to each of its FAPs: linear in the weights, as blendshapes are. The head has no
 //! eyeballs, so the eye-look blendshapes turn the eyes by angle instead (FAPs 23–26, at
-//! [`EYE_LOOK_SIDEWAYS`] and [`EYE_LOOK_UP_DOWN`] for a weight of 1), besides what they do
+//! 30° sideways and 25° up or down for a weight of 1), besides what they do
 //! to the lids. The table is `configs/arkit-retarget.ron`, carried in the binary.
 
 use std::collections::BTreeMap;

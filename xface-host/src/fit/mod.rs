@@ -10,7 +10,7 @@
 //! *stable* points (the vertices and feature points no FAP moves, or the feature points
 //! [`FitOptions::stable_points`] names), undone, and given back as FAPs 48–50 through
 //! [`crate::mpeg4::angles`]. What remains is solved as bounded least squares
-//! ([`solver`]): every FAP within [`crate::mpeg4::FapInfo::range`], with a Tikhonov weight on
+//! (an active-set method): every FAP within [`crate::mpeg4::FapInfo::range`], with a Tikhonov weight on
 //! the values as shares of their span.
 
 mod rigid;

@@ -1,5 +1,5 @@
 //! The retargeting table made: each mesh-defined morph target of a face fitted to FAP values
-//! (`xface fit --morph-targets`), the eye looks given their turn ([`eye_look_faps`]).
+//! (`xface fit --morph-targets`), the eye looks given their turn (by angle, as `animation::retarget` says).
 
 use xface_plugin_api::FaceState;
 
