@@ -657,3 +657,72 @@ fn stable_points_in_the_config_must_be_placed_and_carry_the_head_turn() {
     assert!(fit.rigid);
     assert!((fit.turn.yaw - 0.1).abs() < 1e-4, "{:?}", fit.turn);
 }
+
+#[test]
+fn a_sweep_scores_every_setting_against_a_truth_folder() {
+    let Some(config) = makehuman_config() else {
+        return;
+    };
+    let heads = shared_file("data/meshes/makehuman-head").unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::create_dir(dir.path().join("targets")).unwrap();
+    for name in &THREE_TARGETS[..2] {
+        std::fs::copy(heads.join(name), dir.path().join("targets").join(name)).unwrap();
+    }
+    let sweep = format!(
+        "Sweep(faces: [{:?}], inputs: [Truth(\"targets\")], deformers: [Deformer(name: \"raised-cosine\"), Deformer(name: \"rbf\")])",
+        config.display().to_string()
+    );
+    std::fs::write(dir.path().join("truth.sweep.ron"), sweep).unwrap();
+    for args in [
+        &["sweep", "plan", "truth.sweep.ron", "-o", "study"][..],
+        &["sweep", "run", "study", "--local"],
+        &["sweep", "merge", "study"],
+    ] {
+        let (ok, out, err) = xface(args, dir.path()).parts();
+        assert!(ok, "{args:?}: {out}{err}");
+    }
+    let task: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.path().join("study/tasks/0/result.json")).unwrap(),
+    )
+    .unwrap();
+    let scores = task["truth"]["scores"].as_array().unwrap();
+    assert_eq!(scores.len(), 4, "2 settings × 2 targets");
+    let merged: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.path().join("study/report/summary.json")).unwrap(),
+    )
+    .unwrap();
+    let truth = merged["truth"].as_array().unwrap();
+    assert_eq!(truth.len(), 2);
+    for setting in truth {
+        let label = setting["label"].as_str().unwrap();
+        let own: Vec<f64> = scores
+            .iter()
+            .filter(|s| s["deformer"] == label)
+            .map(|s| s["skin"]["rms_mns0"].as_f64().unwrap())
+            .collect();
+        assert_eq!(setting["targets"], 2);
+        let mean = own.iter().sum::<f64>() / 2.0;
+        assert!(
+            (setting["rms_mns0"]["mean"].as_f64().unwrap() - mean).abs() < 1e-12,
+            "{setting}"
+        );
+        let worst = own.iter().copied().fold(0.0, f64::max);
+        assert_eq!(setting["rms_mns0"]["worst"].as_f64().unwrap(), worst);
+        assert!(
+            setting["rms_mns0"]["worst_run"]["input"]
+                .as_str()
+                .unwrap()
+                .starts_with("targets: anny_head_")
+        );
+    }
+    let csv = std::fs::read_to_string(dir.path().join("study/report/truth.csv")).unwrap();
+    assert!(
+        csv.starts_with("task,face,deformer,target,vertices_of,vertices,rms,"),
+        "{csv}"
+    );
+    // A row per setting, target and set of vertices: the skin and the config's 10 regions.
+    assert_eq!(csv.lines().count(), 1 + 2 * 2 * 11);
+    let html = std::fs::read_to_string(dir.path().join("study/report/index.html")).unwrap();
+    assert!(html.contains("<h2>skin RMS error against the target shapes (MNS0)</h2>"));
+}

@@ -220,7 +220,9 @@ impl TruthStudy {
         let json = serde_json::to_string_pretty(&summary)
             .map_err(|e| io_error(&out.join("summary.json"), &e))?;
         write(&out.join("summary.json"), json.as_bytes())?;
-        write(&out.join("truth.csv"), csv(&summary).as_bytes())?;
+        let table_path = out.join("truth.csv");
+        let bytes = csv(&summary).map_err(|e| io_error(&table_path, &e))?;
+        write(&table_path, &bytes)?;
         let no_sheet = if self.sheet_size == 0 {
             Some("left out".to_owned())
         } else {
@@ -555,12 +557,27 @@ fn table(summary: &TruthSummary) -> String {
     text
 }
 
-/// `truth.csv`: one row per deformer, target and set of vertices (`skin`, then each region).
-fn csv(summary: &TruthSummary) -> String {
-    let mut text = String::from(
-        "deformer,target,vertices_of,vertices,rms,max,rms_mm,max_mm,rms_mns0,max_mns0,worst_vertex,worst_region\n",
-    );
+/// The columns of `truth.csv`.
+pub(crate) const CSV_HEADER: [&str; 12] = [
+    "deformer",
+    "target",
+    "vertices_of",
+    "vertices",
+    "rms",
+    "max",
+    "rms_mm",
+    "max_mm",
+    "rms_mns0",
+    "max_mns0",
+    "worst_vertex",
+    "worst_region",
+];
+
+/// The rows of `truth.csv`: one per deformer, target and set of vertices (`skin`, then each
+/// region), as [`CSV_HEADER`] names them.
+pub(crate) fn csv_rows(summary: &TruthSummary) -> Vec<Vec<String>> {
     let mm = |v: Option<f64>| v.map_or(String::new(), |v| format!("{v}"));
+    let mut rows = Vec::new();
     for s in &summary.scores {
         let sets = std::iter::once(("skin", &s.skin))
             .chain(s.regions.iter().map(|(n, e)| (n.as_str(), e)));
@@ -570,24 +587,33 @@ fn csv(summary: &TruthSummary) -> String {
             } else {
                 (String::new(), String::new())
             };
-            text.push_str(&format!(
-                "{},{},{},{},{},{},{},{},{},{},{},{}\n",
-                s.deformer,
-                s.target,
-                name,
-                e.vertices,
-                e.rms,
-                e.max,
+            rows.push(vec![
+                s.deformer.clone(),
+                s.target.clone(),
+                name.to_owned(),
+                e.vertices.to_string(),
+                e.rms.to_string(),
+                e.max.to_string(),
                 mm(e.rms_mm),
                 mm(e.max_mm),
-                e.rms_mns0,
-                e.max_mns0,
+                e.rms_mns0.to_string(),
+                e.max_mns0.to_string(),
                 worst,
-                region
-            ));
+                region,
+            ]);
         }
     }
-    text
+    rows
+}
+
+/// `truth.csv`, quoted where a label needs it.
+fn csv(summary: &TruthSummary) -> Result<Vec<u8>, csv::Error> {
+    let mut writer = csv::Writer::from_writer(Vec::new());
+    writer.write_record(CSV_HEADER)?;
+    for row in csv_rows(summary) {
+        writer.write_record(&row)?;
+    }
+    writer.into_inner().map_err(|e| e.into_error().into())
 }
 
 /// One row per target: the target, each deformer's shape, then each deformer's error as a heat

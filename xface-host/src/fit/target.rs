@@ -143,7 +143,7 @@ impl TargetShape {
 
     /// The positions of one of `face`'s meshes, the one with as many vertices (the first such),
     /// checked to be numbered as it is.
-    pub fn of_mesh(
+    pub(crate) fn of_mesh(
         face: &Face,
         positions: Vec<Vec3>,
         file: &str,

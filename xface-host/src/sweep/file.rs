@@ -82,6 +82,9 @@ pub enum SweepInput {
     Smil(String),
     /// Text spoken by Festival.
     Say(String),
+    /// A folder of target shapes (OBJs with the topology of a mesh of the face), every
+    /// setting scored against each as `xface compare --truth` does.
+    Truth(String),
 }
 
 impl SweepInput {
@@ -94,6 +97,7 @@ impl SweepInput {
             SweepInput::Arkit(_) => "arkit",
             SweepInput::Smil(_) => "smil",
             SweepInput::Say(_) => "say",
+            SweepInput::Truth(_) => "truth",
         }
     }
 
@@ -104,7 +108,8 @@ impl SweepInput {
             | SweepInput::Anim(p)
             | SweepInput::Pho(p)
             | SweepInput::Arkit(p)
-            | SweepInput::Smil(p) => Some(p),
+            | SweepInput::Smil(p)
+            | SweepInput::Truth(p) => Some(p),
             SweepInput::Say(_) => None,
         }
     }
@@ -258,13 +263,23 @@ impl SweepFile {
     ) -> Result<Vec<(SweepInput, Option<PathBuf>)>, SweepError> {
         let mut inputs = Vec::new();
         for input in &self.inputs {
-            match input.pattern() {
-                Some(pattern) => {
+            match (input, input.pattern()) {
+                (SweepInput::Truth(name), _) => {
+                    let path = crate::config::normalize(&folder.join(name));
+                    if !path.is_dir() {
+                        return Err(SweepError::Invalid(format!(
+                            "truth: `{name}` is no folder (looked in {})",
+                            folder.display()
+                        )));
+                    }
+                    inputs.push((input.clone(), Some(path)));
+                }
+                (_, Some(pattern)) => {
                     for path in expand(folder, pattern, input.kind())? {
                         inputs.push((input.clone(), Some(path)));
                     }
                 }
-                None => inputs.push((input.clone(), None)),
+                (_, None) => inputs.push((input.clone(), None)),
             }
         }
         Ok(inputs)

@@ -16,6 +16,9 @@ use crate::compare::report::{
     CSV_COLUMNS, CsvRecord, METRICS, PALETTE, csv_fields, escape, format_number, read_csv,
     register_font, value,
 };
+use crate::compare::truth::{
+    CSV_HEADER as TRUTH_CSV_HEADER, Score, TruthSummary, csv_rows as truth_csv_rows,
+};
 
 /// The merged `summary.json`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -30,6 +33,25 @@ pub struct SweepSummary {
     pub reference: String,
     /// Every setting, in plan order.
     pub settings: Vec<SettingSummary>,
+    /// Every setting against the truth tasks' target shapes, in plan order (none without
+    /// truth tasks).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub truth: Vec<TruthSetting>,
+}
+
+/// One setting's dense error against every target of every truth task, in MNS0 (faces of a
+/// corpus differ in size): the skin's RMS and max per target. A run here is a target: its
+/// `input` names the target, its `frame` is the target's place in its folder.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TruthSetting {
+    /// Its label.
+    pub label: String,
+    /// Targets scored (over every truth task).
+    pub targets: usize,
+    /// The skin's RMS error, MNS0.
+    pub rms_mns0: Distribution,
+    /// The skin's max error, MNS0.
+    pub max_mns0: Distribution,
 }
 
 /// How many tasks are where.
@@ -153,7 +175,11 @@ pub fn merge(study: &Path, plan: &Plan, output: &Path) -> Result<Merged, SweepEr
             .iter()
             .map(|l| summarise_setting(l, &tasks))
             .collect(),
+        truth: summarise_truth(&labels, &tasks),
     };
+    if !summary.truth.is_empty() {
+        write_truth_csv(&output.join(TRUTH_FILE), &tasks)?;
+    }
     let json_path = output.join("summary.json");
     let json =
         serde_json::to_string_pretty(&summary).map_err(|e| SweepError::io(&json_path, &e))?;
@@ -226,25 +252,100 @@ fn summarise_setting(label: &str, tasks: &[TaskRows]) -> SettingSummary {
 }
 
 fn distribution(label: &str, metric: &str, runs: &[&TaskRows]) -> Distribution {
-    let mut values: Vec<f64> = Vec::new();
-    let mut worst = (f64::NEG_INFINITY, RunFrame::default());
-    for task in runs {
-        for record in task.records.iter().filter(|r| r.deformer == label) {
-            let v = value(&record.row, metric);
-            values.push(v);
-            if v > worst.0 {
-                worst = (
-                    v,
-                    RunFrame {
-                        task: task.result.task,
-                        face: task.result.face.clone(),
-                        input: task.result.input.clone(),
-                        frame: record.row.frame,
-                    },
-                );
-            }
+    let values = runs.iter().flat_map(|task| {
+        task.records
+            .iter()
+            .filter(|r| r.deformer == label)
+            .map(|record| {
+                let at = RunFrame {
+                    task: task.result.task,
+                    face: task.result.face.clone(),
+                    input: task.result.input.clone(),
+                    frame: record.row.frame,
+                };
+                (value(&record.row, metric), at)
+            })
+    });
+    distribution_of(values)
+}
+
+/// The merged report's truth table, beside its `metrics.csv`.
+const TRUTH_FILE: &str = "truth.csv";
+
+/// Each setting over every target of every truth task.
+fn summarise_truth(labels: &[String], tasks: &[TaskRows]) -> Vec<TruthSetting> {
+    let truths: Vec<(&TaskResult, &TruthSummary)> = tasks
+        .iter()
+        .filter_map(|t| t.result.truth.as_ref().map(|truth| (&t.result, truth)))
+        .collect();
+    if truths.is_empty() {
+        return Vec::new();
+    }
+    let scored = |label: &str, value: fn(&Score) -> f64| {
+        let values = truths.iter().flat_map(move |(result, truth)| {
+            truth
+                .scores
+                .iter()
+                .filter(move |s| s.deformer == label)
+                .map(move |s| {
+                    let frame = truth.targets.iter().position(|t| t.name == s.target);
+                    let at = RunFrame {
+                        task: result.task,
+                        face: result.face.clone(),
+                        input: format!("{}: {}", result.input, s.target),
+                        frame: frame.unwrap_or(0) as u32,
+                    };
+                    (value(s), at)
+                })
+        });
+        distribution_of(values)
+    };
+    labels
+        .iter()
+        .map(|label| TruthSetting {
+            label: label.clone(),
+            targets: truths
+                .iter()
+                .map(|(_, t)| t.scores.iter().filter(|s| s.deformer == *label).count())
+                .sum(),
+            rms_mns0: scored(label, |s| s.skin.rms_mns0),
+            max_mns0: scored(label, |s| s.skin.max_mns0),
+        })
+        .collect()
+}
+
+/// The truth tasks' `truth.csv` rows in plan order, each after its task and face.
+fn write_truth_csv(path: &Path, tasks: &[TaskRows]) -> Result<(), SweepError> {
+    let error = |e: csv::Error| SweepError::io(path, &e);
+    let mut writer = csv::Writer::from_writer(Vec::new());
+    let mut header = vec!["task", "face"];
+    header.extend(TRUTH_CSV_HEADER);
+    writer.write_record(&header).map_err(error)?;
+    for task in tasks {
+        let Some(truth) = &task.result.truth else {
+            continue;
+        };
+        for row in truth_csv_rows(truth) {
+            let mut fields = vec![task.result.task.to_string(), task.result.face.clone()];
+            fields.extend(row);
+            writer.write_record(&fields).map_err(error)?;
         }
     }
+    let bytes = writer.into_inner().map_err(|e| SweepError::io(path, &e))?;
+    crate::files::write_atomic(path, &bytes, true).map_err(|e| SweepError::io(path, &e))
+}
+
+/// Mean, median, 95th percentile (nearest rank) and worst of `values`, with where the worst is.
+fn distribution_of(values: impl Iterator<Item = (f64, RunFrame)>) -> Distribution {
+    let mut worst = (f64::NEG_INFINITY, RunFrame::default());
+    let mut values: Vec<f64> = values
+        .map(|(v, at)| {
+            if v > worst.0 {
+                worst = (v, at);
+            }
+            v
+        })
+        .collect();
     values.sort_by(f64::total_cmp);
     let rank = |q: f64| -> f64 {
         if values.is_empty() {
@@ -484,9 +585,53 @@ fn write_html(folder: &Path, summary: &SweepSummary, plots: bool) -> Result<(), 
             ));
         }
     }
-    html.push_str("<p>Files: <a href=\"metrics.csv\">metrics.csv</a>, <a href=\"summary.json\">summary.json</a>.</p>\n");
+    write_truth_html(&mut html, &summary.truth);
+    let truth_file = if summary.truth.is_empty() {
+        String::new()
+    } else {
+        format!(", <a href=\"{TRUTH_FILE}\">{TRUTH_FILE}</a>")
+    };
+    html.push_str(&format!("<p>Files: <a href=\"metrics.csv\">metrics.csv</a>, <a href=\"summary.json\">summary.json</a>{truth_file}.</p>\n"));
     let path = folder.join("index.html");
     crate::files::write_atomic(&path, html.as_bytes(), true).map_err(|e| SweepError::io(&path, &e))
+}
+
+/// Which distribution of a setting a table shows.
+type DistributionOf = fn(&TruthSetting) -> &Distribution;
+
+/// The truth tasks' tables: each setting's skin RMS and max error over every target, MNS0.
+fn write_truth_html(html: &mut String, truth: &[TruthSetting]) {
+    let tables: [(&str, DistributionOf); 2] = [
+        ("skin RMS error against the target shapes (MNS0)", |t| {
+            &t.rms_mns0
+        }),
+        ("skin max error against the target shapes (MNS0)", |t| {
+            &t.max_mns0
+        }),
+    ];
+    if truth.is_empty() {
+        return;
+    }
+    for (title, of) in tables {
+        html.push_str(&format!(
+            "<h2>{title}</h2>\n<table><tr><th>setting</th><th>targets</th><th>mean</th><th>median</th><th>p95</th><th>worst</th><th>worst in</th></tr>\n"
+        ));
+        for setting in truth {
+            let d = of(setting);
+            html.push_str(&format!(
+                "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{} × {}</td></tr>\n",
+                escape(&setting.label),
+                setting.targets,
+                format_number(d.mean, false),
+                format_number(d.median, false),
+                format_number(d.p95, false),
+                format_number(d.worst, false),
+                escape(&d.worst_run.face),
+                escape(&d.worst_run.input),
+            ));
+        }
+        html.push_str("</table>\n");
+    }
 }
 
 fn numbers(ids: &[u32]) -> String {

@@ -270,10 +270,32 @@ fn with_path(input: &SweepInput, path: &Path) -> SweepInput {
         SweepInput::Arkit(_) => SweepInput::Arkit(path),
         SweepInput::Smil(_) => SweepInput::Smil(path),
         SweepInput::Say(text) => SweepInput::Say(text.clone()),
+        SweepInput::Truth(_) => SweepInput::Truth(path),
     }
 }
 
+/// A file's hash, or a folder's: of its OBJ files' names and hashes, in order.
 fn hash(path: &Path) -> Result<String, SweepError> {
+    if path.is_dir() {
+        let files = crate::fit::sequence::obj_files(path)
+            .map_err(|e| SweepError::Invalid(e.to_string()))?;
+        let mut listing = String::new();
+        for file in &files {
+            let name = file.file_name().map(|n| n.to_string_lossy().into_owned());
+            listing.push_str(&format!(
+                "{} {}\n",
+                file_hash(file)?,
+                name.unwrap_or_default()
+            ));
+        }
+        return Ok(
+            InputFile::of_bytes("truth", &path.display().to_string(), listing.as_bytes()).sha256,
+        );
+    }
+    file_hash(path)
+}
+
+fn file_hash(path: &Path) -> Result<String, SweepError> {
     InputFile::of("input", path)
         .map(|f| f.sha256)
         .map_err(|e| SweepError::io(path, &e))

@@ -21,6 +21,7 @@ use crate::animation::sampling::{Recorded, Timing};
 use crate::compare::CompareError;
 use crate::compare::report::{Summary, write_csv};
 use crate::compare::study::{Measured, Study};
+use crate::compare::truth::{TruthStudy, TruthSummary};
 use crate::config::ConfigFile;
 use crate::limits::MAX_SWEEP_JOBS;
 use crate::play::export::write_obj_frames;
@@ -90,8 +91,12 @@ pub struct TaskResult {
     pub face: String,
     /// The input's name.
     pub input: String,
-    /// The comparison's summary: inputs with hashes, frames, every setting's metrics.
+    /// The comparison's summary: inputs with hashes, frames, every setting's metrics (of a
+    /// truth task: its inputs and no metrics).
     pub summary: Summary,
+    /// A truth task's scores against its target shapes.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub truth: Option<TruthSummary>,
     /// Where the time went, ms.
     pub timings: TaskTimings,
     /// What the animation fell back on.
@@ -196,6 +201,9 @@ fn run_into(
         .pattern()
         .map_or_else(|| PathBuf::from(task.input_name()), PathBuf::from);
     unchanged(input, &task.input_sha256, input_hash(&task.input)?)?;
+    if let SweepInput::Truth(targets) = &task.input {
+        return run_truth(folder, plan, task, Path::new(targets), registry, started);
+    }
 
     let study = Study {
         face: task.face.clone(),
@@ -229,11 +237,73 @@ fn run_into(
             total_ms: started.elapsed().as_secs_f64() * 1000.0,
         },
         notices,
+        truth: None,
     };
-    let path = folder.join(super::run::RESULT_FILE);
-    let json = serde_json::to_string_pretty(&result).map_err(|e| SweepError::io(&path, &e))?;
-    crate::files::write_atomic(&path, json.as_bytes(), true)
-        .map_err(|e| SweepError::io(&path, &e))?;
+    write_result(folder, &result)?;
+    Ok(result)
+}
+
+fn write_result(folder: &Path, result: &TaskResult) -> Result<(), SweepError> {
+    let path = folder.join(RESULT_FILE);
+    let json = serde_json::to_string_pretty(result).map_err(|e| SweepError::io(&path, &e))?;
+    crate::files::write_atomic(&path, json.as_bytes(), true).map_err(|e| SweepError::io(&path, &e))
+}
+
+/// A truth task: every setting scored against the target shapes in `targets`
+/// ([`TruthStudy`], without its contact sheet), into `folder`.
+fn run_truth(
+    folder: &Path,
+    plan: &Plan,
+    task: &PlannedTask,
+    targets: &Path,
+    registry: &Registry,
+    started: Instant,
+) -> Result<TaskResult, SweepError> {
+    let command = vec![format!("xface sweep run --task {}", task.id)];
+    let study = TruthStudy {
+        face: task.face.clone(),
+        truth: targets.to_owned(),
+        contenders: plan.contenders()?,
+        regions: plan.regions.clone(),
+        output: folder.to_owned(),
+        force: true,
+        command: command.clone(),
+        ..TruthStudy::default()
+    };
+    let report = study.run(registry, &|_, _| {})?;
+    let csv = folder.join(METRICS_FILE);
+    write_csv(&csv, &[]).map_err(|e| SweepError::io(&csv, &e))?;
+    let summary = Summary {
+        tool: report.summary.tool.clone(),
+        inputs: std::iter::once(report.summary.face.clone())
+            .chain(report.summary.targets.iter().map(|t| t.file.clone()))
+            .collect(),
+        command,
+        fps: 0.0,
+        frames: report.summary.targets.len() as u32,
+        regions: plan.regions.clone(),
+        reference: plan
+            .settings
+            .get(plan.reference)
+            .map(|s| s.label.clone())
+            .unwrap_or_default(),
+        deformers: Vec::new(),
+    };
+    let measure_ms = started.elapsed().as_secs_f64() * 1000.0;
+    let result = TaskResult {
+        task: task.id,
+        face: task.face_name(),
+        input: task.input_name(),
+        summary,
+        timings: TaskTimings {
+            measure_ms,
+            outputs_ms: 0.0,
+            total_ms: measure_ms,
+        },
+        notices: Vec::new(),
+        truth: Some(report.summary),
+    };
+    write_result(folder, &result)?;
     Ok(result)
 }
 
@@ -263,6 +333,8 @@ fn animation(task: &PlannedTask, plan: &Plan) -> AnimationSpec {
         SweepInput::Arkit(path) => inputs.arkit = Some(path.into()),
         SweepInput::Smil(path) => spoken = Spoken::Smil(path.into()),
         SweepInput::Say(text) => spoken = Spoken::Say(text.clone()),
+        // Run by `run_truth`: no animation.
+        SweepInput::Truth(_) => {}
     }
     AnimationSpec {
         inputs,
