@@ -37,8 +37,9 @@ const FLOORS: &[&[&str]] = &[
 
 /// The most `pub` items the host's library and `xface-core` may have together. It comes down
 /// when items become private (the aim is 600) and goes up only with a new room's API, said in
-/// its commit: 900 → 956 for `fit` (FAP fitting), `compare::truth` and `animation::retarget`.
-const PUB_ITEMS_CEILING: usize = 956;
+/// its commit: 900 → 957 for `fit` (FAP fitting), `compare::truth`, `animation::retarget` and
+/// `limits::MAX_TRUTH_TARGETS`.
+const PUB_ITEMS_CEILING: usize = 957;
 
 fn rust_files(dir: &Path) -> Vec<PathBuf> {
     let mut files = Vec::new();

@@ -292,6 +292,17 @@ const THREE_TARGETS: [&str; 3] = [
     "anny_head_43_mouthSmileLeft.obj",
 ];
 
+/// A folder `name` in `dir` holding copies of the MakeHuman head's targets `names`.
+fn targets_folder(dir: &std::path::Path, name: &str, names: &[&str]) -> PathBuf {
+    let heads = shared_file("data/meshes/makehuman-head").unwrap();
+    let folder = dir.join(name);
+    std::fs::create_dir(&folder).unwrap();
+    for target in names {
+        std::fs::copy(heads.join(target), folder.join(target)).unwrap();
+    }
+    folder
+}
+
 /// RMS and max over every vertex of `|deformed − Rᵀ(target − t)|`.
 fn dense(
     deformed: &[[f32; 3]],
@@ -322,13 +333,8 @@ fn compare_truth_scores_three_targets_as_an_independent_computation_does() {
     let Some(config) = makehuman_config() else {
         return;
     };
-    let heads = shared_file("data/meshes/makehuman-head").unwrap();
     let dir = tempfile::tempdir().unwrap();
-    let truth = dir.path().join("truth");
-    std::fs::create_dir(&truth).unwrap();
-    for name in THREE_TARGETS {
-        std::fs::copy(heads.join(name), truth.join(name)).unwrap();
-    }
+    let truth = targets_folder(dir.path(), "truth", &THREE_TARGETS);
     let mut registry = Registry::with_builtins();
     registry
         .register_deformer(Arc::new(Still), Origin::BuiltIn)
@@ -663,12 +669,8 @@ fn a_sweep_scores_every_setting_against_a_truth_folder() {
     let Some(config) = makehuman_config() else {
         return;
     };
-    let heads = shared_file("data/meshes/makehuman-head").unwrap();
     let dir = tempfile::tempdir().unwrap();
-    std::fs::create_dir(dir.path().join("targets")).unwrap();
-    for name in &THREE_TARGETS[..2] {
-        std::fs::copy(heads.join(name), dir.path().join("targets").join(name)).unwrap();
-    }
+    targets_folder(dir.path(), "targets", &THREE_TARGETS[..2]);
     let sweep = format!(
         "Sweep(faces: [{:?}], inputs: [Truth(\"targets\")], deformers: [Deformer(name: \"raised-cosine\"), Deformer(name: \"rbf\")])",
         config.display().to_string()
@@ -725,4 +727,32 @@ fn a_sweep_scores_every_setting_against_a_truth_folder() {
     assert_eq!(csv.lines().count(), 1 + 2 * 2 * 11);
     let html = std::fs::read_to_string(dir.path().join("study/report/index.html")).unwrap();
     assert!(html.contains("<h2>skin RMS error against the target shapes (MNS0)</h2>"));
+}
+
+#[test]
+fn a_truth_folder_over_the_target_limit_is_refused_before_any_is_read() {
+    let dir = tempfile::tempdir().unwrap();
+    let truth = dir.path().join("many");
+    std::fs::create_dir(&truth).unwrap();
+    for i in 0..=xface_host::limits::MAX_TRUTH_TARGETS {
+        std::fs::write(truth.join(format!("{i:05}.obj")), "").unwrap();
+    }
+    let study = TruthStudy {
+        truth: truth.clone(),
+        contenders: contenders(&["raised-cosine".to_owned()], &[]).unwrap(),
+        output: dir.path().join("report"),
+        ..TruthStudy::default()
+    };
+    let err = study
+        .run(&Registry::with_builtins(), &|_, _| {})
+        .err()
+        .unwrap();
+    assert_eq!(
+        err.to_string(),
+        format!(
+            "{}: holds 1025 target OBJs, over 1024 (limits::MAX_TRUTH_TARGETS): each is held whole while every deformer is scored",
+            truth.display()
+        )
+    );
+    assert!(!dir.path().join("report/summary.json").exists());
 }

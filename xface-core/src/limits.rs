@@ -64,6 +64,10 @@ pub const MAX_SWEEP_JOBS: usize = 1024;
 /// cannot make the walk endless; this bounds a walk of a huge tree).
 pub const MAX_GLOB_ENTRIES: usize = 200_000;
 
+/// Target shapes one `compare --truth` scores (each is held whole, in the head's frame, while
+/// every deformer plays it).
+pub const MAX_TRUTH_TARGETS: usize = 1024;
+
 /// Pixels of one composed image (a contact sheet, a side-by-side video frame): 64 M, 256 MiB
 /// of RGBA; 50 deformers at 2048² would ask for 9.8 GB.
 pub const MAX_IMAGE_PIXELS: u64 = 64 * 1024 * 1024;

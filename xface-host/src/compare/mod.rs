@@ -106,6 +106,14 @@ pub enum CompareError {
     /// Nothing to compare.
     #[error("give at least one deformer")]
     NoContenders,
+    /// A truth folder with more targets than a comparison holds.
+    #[error("{}: holds {found} target OBJs, over {} (limits::MAX_TRUTH_TARGETS): each is held whole while every deformer is scored", .folder.display(), crate::limits::MAX_TRUTH_TARGETS)]
+    TooManyTargets {
+        /// The folder.
+        folder: std::path::PathBuf,
+        /// How many OBJs it holds.
+        found: usize,
+    },
 }
 
 /// Loads one face per contender (`regions`: only those regions switch).

@@ -270,15 +270,7 @@ impl Study {
     fn inputs(&self, registry: &Registry) -> Result<Vec<InputFile>, CompareError> {
         let hash =
             |role: &str, path: &Path| InputFile::of(role, path).map_err(|e| io_error(path, &e));
-        let face = self.face.as_deref();
-        let mut inputs = vec![match (face, crate::builtin::carried(face)) {
-            (_, Some(Ok((name, text)))) => {
-                InputFile::of_bytes("face", &format!("built-in ({name})"), text.as_bytes())
-            }
-            // A file, or a `builtin:` name that is none (which loading the face refused first).
-            (Some(path), _) => hash("face", path)?,
-            (None, _) => unreachable!("with no face the default is carried"),
-        }];
+        let mut inputs = vec![face_input(self.face.as_deref())?];
         for (role, path) in self.animation.inputs.files() {
             inputs.push(hash(role, path)?);
         }
@@ -301,7 +293,21 @@ impl Study {
 /// The side-by-side video in the report folder.
 pub(crate) const VIDEO_FILE: &str = "side-by-side.mp4";
 
-fn io_error(path: &Path, error: &dyn std::fmt::Display) -> CompareError {
+/// The face config hashed: its file, or the config the library carries for a built-in face.
+pub(super) fn face_input(face: Option<&Path>) -> Result<InputFile, CompareError> {
+    match (face, crate::builtin::carried(face)) {
+        (_, Some(Ok((name, text)))) => Ok(InputFile::of_bytes(
+            "face",
+            &format!("built-in ({name})"),
+            text.as_bytes(),
+        )),
+        // A file, or a `builtin:` name that is none (which loading the face refused first).
+        (Some(path), _) => InputFile::of("face", path).map_err(|e| io_error(path, &e)),
+        (None, _) => unreachable!("with no face the default is carried"),
+    }
+}
+
+pub(super) fn io_error(path: &Path, error: &dyn std::fmt::Display) -> CompareError {
     CompareError::Io {
         path: path.to_owned(),
         reason: error.to_string(),

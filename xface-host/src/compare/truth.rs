@@ -15,11 +15,13 @@ use xface_plugin_api::{FapFrame, Vec3};
 
 use super::report::InputFile;
 use super::sheet::{BACKGROUND, Margins, heat, paste_picture};
+use super::study::{face_input, io_error};
 use super::{CompareError, Contender, load_contenders};
 use crate::config::{ConfigFile, PartRole};
 use crate::face::{Face, LoadOptions, Pose, load_checked};
 use crate::fit::sequence::obj_files;
 use crate::fit::{Fit, FitOptions, Fitter, TargetShape};
+use crate::limits::MAX_TRUTH_TARGETS;
 use crate::plugins::Registry;
 use crate::render::gpu::check_image_size;
 use crate::render::{Offscreen, RenderError, View};
@@ -198,7 +200,10 @@ impl TruthStudy {
                 let mut pose = face.rest_pose();
                 face.deform(&target.fit.faps, &mut pose);
                 scores.push(score(face, &contender.label, target, &pose));
-                face_poses.push(pose);
+                // Held only for the contact sheet: one pose per target and contender.
+                if self.sheet_size > 0 {
+                    face_poses.push(pose);
+                }
                 progress((c * targets.len() + t + 1) as u64, total);
             }
             poses.push(face_poses);
@@ -206,7 +211,7 @@ impl TruthStudy {
         let summary = TruthSummary {
             tool: format!("xface {}", env!("CARGO_PKG_VERSION")),
             command: self.command.clone(),
-            face: self.face_input()?,
+            face: face_input(self.face.as_deref())?,
             millimetres_per_unit: reference.millimetres_per_unit,
             mns0: f64::from(reference.fapu.mns0),
             tikhonov: self.fit.tikhonov,
@@ -251,6 +256,12 @@ impl TruthStudy {
     fn fit_targets(&self, face: &Face) -> Result<Vec<Target>, CompareError> {
         let fitter = Fitter::new(face, self.fit.clone()).map_err(|e| io_error(&self.truth, &e))?;
         let files = obj_files(&self.truth).map_err(|e| io_error(&self.truth, &e))?;
+        if files.len() > MAX_TRUTH_TARGETS {
+            return Err(CompareError::TooManyTargets {
+                folder: self.truth.clone(),
+                found: files.len(),
+            });
+        }
         files
             .iter()
             .map(|path| {
@@ -271,32 +282,10 @@ impl TruthStudy {
             })
             .collect()
     }
-
-    fn face_input(&self) -> Result<InputFile, CompareError> {
-        match (
-            self.face.as_deref(),
-            crate::builtin::carried(self.face.as_deref()),
-        ) {
-            (_, Some(Ok((name, text)))) => Ok(InputFile::of_bytes(
-                "face",
-                &format!("built-in ({name})"),
-                text.as_bytes(),
-            )),
-            (Some(path), _) => InputFile::of("face", path).map_err(|e| io_error(path, &e)),
-            (None, _) => unreachable!("with no face the default is carried"),
-        }
-    }
 }
 
 /// The contact sheet's file in the report folder.
 pub const SHEET_FILE: &str = "truth-sheet.png";
-
-fn io_error(path: &Path, error: &dyn std::fmt::Display) -> CompareError {
-    CompareError::Io {
-        path: path.to_owned(),
-        reason: error.to_string(),
-    }
-}
 
 fn write(path: &Path, bytes: &[u8]) -> Result<(), CompareError> {
     crate::files::write_atomic(path, bytes, true).map_err(|e| io_error(path, &e))
