@@ -520,6 +520,16 @@ fn xface_fit_writes_the_fap_file_and_names_what_it_cannot_read() {
         sequence.frames[1].value_or_zero(FapId::new(3).unwrap()),
         open_jaw
     );
+    let (ok, _, stderr) = xface(
+        &["fit", "--face", &config, &jaw, "--fps", "0", "-o", "z.fap"],
+        dir.path(),
+    )
+    .parts();
+    assert!(!ok);
+    assert_eq!(
+        stderr,
+        "error: --fps: the frame rate must be from 0.01 to 1000 frames per second, found 0\n"
+    );
     // An existing output is kept.
     let again = xface(
         &["fit", "--face", &config, &jaw, "-o", "jaw.fap"],

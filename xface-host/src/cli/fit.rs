@@ -6,7 +6,7 @@ use std::process::ExitCode;
 use anyhow::{Context, bail};
 use xface_host::animation::context_of;
 use xface_host::animation::inputs::Inputs;
-use xface_host::animation::sampling::Sampler;
+use xface_host::animation::sampling::{Sampler, Timing};
 use xface_host::fit::sequence::{fap_file, fit_files, fit_played, obj_files};
 use xface_host::fit::table::fit_mesh_targets;
 use xface_host::fit::{DEFAULT_TIKHONOV, Fit, FitMap, FitOptions, Fitter, TargetShape};
@@ -74,6 +74,8 @@ enum MapArg {
 pub fn run(args: FitArgs, registry: &Registry) -> anyhow::Result<ExitCode> {
     let inputs = args.targets.iter().chain(&args.arkit).map(PathBuf::as_path);
     xface_host::files::refuse_input_as_output(&args.output, inputs)?;
+    // The FAP file's rate, checked before any frame is fitted.
+    Timing::new(args.fps, 0.0).context("--fps")?;
     let loaded = open(args.face.as_deref(), registry, &args.deformer.options()?)?;
     let options = FitOptions {
         tikhonov: args.tikhonov,

@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use xface_plugin_api::{FapFrame, SourceError};
 
 use super::{Fit, FitError, Fitter, TargetShape};
-use crate::animation::sampling::{Progress, Sampler};
+use crate::animation::sampling::{Progress, Sampler, Timing, TimingError};
 use crate::formats::fap::{FapHeader, FapRecord, FapWriteError, FapWriter};
 use crate::limits::MAX_FRAMES;
 
@@ -46,6 +46,9 @@ pub enum SequenceError {
     /// The FAP file could not be written.
     #[error(transparent)]
     Write(#[from] FapWriteError),
+    /// The frame rate is out of range.
+    #[error(transparent)]
+    Timing(#[from] TimingError),
 }
 
 /// The `.obj` files of a folder, by name: the frames of a sequence.
@@ -137,6 +140,7 @@ pub fn fit_played(
 /// The fits as a FAP file at `fps`, its header named `name`: values rounded to whole units, as
 /// FAP streams carry them (half a unit is 1/2048 of a FAPU).
 pub fn fap_file(fits: &[Fit], fps: f64, name: &str) -> Result<Vec<u8>, SequenceError> {
+    Timing::new(fps, fits.len() as f64 / fps)?;
     let header = FapHeader {
         version: "2.1".to_owned(),
         name: name.replace(char::is_whitespace, "_"),
