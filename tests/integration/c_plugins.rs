@@ -108,8 +108,8 @@ fn the_c_example_gives_bit_identical_vertices_to_the_rust_example() {
         let rust = face_under(config, &registry, "gaussian", params).unwrap();
         let c = face_under(config, &registry, "gaussian-c", params).unwrap();
         assert_eq!(
-            rust.fused_entries(),
-            c.fused_entries(),
+            rust.frame_layout().fused_weights,
+            c.frame_layout().fused_weights,
             "{config:?} {params:?}"
         );
         let (mut by_rust, mut by_c) = (rust.rest_pose(), c.rest_pose());

@@ -188,7 +188,11 @@ fn a_python_deformer_gives_the_rust_example_s_weights_and_the_same_fused_product
         let rust = face_under(config, &registry, "gaussian", None).unwrap();
         let python = face_under(config, &registry, "gaussian-py", None).unwrap();
         // The same fused matrix, so the same work per frame.
-        assert_eq!(rust.fused_entries(), python.fused_entries(), "{config:?}");
+        assert_eq!(
+            rust.frame_layout().fused_weights,
+            python.frame_layout().fused_weights,
+            "{config:?}"
+        );
         let (mut by_rust, mut by_python) = (rust.rest_pose(), python.rest_pose());
         for f in &frames {
             rust.deform(f, &mut by_rust);

@@ -1,7 +1,8 @@
 //! Bind and per-frame cost of each deformer, on the faces at hand.
 //!
 //! `cargo bench -p xface-host --bench deform`. Faces: the example grid and the built-in head
-//! (always), the MakeHuman head (when ../shared is there). Frames: joy.fap when ../shared is
+//! (always), the MakeHuman head, the same with 17k overlapping weights and MediaPipe's face
+//! with 843 (when ../shared is there; tests/data/bench/README.md). Frames: joy.fap when ../shared is
 //! there, else one with every low-level FAP set; `deform-every-fap` always uses the latter, so
 //! every region is active.
 
@@ -39,6 +40,18 @@ fn faces() -> Vec<(&'static str, PathBuf)> {
         faces.push((
             "makehuman",
             repository("tests/data/makehuman-head.face.ron"),
+        ));
+        // Overlapping zones: 16,975 fused weights on 4,418 vertices (tests/data/bench).
+        faces.push((
+            "makehuman-17k",
+            repository("tests/data/bench/makehuman-17k.face.ron"),
+        ));
+    }
+    if repository("../shared/data/meshes/mediapipe/canonical_face_model.obj").exists() {
+        // 843 fused weights on MediaPipe's 468-vertex face (tests/data/bench).
+        faces.push((
+            "mediapipe-843",
+            repository("tests/data/bench/mediapipe-843.face.ron"),
         ));
     }
     faces

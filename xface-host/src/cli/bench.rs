@@ -38,17 +38,33 @@ pub fn run(args: BenchArgs, registry: &Registry) -> anyhow::Result<ExitCode> {
     let mut deformers: Vec<&str> = face.regions.iter().map(|r| r.deformer.as_str()).collect();
     deformers.sort_unstable();
     deformers.dedup();
+    let layout = face.frame_layout();
     outln!(
-        "face {}: {} vertices, {} regions ({}), {} controls, {} fused weights",
+        "face {}: {} vertices, {} regions ({}), {} controls",
         face.name,
         face.vertex_count(),
         face.regions.len(),
         deformers.join(", "),
         face.control_count(),
-        face.fused_entries()
     );
     outln!(
-        "{}: {} frames x {} passes",
+        "  product: {} fused weights over {} rows, in {} groups of {} lanes ({:.0} % filled), {:.1} KiB read per frame",
+        layout.fused_weights,
+        layout.rows,
+        layout.lane_groups,
+        layout.lanes,
+        100.0 * layout.fused_weights as f64 / (layout.lane_groups * layout.lanes).max(1) as f64,
+        layout.product_bytes as f64 / 1024.0
+    );
+    outln!(
+        "  normals: {} triangles and {} vertices can change; {:.0} and {:.0} redone per frame",
+        layout.normal_triangles,
+        layout.normal_vertices,
+        costs.normals_redone.0,
+        costs.normals_redone.1
+    );
+    outln!(
+        "{}: {} frames x {} passes, one clock reading per pass",
         args.fap.display(),
         sequence.frames.len(),
         args.passes
@@ -57,6 +73,10 @@ pub fn run(args: BenchArgs, registry: &Registry) -> anyhow::Result<ExitCode> {
         "deformation (controls, deformers, rigid parts)",
         costs.deformation,
     )?;
+    outln!(
+        "  normals (whole frame less deformation)        : median {:.2} µs per frame",
+        costs.normals
+    );
     print_line(
         "whole frame (the above, then normals)         ",
         costs.whole,

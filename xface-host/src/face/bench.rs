@@ -35,6 +35,25 @@ impl Percentiles {
     }
 }
 
+/// How a face's frame is laid out ([`Face::frame_layout`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct FrameLayout {
+    /// Entries of the fused weight matrix.
+    pub fused_weights: usize,
+    /// Vertices the product writes.
+    pub rows: usize,
+    /// (block, weight group) pairs the product streams, `lanes` weights each.
+    pub lane_groups: usize,
+    /// Rows per block.
+    pub lanes: usize,
+    /// Bytes the product reads per frame.
+    pub product_bytes: usize,
+    /// Triangles around moving vertices (the most a frame's normals redo).
+    pub normal_triangles: usize,
+    /// Vertices whose normal a frame can change.
+    pub normal_vertices: usize,
+}
+
 /// The cost of a face's frames.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FrameCosts {
@@ -42,32 +61,51 @@ pub struct FrameCosts {
     pub deformation: Percentiles,
     /// The above, then the normals.
     pub whole: Percentiles,
-    /// Frames timed.
+    /// Normals: the whole frame's median less the deformation's.
+    pub normals: f64,
+    /// Passes timed (one sample each: the pass's time over its frames).
     pub samples: usize,
+    /// Triangles and vertex normals redone per frame, on average.
+    pub normals_redone: (f64, f64),
 }
 
-/// Times every frame of `frames`, `passes` times over, after one untimed pass (so caches and
-/// the allocator are warm).
+/// Times `frames`, `passes` times over, after one untimed pass (so caches and the allocator
+/// are warm). Each sample is one pass over every frame, timed by one pair of clock readings
+/// and divided by the frame count: two readings cost tens of nanoseconds, a visible share of a
+/// frame that costs a fraction of a microsecond. Deformation and whole frames are timed in
+/// alternate passes; the normals are the difference.
 pub fn time_frames(face: &Face, frames: &[FapFrame], passes: u32) -> FrameCosts {
     let mut pose = face.rest_pose();
     frames.iter().for_each(|f| face.deform(f, &mut pose));
-    let samples = frames.len() * passes as usize;
-    let (mut deformation, mut whole) = (Vec::with_capacity(samples), Vec::with_capacity(samples));
+    let per_frame =
+        |elapsed: std::time::Duration| elapsed.as_secs_f64() * 1e6 / frames.len() as f64;
+    let (mut deformation, mut whole) = (Vec::new(), Vec::new());
+    let mut redone = (0usize, 0usize);
     for _ in 0..passes {
+        let start = Instant::now();
         for frame in frames {
-            let start = Instant::now();
             face.deform_positions(frame, &mut pose);
-            let deformed = Instant::now();
-            face.update_normals(&mut pose);
-            let done = Instant::now();
-            deformation.push((deformed - start).as_secs_f64() * 1e6);
-            whole.push((done - start).as_secs_f64() * 1e6);
         }
+        deformation.push(per_frame(start.elapsed()));
+        let start = Instant::now();
+        for frame in frames {
+            face.deform_positions(frame, &mut pose);
+            let (triangles, vertices) = face.update_normals(&mut pose);
+            redone = (redone.0 + triangles, redone.1 + vertices);
+        }
+        whole.push(per_frame(start.elapsed()));
     }
+    let (deformation, whole) = (
+        Percentiles::of(&mut deformation),
+        Percentiles::of(&mut whole),
+    );
+    let count = (frames.len() * passes as usize).max(1) as f64;
     FrameCosts {
-        deformation: Percentiles::of(&mut deformation),
-        whole: Percentiles::of(&mut whole),
-        samples,
+        deformation,
+        whole,
+        normals: whole.median - deformation.median,
+        samples: passes as usize,
+        normals_redone: (redone.0 as f64 / count, redone.1 as f64 / count),
     }
 }
 

@@ -314,23 +314,43 @@ impl<'a> Builder<'a> {
         let fused = FusedWeights::from_columns(controls.len(), &columns);
         let eyes = self.eyes(&parts);
         let head = self.head(&parts);
-        let mut moving: Vec<u32> = fused.rows.clone();
-        moving.extend(
-            nonlinear
-                .iter()
-                .flat_map(|&r: &usize| regions[r].vertices.iter().copied()),
-        );
-        moving.extend(eyes.iter().flat_map(|e| e.vertices.iter().copied()));
+        let bending_regions: Vec<u32> = nonlinear
+            .iter()
+            .flat_map(|&r: &usize| regions[r].vertices.iter().copied())
+            .collect();
         let morphs = super::MorphTargets::new(
             &self.file.config.morph_targets,
             &self.check.morph_meshes,
             &rest,
             &offsets,
         );
+        let mut moving: Vec<u32> = fused.rows.clone();
+        moving.extend(&bending_regions);
+        moving.extend(eyes.iter().flat_map(|e| e.vertices.iter().copied()));
         moving.extend(morphs.vertices.iter().copied());
         moving.sort_unstable();
         moving.dedup();
-        let normals = super::NormalUpdate::new(&triangles, &moving, &rest);
+        let product = fused.product(&rest);
+        let reset: Vec<u32> = moving
+            .iter()
+            .copied()
+            .filter(|v| fused.rows.binary_search(v).is_err())
+            .collect();
+        let motion = super::vertex_motion(
+            &fused,
+            &product,
+            &bending_regions,
+            &morphs.vertices,
+            &eyes,
+            rest.len(),
+        );
+        let normals = super::NormalUpdate::new(
+            &triangles,
+            &rest,
+            &motion,
+            product.block_count(),
+            eyes.len(),
+        );
         Some(Face {
             name: self.file.config.name.clone(),
             meshes: meshes.into_iter().cloned().collect(),
@@ -359,8 +379,11 @@ impl<'a> Builder<'a> {
             conventions: self.file.config.fap_conventions,
             millimetres_per_unit: self.file.config.millimetres_per_unit,
             fused,
+            product,
             nonlinear,
             moving,
+            reset,
+            id: super::next_face_id(),
             eyes,
             head,
             rest,

@@ -4,13 +4,14 @@
 //! 1. **Controls** — every FAP influence becomes a control displacement,
 //!    `2·weight·FAP·FAPU·direction`, the same for every deformer ([`controls`]).
 //! 2. **Deformers** — each region maps its controls to vertex displacements. Linear regions are
-//!    fused at load into one sparse matrix over all vertices, so this is one product per frame;
-//!    the others run one by one. Displacements of overlapping regions add up.
+//!    fused at load into one sparse matrix over all vertices, laid out by blocks of rows so
+//!    this is one streamed SIMD product per frame ([`product`]); the others run one by one.
+//!    Displacements of overlapping regions add up.
 //! 3. **Rigid parts** — the eyeballs turn about their pivots (FAPs 23–26), by the standard's
 //!    angles and axes ([`rigid`]); the whole head's rotation (FAPs 48–50) is given as a
 //!    transform ([`Pose::head`]), as a renderer wants it, not applied to every vertex.
-//! 4. **Normals** — recomputed from the deformed triangles (Xface did not), for the vertices
-//!    a frame can move and their neighbours.
+//! 4. **Normals** — recomputed from the deformed triangles (Xface did not), only around the
+//!    vertices the frame moved ([`normals`]).
 //!
 //! **Invariant:** vertex indices here are the concatenation of the config's meshes in order,
 //! each mesh's vertices in file order ([`Face::mesh_range`]).
@@ -19,6 +20,8 @@ pub mod bench;
 mod build;
 pub mod controls;
 pub mod morph;
+mod normals;
+mod product;
 pub mod rigid;
 
 use std::collections::{BTreeMap, HashMap};
@@ -34,6 +37,8 @@ pub use build::{FaceLoadError, LoadOptions, LoadedFace, load_checked, load_face,
 use crate::mesh::Mesh;
 use controls::Control;
 use morph::{MorphScratch, MorphTargets};
+use normals::{NormalState, NormalUpdate};
+use product::FusedProduct;
 pub use rigid::Eye;
 use rigid::Head;
 
@@ -65,11 +70,18 @@ pub struct Face {
     /// How long one mesh unit is in millimetres, when the config says.
     pub millimetres_per_unit: Option<f64>,
     fused: FusedWeights,
+    /// The same weights by block of rows, as a frame streams them.
+    product: FusedProduct,
     /// Indices into `regions` of the regions without linear weights.
     nonlinear: Vec<usize>,
-    /// Face vertices that any frame may move (by a region or an eye), ascending: the only ones
-    /// reset and rewritten per frame; every other vertex stays at rest.
+    /// Face vertices that any frame may move (by a region, an eye or a morph target),
+    /// ascending; every other vertex stays at rest.
     moving: Vec<u32>,
+    /// The moving vertices the product does not write: reset to rest before a frame adds to
+    /// them.
+    reset: Vec<u32>,
+    /// Tells this face's poses from another's.
+    id: u64,
     eyes: Vec<Eye>,
     head: Option<Head>,
     rest: Vec<Vec3>,
@@ -133,9 +145,9 @@ impl BoundRegion {
 /// All linear regions' weights in one matrix, stored by column (compressed columns), with
 /// identical columns stored once: the controls of group `g` (`members[g.members]`) add their
 /// displacements, and the sum moves face vertex `row` by `weight` times it for each
-/// `(row, weight)` in `entries[g.entries]`. By column, so a frame skips every group whose FAPs
-/// are zero or absent — most of them, in most frames; and the FAPs that move one feature point
-/// with one falloff (open_jaw, thrust_jaw and shift_jaw on the chin) share one pass.
+/// `(row, weight)` in `entries[g.entries]`. The FAPs that move one feature point with one
+/// falloff (open_jaw, thrust_jaw and shift_jaw on the chin) share one group. A frame streams
+/// the same weights by row block ([`product`]); this form gives the fields per FAP.
 struct FusedWeights {
     groups: Vec<ColumnGroup>,
     members: Vec<u32>,
@@ -189,44 +201,79 @@ impl FusedWeights {
             rows,
         }
     }
+
+    /// The same weights laid out by block of rows, for the frame's product.
+    fn product(&self, rest: &[Vec3]) -> FusedProduct {
+        let columns: Vec<&Column> = self
+            .groups
+            .iter()
+            .map(|g| &self.entries[g.entries.clone()])
+            .collect();
+        FusedProduct::new(&columns, &self.rows, rest)
+    }
 }
 
-/// Which normals a frame can change, and the triangles they are summed from: the vertices of
-/// every triangle that touches a moving vertex, and every triangle around those, with which of
-/// its corners need it.
-#[derive(Clone, Debug, Default)]
-struct NormalUpdate {
-    rest: Vec<Vec3>,
-    vertices: Vec<u32>,
-    triangles: Vec<([u32; 3], [bool; 3])>,
-}
-
-impl NormalUpdate {
-    fn new(triangles: &[[u32; 3]], moving: &[u32], rest: &[Vec3]) -> NormalUpdate {
-        let vertex_count = rest.len();
-        let mut is_moving = vec![false; vertex_count];
-        moving.iter().for_each(|&v| is_moving[v as usize] = true);
-        let mut affected = vec![false; vertex_count];
-        for t in triangles
-            .iter()
-            .filter(|t| t.iter().any(|&v| is_moving[v as usize]))
-        {
-            t.iter().for_each(|&v| affected[v as usize] = true);
-        }
-        let vertices = (0..vertex_count as u32)
-            .filter(|&v| affected[v as usize])
-            .collect();
-        let around = triangles
-            .iter()
-            .filter(|t| t.iter().any(|&v| affected[v as usize]))
-            .map(|&t| (t, t.map(|v| affected[v as usize])))
-            .collect();
-        NormalUpdate {
-            rest: rest_normals(triangles, rest),
-            vertices,
-            triangles: around,
+/// How each face vertex moves, for the normals ([`normals`]): the product block that writes
+/// it, and its rigid class — vertices with the same product rows (exactly), the same eye or
+/// none, and no nonlinear region or morph target move as one body.
+fn vertex_motion(
+    fused: &FusedWeights,
+    product: &FusedProduct,
+    bending_regions: &[u32],
+    morph_vertices: &[u32],
+    eyes: &[Eye],
+    vertex_count: usize,
+) -> Vec<normals::Motion> {
+    let mut rows: Vec<Vec<(u32, u32)>> = vec![Vec::new(); vertex_count];
+    for (g, group) in fused.groups.iter().enumerate() {
+        for &(row, weight) in &fused.entries[group.entries.clone()] {
+            rows[row as usize].push((g as u32, weight.to_bits()));
         }
     }
+    let mut motion = vec![
+        normals::Motion {
+            block: normals::NO_BLOCK,
+            class: 0,
+            always: false,
+            morph: false,
+            eye: normals::NO_EYE,
+        };
+        vertex_count
+    ];
+    for b in 0..product.block_count() {
+        for &v in product.block_rows(b) {
+            motion[v as usize].block = b as u32;
+        }
+    }
+    for (e, eye) in eyes.iter().enumerate() {
+        for &v in &eye.vertices {
+            motion[v as usize].eye = e as u32;
+            motion[v as usize].always = true;
+        }
+    }
+    for &v in bending_regions {
+        motion[v as usize].always = true;
+        motion[v as usize].class = normals::FREE;
+    }
+    for &v in morph_vertices {
+        motion[v as usize].morph = true;
+        motion[v as usize].class = normals::FREE;
+    }
+    let mut classes: HashMap<(Vec<(u32, u32)>, u32), u32> = HashMap::new();
+    for (v, m) in motion.iter_mut().enumerate() {
+        if m.class != normals::FREE {
+            let next = classes.len() as u32;
+            let key = (std::mem::take(&mut rows[v]), m.eye);
+            m.class = *classes.entry(key).or_insert(next);
+        }
+    }
+    motion
+}
+
+/// A new face's `id`: unique in the process, never 0 (a default [`Pose`]'s).
+fn next_face_id() -> u64 {
+    static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
+    NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed)
 }
 
 /// Where a frame's geometry goes; reused from frame to frame so no frame allocates.
@@ -245,6 +292,15 @@ pub struct Pose {
     /// Regions whose (plugin) deformer failed this frame, with why; they stay at rest.
     pub failures: Vec<(String, DeformerError)>,
     controls: Vec<Vec3>,
+    /// Each weight group's displacement (the sum of its controls'), and whether it changed in
+    /// the last frame.
+    groups: Vec<Vec3>,
+    moved: Vec<bool>,
+    normal_state: NormalState,
+    /// The face it was sized for ([`Face`]'s `id`; 0 for none).
+    face: u64,
+    /// The morph meshes moved it in the last frame.
+    morphed: bool,
     region: Vec<Vec3>,
     frame: FapFrame,
     morph: MorphScratch,
@@ -283,14 +339,18 @@ impl Face {
         self.controls.len()
     }
 
-    /// Stored entries of the fused matrix of the linear regions.
-    pub fn fused_entries(&self) -> usize {
-        self.fused.entries.len()
-    }
-
-    /// Number of face vertices a frame can move.
-    pub fn moving_vertices(&self) -> usize {
-        self.moving.len()
+    /// How the frame's work is laid out: the product's blocks and the normals' extent.
+    pub fn frame_layout(&self) -> bench::FrameLayout {
+        let (triangles, vertices) = self.normals.extent();
+        bench::FrameLayout {
+            fused_weights: self.fused.entries.len(),
+            rows: self.product.rows().len(),
+            lane_groups: self.product.pair_count(),
+            lanes: product::LANES,
+            product_bytes: self.product.bytes_per_frame(),
+            normal_triangles: triangles,
+            normal_vertices: vertices,
+        }
     }
 
     /// Every feature point the config places, with its face vertex, in config order.
@@ -311,6 +371,11 @@ impl Face {
             head: None,
             failures: Vec::new(),
             controls: vec![[0.0; 3]; self.controls.len()],
+            groups: vec![[0.0; 3]; self.fused.groups.len()],
+            moved: vec![false; self.fused.groups.len()],
+            normal_state: self.normals.rest_state(),
+            face: self.id,
+            morphed: false,
             region: Vec::with_capacity(
                 self.regions
                     .iter()
@@ -338,6 +403,8 @@ impl Face {
         if meshes {
             self.morphs
                 .add_meshes(&mut pose.morph, &self.rest, &mut pose.positions);
+            pose.normal_state.pending[self.morph_set()] = true;
+            pose.morphed = true;
         }
         pose.frame = frame;
         self.update_normals(pose);
@@ -367,24 +434,35 @@ impl Face {
     /// [`Face::deform_positions`] of FAP values as they are played, without the conventions'
     /// adjustments (Xface's lip copies): what the fitter measures the map of FAPs with.
     pub(crate) fn deform_played(&self, frame: &FapFrame, pose: &mut Pose) {
-        if pose.positions.len() != self.rest.len() || pose.controls.len() != self.controls.len() {
+        if pose.face != self.id {
             *pose = self.rest_pose();
         }
         for (control, out) in self.controls.iter().zip(pose.controls.iter_mut()) {
             *out = control.displacement(frame);
         }
-        for &v in &self.moving {
+        for &v in &self.reset {
             pose.positions[v as usize] = self.rest[v as usize];
         }
         pose.failures.clear();
-        self.add_fused(pose);
+        let mut finite = self.add_fused(pose);
         for &r in &self.nonlinear {
             self.add_nonlinear(r, pose);
         }
         for eye in &self.eyes {
             eye.apply(frame, &mut pose.positions);
         }
-        self.refuse_non_finite(pose);
+        // The morph meshes' vertices went back to rest with the others.
+        if std::mem::take(&mut pose.morphed) {
+            pose.normal_state.pending[self.morph_set()] = true;
+        }
+        for (eye, turn) in self.eyes.iter().zip(&mut pose.normal_state.eye_turns) {
+            *turn = eye.rotation(frame);
+        }
+        // The eyes turn finite positions by angles of the frame's values.
+        finite &= self.eyes.is_empty() || frame.low_level().all(|(_, v)| v.is_finite());
+        if !finite && self.refuse_non_finite(pose) {
+            pose.normal_state.full = true;
+        }
         pose.head = self
             .head
             .as_ref()
@@ -392,8 +470,9 @@ impl Face {
     }
 
     /// A moved vertex that is not finite (FAP values times weights past `f32`'s range) goes
-    /// back to rest, and the first such vertex is a failure naming its region and deformer.
-    fn refuse_non_finite(&self, pose: &mut Pose) {
+    /// back to rest, and the first such vertex is a failure naming its region and deformer;
+    /// whether there was one.
+    fn refuse_non_finite(&self, pose: &mut Pose) -> bool {
         let mut first = None;
         for &v in &self.moving {
             let p = &mut pose.positions[v as usize];
@@ -402,7 +481,9 @@ impl Face {
                 *p = self.rest[v as usize];
             }
         }
-        let Some((v, moved_to)) = first else { return };
+        let Some((v, moved_to)) = first else {
+            return false;
+        };
         let region = self
             .regions
             .iter()
@@ -414,26 +495,60 @@ impl Face {
             "deformer `{deformer}` moved face vertex {v} to {moved_to:?} (FAP values times weights past the range of 32-bit floats)"
         ));
         pose.failures.push((name.to_owned(), error));
+        true
     }
 
-    fn add_fused(&self, pose: &mut Pose) {
+    /// The linear regions' rows: rest plus the product, with the blocks it changed marked for
+    /// the normals; whether they are certainly finite.
+    fn add_fused(&self, pose: &mut Pose) -> bool {
         let w = &self.fused;
-        for group in &w.groups {
-            let mut d = [0.0f32; 3];
+        let groups = w.groups.iter().zip(&mut pose.groups).zip(&mut pose.moved);
+        for ((group, d), moved) in groups {
+            let mut sum = [0.0f32; 3];
             for &c in &w.members[group.members.clone()] {
                 let x = pose.controls[c as usize];
-                (0..3).for_each(|k| d[k] += x[k]);
+                (0..3).for_each(|k| sum[k] += x[k]);
             }
-            if d == [0.0; 3] {
+            *moved = sum != *d;
+            *d = sum;
+        }
+        let blocks = self.product.block_count();
+        let within = self.product.apply(
+            &pose.groups,
+            &pose.moved,
+            &mut pose.positions,
+            &mut pose.normal_state.pending[..blocks],
+        );
+        if !within {
+            self.add_fused_by_column(pose);
+        }
+        within
+    }
+
+    /// The product again by column, skipping the groups that do not move: past the finite
+    /// bound a block's zero weights times an infinite displacement would be NaN in rows the
+    /// group does not touch, so only the rows it touches may overflow, and are named.
+    fn add_fused_by_column(&self, pose: &mut Pose) {
+        let w = &self.fused;
+        for &v in &w.rows {
+            pose.positions[v as usize] = self.rest[v as usize];
+        }
+        for (group, d) in w.groups.iter().zip(&pose.groups) {
+            if *d == [0.0; 3] {
                 continue;
             }
             for &(row, weight) in &w.entries[group.entries.clone()] {
                 let p = &mut pose.positions[row as usize];
-                p[0] += weight * d[0];
-                p[1] += weight * d[1];
-                p[2] += weight * d[2];
+                (0..3).for_each(|k| p[k] += weight * d[k]);
             }
         }
+        pose.normal_state.full = true;
+    }
+
+    /// The normals' flag of the morph targets' meshes (after the product's blocks and the
+    /// never-set flag).
+    fn morph_set(&self) -> usize {
+        self.product.block_count() + 1
     }
 
     fn add_nonlinear(&self, r: usize, pose: &mut Pose) {
@@ -561,23 +676,13 @@ impl Face {
     }
 
     /// Recomputes the normals a frame can have changed (area-weighted vertex normals).
-    pub(crate) fn update_normals(&self, pose: &mut Pose) {
-        if pose.normals.len() != self.rest.len() {
-            pose.normals = self.normals.rest.clone();
+    /// Returns how many triangles and vertex normals it redid.
+    pub(crate) fn update_normals(&self, pose: &mut Pose) -> (usize, usize) {
+        if pose.face != self.id {
+            *pose = self.rest_pose();
         }
-        for &v in &self.normals.vertices {
-            pose.normals[v as usize] = [0.0; 3];
-        }
-        for (t, needs) in &self.normals.triangles {
-            let n = triangle_normal(*t, &pose.positions);
-            for (&v, _) in t.iter().zip(needs).filter(|(_, needs)| **needs) {
-                let slot = &mut pose.normals[v as usize];
-                (0..3).for_each(|k| slot[k] += n[k]);
-            }
-        }
-        for &v in &self.normals.vertices {
-            normalize(&mut pose.normals[v as usize]);
-        }
+        self.normals
+            .update(&pose.positions, &mut pose.normals, &mut pose.normal_state)
     }
 
     /// The FAP values the deformers and rigid parts play for a state: its FAPs blended with
@@ -656,6 +761,7 @@ impl Face {
 }
 
 /// A triangle's normal, as long as twice its area.
+#[inline]
 fn triangle_normal(t: [u32; 3], positions: &[Vec3]) -> Vec3 {
     let [a, b, c] = t.map(|v| positions[v as usize]);
     let (e1, e2) = (
@@ -669,6 +775,7 @@ fn triangle_normal(t: [u32; 3], positions: &[Vec3]) -> Vec3 {
     ]
 }
 
+#[inline]
 fn normalize(n: &mut Vec3) {
     let length = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
     *n = if length > 0.0 {
@@ -691,4 +798,156 @@ fn rest_normals(triangles: &[[u32; 3]], positions: &[Vec3]) -> Vec<Vec3> {
     }
     normals.iter_mut().for_each(normalize);
     normals
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plugins::Registry;
+
+    fn builtin_face(deformer: Option<&str>) -> Face {
+        let options = LoadOptions {
+            deformer: deformer.map(|name| crate::config::DeformerChoice {
+                name: name.to_owned(),
+                params: None,
+            }),
+            ..LoadOptions::default()
+        };
+        open_face(None, &Registry::with_builtins(), &options)
+            .expect("the built-in face opens")
+            .face
+    }
+
+    /// Frames that move every low-level FAP along its own curve, switch groups of FAPs off
+    /// and on (so whole blocks rest while others move), repeat a frame, and turn the eyes.
+    fn frames() -> Vec<FapFrame> {
+        (0..40)
+            .map(|i| {
+                let mut frame = FapFrame::new();
+                for fap in FapId::all().filter(|f| !f.is_high_level()) {
+                    let n = fap.number() as f32;
+                    let on = (fap.number() + i / 8) % 3 != 0;
+                    let t = (i.min(30)) as f32;
+                    if on {
+                        frame.set(fap, 300.0 * (0.3 * t + n).sin());
+                    }
+                }
+                frame
+            })
+            .collect()
+    }
+
+    fn largest_difference(a: &[Vec3], b: &[Vec3]) -> f32 {
+        a.iter()
+            .zip(b)
+            .flat_map(|(p, q)| (0..3).map(move |k| (p[k] - q[k]).abs()))
+            .fold(0.0, f32::max)
+    }
+
+    /// The largest difference between the pose's normals and a full recompute from its
+    /// positions: over vertices recomputed from their triangles, and over the eyes' (turned
+    /// with their eye: the exact normal of a rigid turn, which a recompute from rotated `f32`
+    /// positions reaches only to a few parts in a million).
+    fn normal_differences(face: &Face, pose: &Pose) -> (f32, f32) {
+        let full = rest_normals(&face.triangles, &pose.positions);
+        let on_eye: Vec<bool> = (0..face.vertex_count() as u32)
+            .map(|v| face.eyes.iter().any(|e| e.vertices.contains(&v)))
+            .collect();
+        let mut worst = (0.0f32, 0.0f32);
+        for (v, (n, m)) in pose.normals.iter().zip(&full).enumerate() {
+            let d = largest_difference(&[*n], &[*m]);
+            let slot = if on_eye[v] {
+                &mut worst.1
+            } else {
+                &mut worst.0
+            };
+            *slot = slot.max(d);
+        }
+        worst
+    }
+
+    #[test]
+    fn normals_recomputed_where_the_frame_moved_equal_a_full_recompute() {
+        for deformer in [None, Some("ffd")] {
+            let face = builtin_face(deformer);
+            let mut pose = face.rest_pose();
+            for (i, frame) in frames().iter().enumerate() {
+                face.deform(frame, &mut pose);
+                let (bent, turned) = normal_differences(&face, &pose);
+                assert!(
+                    bent <= 1e-6 && turned <= 2e-5,
+                    "{deformer:?} frame {i}: normals differ by {bent} (eyes {turned})"
+                );
+            }
+            // Positions alone, then the normals: the flags wait for the update.
+            face.deform_positions(&frames()[3], &mut pose);
+            face.deform_positions(&frames()[3], &mut pose);
+            face.update_normals(&mut pose);
+            let (bent, turned) = normal_differences(&face, &pose);
+            assert!(bent <= 1e-6 && turned <= 2e-5, "{bent} {turned}");
+        }
+    }
+
+    #[test]
+    fn the_streamed_product_gives_the_unit_fields_sum() {
+        let face = builtin_face(None);
+        let mut pose = face.rest_pose();
+        let fields = face.unit_fields();
+        let moved_by_eyes: Vec<u32> = face.eyes.iter().flat_map(|e| e.vertices.clone()).collect();
+        for frame in frames().iter().step_by(7) {
+            face.deform_positions(frame, &mut pose);
+            let mut state = FaceState::new();
+            state.faps = frame.clone();
+            let played = face.played_faps(&state);
+            let mut expected = face.rest.clone();
+            for field in &fields {
+                let value = played.value_or_zero(field.fap);
+                for &(v, d) in &field.displacements {
+                    (0..3).for_each(|k| expected[v as usize][k] += value * d[k]);
+                }
+            }
+            for v in moved_by_eyes.iter().copied() {
+                expected[v as usize] = pose.positions[v as usize];
+            }
+            let difference = largest_difference(&pose.positions, &expected);
+            assert!(
+                difference <= 1e-6 * face.size(),
+                "positions differ by {difference} on a face {} across",
+                face.size()
+            );
+        }
+    }
+
+    #[test]
+    fn a_pose_of_another_face_is_resized_not_misread() {
+        let (one, other) = (builtin_face(None), builtin_face(Some("rbf")));
+        let mut pose = one.rest_pose();
+        one.deform(&frames()[5], &mut pose);
+        other.deform(&frames()[5], &mut pose);
+        let mut fresh = other.rest_pose();
+        other.deform(&frames()[5], &mut fresh);
+        assert_eq!(pose.positions, fresh.positions);
+        assert_eq!(pose.normals, fresh.normals);
+    }
+
+    #[test]
+    fn values_past_the_float_range_are_refused_and_the_normals_stay_whole() {
+        let face = builtin_face(None);
+        let mut pose = face.rest_pose();
+        face.deform(&frames()[2], &mut pose);
+        let mut huge = FapFrame::new();
+        huge.set(FapId::new(3).expect("open_jaw"), f32::INFINITY);
+        face.deform(&huge, &mut pose);
+        assert!(
+            pose.failures[0]
+                .1
+                .to_string()
+                .contains("past the range of 32-bit floats"),
+            "{:?}",
+            pose.failures
+        );
+        assert!(pose.positions.iter().flatten().all(|c| c.is_finite()));
+        let (bent, turned) = normal_differences(&face, &pose);
+        assert!(bent <= 1e-6 && turned <= 2e-5, "{bent} {turned}");
+    }
 }

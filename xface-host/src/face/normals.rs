@@ -1,0 +1,258 @@
+//! Vertex normals, recomputed only where a frame bent the face.
+//!
+//! A normal is the area-weighted sum of its triangles' normals, normalised. At load every
+//! vertex gets a *class*: vertices of one class move as one rigid body (the same product rows,
+//! no nonlinear region or morph target, the same eye or none). A triangle whose corners share a
+//! class keeps its rest normal when its class only translates (teeth and tongue on the jaw,
+//! the skin no FAP reaches), and turns with its eye when the class is an eye's; a vertex all of
+//! whose triangles do so keeps its rest normal, or turns it with the eye — no triangle is
+//! summed for it. Every other vertex is recomputed, and only in frames that moved one of its
+//! triangles' corners: the product marks the blocks of rows it changed, and the triangles
+//! read those marks. Each recomputed vertex sums its triangles in mesh order, as a full
+//! recompute does.
+
+use glam::Mat3;
+use xface_plugin_api::Vec3;
+
+/// How one vertex moves, as far as its normal is concerned.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) struct Motion {
+    /// The product block that writes it, or [`NO_BLOCK`].
+    pub block: u32,
+    /// Its rigid class ([`FREE`] for a vertex that can bend on its own).
+    pub class: u32,
+    /// Moved outside the product in every frame (a nonlinear region, an eye).
+    pub always: bool,
+    /// Moved by a morph target's mesh.
+    pub morph: bool,
+    /// Its eye (index into the face's eyes), or [`NO_EYE`].
+    pub eye: u32,
+}
+
+/// [`Motion::block`] of a vertex the product does not write.
+pub(super) const NO_BLOCK: u32 = u32::MAX;
+/// [`Motion::class`] of a vertex that is no rigid body's.
+pub(super) const FREE: u32 = u32::MAX;
+/// [`Motion::eye`] of a vertex of no eye.
+pub(super) const NO_EYE: u32 = u32::MAX;
+
+/// A triangle whose normal a frame can change, and what it depends on.
+#[derive(Clone, Copy, Debug)]
+struct Bending {
+    /// Index into [`NormalUpdate::around`].
+    triangle: u32,
+    /// Its corners' product blocks (the never-set flag for none).
+    blocks: [u32; 3],
+    /// Its corners' slots in [`NormalUpdate::vertices`] (`u32::MAX` for a corner that is not
+    /// recomputed).
+    slots: [u32; 3],
+    /// A corner moves every frame.
+    always: bool,
+    /// A corner moves with the morph meshes.
+    morph: bool,
+}
+
+/// The normals of one face (module docs).
+#[derive(Clone, Debug, Default)]
+pub(super) struct NormalUpdate {
+    /// Every vertex's normal at rest.
+    pub(super) rest: Vec<Vec3>,
+    /// Every triangle of a recomputed vertex, in mesh order.
+    around: Vec<[u32; 3]>,
+    rest_triangle_normals: Vec<Padded>,
+    /// Those of `around` that can bend.
+    bending: Vec<Bending>,
+    /// The recomputed vertices, ascending.
+    vertices: Vec<u32>,
+    /// For each of `vertices`, its triangles (indices into `around`):
+    /// `vertex_triangles[offsets[i]..offsets[i + 1]]`.
+    vertex_triangle_offsets: Vec<u32>,
+    vertex_triangles: Vec<u32>,
+    /// For each eye, the vertices whose normal turns with it.
+    turned: Vec<Vec<u32>>,
+    /// Flags: the product's blocks, then one never set, then the morph meshes'.
+    flag_count: usize,
+}
+
+/// A triangle normal padded to four lanes, so that summing one is one vector add.
+type Padded = [f32; 4];
+
+/// A pose's side of the update.
+#[derive(Clone, Debug, Default)]
+pub(super) struct NormalState {
+    triangle_normals: Vec<Padded>,
+    /// One flag per block of the product, then the never-set flag, then the morph meshes':
+    /// its positions changed since the normals were last updated.
+    pub(super) pending: Vec<bool>,
+    /// Everything is to redo (positions changed outside the flags' bookkeeping).
+    pub(super) full: bool,
+    /// Each eye's turn in the last frame.
+    pub(super) eye_turns: Vec<Mat3>,
+    vertex_due: Vec<bool>,
+    due: Vec<u32>,
+}
+
+impl NormalUpdate {
+    /// The update for a mesh's triangles and rest positions, with each vertex's motion and
+    /// the number of product blocks.
+    pub(super) fn new(
+        triangles: &[[u32; 3]],
+        rest: &[Vec3],
+        motion: &[Motion],
+        blocks: usize,
+        eyes: usize,
+    ) -> NormalUpdate {
+        let class = |v: u32| motion[v as usize].class;
+        let rigid =
+            |t: &[u32; 3]| class(t[0]) != FREE && t.iter().all(|&v| class(v) == class(t[0]));
+        let translated = |t: &[u32; 3]| rigid(t) && motion[t[0] as usize].eye == NO_EYE;
+        // 0: keeps its rest normal, 1: turns with its eye, 2: recomputed.
+        let mut kind = vec![0u8; rest.len()];
+        for t in triangles {
+            let k = if translated(t) {
+                0
+            } else if rigid(t) {
+                1
+            } else {
+                2
+            };
+            t.iter()
+                .for_each(|&v| kind[v as usize] = kind[v as usize].max(k));
+        }
+        let vertices: Vec<u32> = (0..rest.len() as u32)
+            .filter(|&v| kind[v as usize] == 2)
+            .collect();
+        let mut slot = vec![u32::MAX; rest.len()];
+        vertices
+            .iter()
+            .enumerate()
+            .for_each(|(i, &v)| slot[v as usize] = i as u32);
+        let around: Vec<[u32; 3]> = triangles
+            .iter()
+            .filter(|t| t.iter().any(|&v| slot[v as usize] != u32::MAX))
+            .copied()
+            .collect();
+        let mut by_vertex: Vec<Vec<u32>> = vec![Vec::new(); vertices.len()];
+        let mut bending = Vec::new();
+        for (i, t) in around.iter().enumerate() {
+            for &v in t.iter().filter(|&&v| slot[v as usize] != u32::MAX) {
+                by_vertex[slot[v as usize] as usize].push(i as u32);
+            }
+            if !translated(t) {
+                let block = |v: u32| match motion[v as usize].block {
+                    NO_BLOCK => blocks as u32,
+                    b => b,
+                };
+                bending.push(Bending {
+                    triangle: i as u32,
+                    blocks: t.map(block),
+                    slots: t.map(|v| slot[v as usize]),
+                    always: t.iter().any(|&v| motion[v as usize].always),
+                    morph: t.iter().any(|&v| motion[v as usize].morph),
+                });
+            }
+        }
+        let mut turned = vec![Vec::new(); eyes];
+        for (v, m) in motion.iter().enumerate() {
+            if kind[v] == 1 && m.eye != NO_EYE {
+                turned[m.eye as usize].push(v as u32);
+            }
+        }
+        let mut update = NormalUpdate {
+            rest: super::rest_normals(triangles, rest),
+            rest_triangle_normals: around
+                .iter()
+                .map(|&t| padded(super::triangle_normal(t, rest)))
+                .collect(),
+            around,
+            bending,
+            vertices,
+            turned,
+            flag_count: blocks + 2,
+            ..NormalUpdate::default()
+        };
+        update.vertex_triangle_offsets.push(0);
+        for list in by_vertex {
+            update.vertex_triangles.extend(list);
+            update
+                .vertex_triangle_offsets
+                .push(update.vertex_triangles.len() as u32);
+        }
+        update
+    }
+
+    /// The state of a pose at rest.
+    pub(super) fn rest_state(&self) -> NormalState {
+        NormalState {
+            triangle_normals: self.rest_triangle_normals.clone(),
+            pending: vec![false; self.flag_count],
+            full: false,
+            eye_turns: vec![Mat3::IDENTITY; self.turned.len()],
+            vertex_due: vec![false; self.vertices.len()],
+            due: Vec::with_capacity(self.vertices.len()),
+        }
+    }
+
+    /// Number of triangles that can bend, and of the vertices recomputed from them.
+    pub(super) fn extent(&self) -> (usize, usize) {
+        (self.bending.len(), self.vertices.len())
+    }
+
+    /// Brings `normals` up to date with `positions`; returns how many triangles and vertex
+    /// normals it recomputed.
+    pub(super) fn update(
+        &self,
+        positions: &[Vec3],
+        normals: &mut [Vec3],
+        state: &mut NormalState,
+    ) -> (usize, usize) {
+        let morph = state.pending[self.flag_count - 1];
+        let mut triangles = 0;
+        state.due.clear();
+        for t in &self.bending {
+            let due = state.full
+                || t.always
+                || (t.morph && morph)
+                || t.blocks.iter().any(|&b| state.pending[b as usize]);
+            if !due {
+                continue;
+            }
+            let corners = self.around[t.triangle as usize];
+            state.triangle_normals[t.triangle as usize] =
+                padded(super::triangle_normal(corners, positions));
+            for &s in t.slots.iter().filter(|&&s| s != u32::MAX) {
+                if !std::mem::replace(&mut state.vertex_due[s as usize], true) {
+                    state.due.push(s);
+                }
+            }
+            triangles += 1;
+        }
+        state.full = false;
+        state.pending.fill(false);
+        for &i in &state.due {
+            let i = i as usize;
+            state.vertex_due[i] = false;
+            let range = self.vertex_triangle_offsets[i] as usize
+                ..self.vertex_triangle_offsets[i + 1] as usize;
+            let mut sum = [0.0f32; 4];
+            for &t in &self.vertex_triangles[range] {
+                let m = state.triangle_normals[t as usize];
+                (0..4).for_each(|k| sum[k] += m[k]);
+            }
+            let mut n = [sum[0], sum[1], sum[2]];
+            super::normalize(&mut n);
+            normals[self.vertices[i] as usize] = n;
+        }
+        let redone = (triangles, state.due.len());
+        for (vertices, turn) in self.turned.iter().zip(&state.eye_turns) {
+            for &v in vertices {
+                normals[v as usize] = (*turn * glam::Vec3::from(self.rest[v as usize])).to_array();
+            }
+        }
+        redone
+    }
+}
+
+fn padded(n: Vec3) -> Padded {
+    [n[0], n[1], n[2], 0.0]
+}
