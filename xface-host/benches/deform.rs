@@ -110,6 +110,10 @@ fn frame(c: &mut Criterion) {
             c.bench_function(&format!("frame/{name}/{deformer}"), |b| {
                 b.iter(|| face.deform(black_box(next.next().expect("cycle")), &mut pose))
             });
+            let mut out = Vec::new();
+            c.bench_function(&format!("batch/{name}/{deformer}"), |b| {
+                b.iter(|| face.deform_frames(black_box(&frames), &mut pose, &mut out))
+            });
             let all = every_fap();
             c.bench_function(&format!("deform-every-fap/{name}/{deformer}"), |b| {
                 b.iter(|| face.deform_positions(black_box(&all), &mut pose))

@@ -81,6 +81,10 @@ pub fn run(args: BenchArgs, registry: &Registry) -> anyhow::Result<ExitCode> {
         "whole frame (the above, then normals)         ",
         costs.whole,
     )?;
+    print_line(
+        "batch (the file's positions in one call)      ",
+        costs.batch,
+    )?;
     Ok(ExitCode::SUCCESS)
 }
 

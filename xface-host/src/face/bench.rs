@@ -63,6 +63,9 @@ pub struct FrameCosts {
     pub whole: Percentiles,
     /// Normals: the whole frame's median less the deformation's.
     pub normals: f64,
+    /// Per frame of a batch ([`Face::deform_frames`] over the whole file: positions out, no
+    /// normals).
+    pub batch: Percentiles,
     /// Passes timed (one sample each: the pass's time over its frames).
     pub samples: usize,
     /// Triangles and vertex normals redone per frame, on average.
@@ -73,13 +76,14 @@ pub struct FrameCosts {
 /// are warm). Each sample is one pass over every frame, timed by one pair of clock readings
 /// and divided by the frame count: two readings cost tens of nanoseconds, a visible share of a
 /// frame that costs a fraction of a microsecond. Deformation and whole frames are timed in
-/// alternate passes; the normals are the difference.
+/// turn; the normals are the difference. A third pass in turn times the batch.
 pub fn time_frames(face: &Face, frames: &[FapFrame], passes: u32) -> FrameCosts {
     let mut pose = face.rest_pose();
     frames.iter().for_each(|f| face.deform(f, &mut pose));
     let per_frame =
         |elapsed: std::time::Duration| elapsed.as_secs_f64() * 1e6 / frames.len() as f64;
-    let (mut deformation, mut whole) = (Vec::new(), Vec::new());
+    let (mut deformation, mut whole, mut batch) = (Vec::new(), Vec::new(), Vec::new());
+    let mut out = Vec::new();
     let mut redone = (0usize, 0usize);
     for _ in 0..passes {
         let start = Instant::now();
@@ -94,6 +98,10 @@ pub fn time_frames(face: &Face, frames: &[FapFrame], passes: u32) -> FrameCosts 
             redone = (redone.0 + triangles, redone.1 + vertices);
         }
         whole.push(per_frame(start.elapsed()));
+        let start = Instant::now();
+        // A frame a deformer fails on ends the batch early: that is timed too.
+        let _ = face.deform_frames(frames, &mut pose, &mut out);
+        batch.push(per_frame(start.elapsed()));
     }
     let (deformation, whole) = (
         Percentiles::of(&mut deformation),
@@ -104,6 +112,7 @@ pub fn time_frames(face: &Face, frames: &[FapFrame], passes: u32) -> FrameCosts 
         deformation,
         whole,
         normals: whole.median - deformation.median,
+        batch: Percentiles::of(&mut batch),
         samples: passes as usize,
         normals_redone: (redone.0 as f64 / count, redone.1 as f64 / count),
     }

@@ -16,6 +16,9 @@
 //! **Invariant:** vertex indices here are the concatenation of the config's meshes in order,
 //! each mesh's vertices in file order ([`Face::mesh_range`]).
 
+mod batch;
+#[cfg(test)]
+pub(crate) use batch::tests as batch_tests;
 pub mod bench;
 mod build;
 pub mod controls;
@@ -397,6 +400,12 @@ impl Face {
     /// Deforms the face for what a source says: its FAPs blended with its morph-target
     /// weights ([`morph`] has the rule), then as [`Face::deform`].
     pub fn deform_state(&self, state: &FaceState, pose: &mut Pose) {
+        self.deform_state_positions(state, pose);
+        self.update_normals(pose);
+    }
+
+    /// [`Face::deform_state`] without the normals.
+    pub(crate) fn deform_state_positions(&self, state: &FaceState, pose: &mut Pose) {
         let mut frame = std::mem::take(&mut pose.frame);
         let meshes = self.morphs.fap_frame(state, &mut pose.morph, &mut frame);
         self.deform_positions(&frame, pose);
@@ -407,7 +416,6 @@ impl Face {
             pose.morphed = true;
         }
         pose.frame = frame;
-        self.update_normals(pose);
     }
 
     /// The FAP frame a state comes to once its FAP-defined morph targets are blended in
@@ -741,7 +749,7 @@ impl Face {
     }
 
     /// The centre the whole head turns about, when the face has one (feature point 7.1).
-    pub fn head_pivot(&self) -> Option<Vec3> {
+    pub(crate) fn head_pivot(&self) -> Option<Vec3> {
         self.head.as_ref().map(|h| h.pivot)
     }
 

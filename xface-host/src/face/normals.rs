@@ -41,15 +41,12 @@ pub(super) const NO_EYE: u32 = u32::MAX;
 struct Bending {
     /// Index into [`NormalUpdate::around`].
     triangle: u32,
-    /// Its corners' product blocks (the never-set flag for none).
-    blocks: [u32; 3],
-    /// Its corners' slots in [`NormalUpdate::vertices`] (`u32::MAX` for a corner that is not
-    /// recomputed).
+    /// The flags it is redone for: its corners' product blocks, and the every-frame or the
+    /// morph flag when a corner has one (the never-set flag where there is nothing).
+    flags: [u32; 4],
+    /// Its corners' slots in [`NormalUpdate::vertices`] (the spare slot past its end for a
+    /// corner that is not recomputed).
     slots: [u32; 3],
-    /// A corner moves every frame.
-    always: bool,
-    /// A corner moves with the morph meshes.
-    morph: bool,
 }
 
 /// The normals of one face (module docs).
@@ -70,7 +67,7 @@ pub(super) struct NormalUpdate {
     vertex_triangles: Vec<u32>,
     /// For each eye, the vertices whose normal turns with it.
     turned: Vec<Vec<u32>>,
-    /// Flags: the product's blocks, then one never set, then the morph meshes'.
+    /// Flags: the product's blocks, then one never set, the morph meshes', every frame's.
     flag_count: usize,
 }
 
@@ -81,15 +78,15 @@ type Padded = [f32; 4];
 #[derive(Clone, Debug, Default)]
 pub(super) struct NormalState {
     triangle_normals: Vec<Padded>,
-    /// One flag per block of the product, then the never-set flag, then the morph meshes':
-    /// its positions changed since the normals were last updated.
+    /// One flag per block of the product, then the never-set flag, the morph meshes' and the
+    /// every-frame flag: its positions changed since the normals were last updated.
     pub(super) pending: Vec<bool>,
     /// Everything is to redo (positions changed outside the flags' bookkeeping).
     pub(super) full: bool,
     /// Each eye's turn in the last frame.
     pub(super) eye_turns: Vec<Mat3>,
+    /// Per recomputed vertex (and one spare): one of its triangles was redone.
     vertex_due: Vec<bool>,
-    due: Vec<u32>,
 }
 
 impl NormalUpdate {
@@ -143,12 +140,18 @@ impl NormalUpdate {
                     NO_BLOCK => blocks as u32,
                     b => b,
                 };
+                let [a, b, c] = t.map(block);
+                let extra = if t.iter().any(|&v| motion[v as usize].always) {
+                    blocks + 2
+                } else if t.iter().any(|&v| motion[v as usize].morph) {
+                    blocks + 1
+                } else {
+                    blocks
+                };
                 bending.push(Bending {
                     triangle: i as u32,
-                    blocks: t.map(block),
-                    slots: t.map(|v| slot[v as usize]),
-                    always: t.iter().any(|&v| motion[v as usize].always),
-                    morph: t.iter().any(|&v| motion[v as usize].morph),
+                    flags: [a, b, c, extra as u32],
+                    slots: t.map(|v| slot[v as usize].min(vertices.len() as u32)),
                 });
             }
         }
@@ -168,7 +171,7 @@ impl NormalUpdate {
             bending,
             vertices,
             turned,
-            flag_count: blocks + 2,
+            flag_count: blocks + 3,
             ..NormalUpdate::default()
         };
         update.vertex_triangle_offsets.push(0);
@@ -188,8 +191,7 @@ impl NormalUpdate {
             pending: vec![false; self.flag_count],
             full: false,
             eye_turns: vec![Mat3::IDENTITY; self.turned.len()],
-            vertex_due: vec![false; self.vertices.len()],
-            due: Vec::with_capacity(self.vertices.len()),
+            vertex_due: vec![false; self.vertices.len() + 1],
         }
     }
 
@@ -206,44 +208,45 @@ impl NormalUpdate {
         normals: &mut [Vec3],
         state: &mut NormalState,
     ) -> (usize, usize) {
-        let morph = state.pending[self.flag_count - 1];
+        if state.full {
+            state.pending.fill(true);
+        }
+        *state.pending.last_mut().expect("the every-frame flag") = true;
+        let pending = &state.pending;
         let mut triangles = 0;
-        state.due.clear();
         for t in &self.bending {
-            let due = state.full
-                || t.always
-                || (t.morph && morph)
-                || t.blocks.iter().any(|&b| state.pending[b as usize]);
-            if !due {
+            let [a, b, c, d] = t.flags.map(|f| pending[f as usize]);
+            if !(a | b | c | d) {
                 continue;
             }
             let corners = self.around[t.triangle as usize];
             state.triangle_normals[t.triangle as usize] =
                 padded(super::triangle_normal(corners, positions));
-            for &s in t.slots.iter().filter(|&&s| s != u32::MAX) {
-                if !std::mem::replace(&mut state.vertex_due[s as usize], true) {
-                    state.due.push(s);
-                }
+            for s in t.slots {
+                state.vertex_due[s as usize] = true;
             }
             triangles += 1;
         }
         state.full = false;
         state.pending.fill(false);
-        for &i in &state.due {
-            let i = i as usize;
-            state.vertex_due[i] = false;
-            let range = self.vertex_triangle_offsets[i] as usize
-                ..self.vertex_triangle_offsets[i + 1] as usize;
+        let mut vertices = 0;
+        let due = state.vertex_due.iter_mut().zip(&self.vertices);
+        let spans = self.vertex_triangle_offsets.windows(2);
+        for ((due, &v), span) in due.zip(spans) {
+            if !std::mem::take(due) {
+                continue;
+            }
             let mut sum = [0.0f32; 4];
-            for &t in &self.vertex_triangles[range] {
+            for &t in &self.vertex_triangles[span[0] as usize..span[1] as usize] {
                 let m = state.triangle_normals[t as usize];
                 (0..4).for_each(|k| sum[k] += m[k]);
             }
             let mut n = [sum[0], sum[1], sum[2]];
             super::normalize(&mut n);
-            normals[self.vertices[i] as usize] = n;
+            normals[v as usize] = n;
+            vertices += 1;
         }
-        let redone = (triangles, state.due.len());
+        let redone = (triangles, vertices);
         for (vertices, turn) in self.turned.iter().zip(&state.eye_turns) {
             for &v in vertices {
                 normals[v as usize] = (*turn * glam::Vec3::from(self.rest[v as usize])).to_array();

@@ -28,16 +28,13 @@ struct Block {
     /// End of its pairs in [`FusedProduct::pair_groups`] / `pair_weights` (start: the
     /// previous block's end).
     pairs_end: u32,
-    /// The face vertex of its first row when its rows are `LANES` consecutive vertices
-    /// (written as one run), else `None` (written row by row).
-    run: Option<u32>,
 }
 
 /// The linear regions' weights by block of rows (module docs).
 #[derive(Clone, Debug, Default)]
 pub(super) struct FusedProduct {
-    /// The face vertices the product writes, ascending; block `b` holds
-    /// `rows[LANES·b ..]`, at most `LANES` of them.
+    /// The face vertices the product writes, ordered by the groups that touch them
+    /// ([`by_groups`]); block `b` holds `rows[LANES·b ..]`, at most `LANES` of them.
     rows: Vec<u32>,
     blocks: Vec<Block>,
     pair_groups: Vec<u32>,
@@ -50,8 +47,9 @@ pub(super) struct FusedProduct {
 
 impl FusedProduct {
     /// Lays out weight columns (for each group, its `(face vertex, weight)` entries) over the
-    /// rows they touch (ascending).
+    /// rows they touch.
     pub(super) fn new(columns: &[&[(u32, f32)]], rows: &[u32], rest: &[Vec3]) -> FusedProduct {
+        let rows = &by_groups(columns, rows);
         let slot_of: BTreeMap<u32, usize> = rows.iter().enumerate().map(|(i, &r)| (r, i)).collect();
         let mut pairs: BTreeMap<(usize, u32), Lanes> = BTreeMap::new();
         for (g, column) in columns.iter().enumerate() {
@@ -81,11 +79,8 @@ impl FusedProduct {
                 product.pair_weights.push(weights);
             }
             let block_rows = &rows[b * LANES..rows.len().min((b + 1) * LANES)];
-            let consecutive = block_rows.len() == LANES
-                && block_rows.windows(2).all(|pair| pair[1] == pair[0] + 1);
             product.blocks.push(Block {
                 pairs_end: product.pair_groups.len() as u32,
-                run: consecutive.then_some(block_rows[0]),
             });
             let mut lanes = [[0.0; LANES]; 3];
             for (lane, &row) in block_rows.iter().enumerate() {
@@ -109,7 +104,7 @@ impl FusedProduct {
         product
     }
 
-    /// The face vertices the product writes, ascending.
+    /// The face vertices the product writes, in block order.
     pub(super) fn rows(&self) -> &[u32] {
         &self.rows
     }
@@ -165,28 +160,38 @@ impl FusedProduct {
         let mut start = 0;
         for (b, block) in self.blocks.iter().enumerate() {
             let end = block.pairs_end as usize;
-            let [x, y, z] = block_sum(
+            let lanes = block_sum(
                 &self.rest[b],
                 &self.pair_groups[start..end],
                 &self.pair_weights[start..end],
                 displacements,
             );
             start = end;
-            let lanes = x.iter().zip(&y).zip(&z).map(|((&x, &y), &z)| [x, y, z]);
-            match block.run {
-                Some(first) => positions[first as usize..first as usize + LANES]
-                    .iter_mut()
-                    .zip(lanes)
-                    .for_each(|(p, lane)| *p = lane),
-                None => self
-                    .block_rows(b)
-                    .iter()
-                    .zip(lanes)
-                    .for_each(|(&row, lane)| positions[row as usize] = lane),
+            // Written out here: in the kernel, taking the lanes apart makes the compiler
+            // keep its sums in scalars (four times the instructions).
+            for (lane, &row) in self.block_rows(b).iter().enumerate() {
+                positions[row as usize] = [lanes[0][lane], lanes[1][lane], lanes[2][lane]];
             }
         }
         within
     }
+}
+
+/// The rows ordered by the groups that touch them (then by vertex), so that the rows of a
+/// block share their groups and its lanes are full: rows in vertex order put a zone's edge
+/// and its neighbour's in one block, each group with a few lanes of weights.
+fn by_groups(columns: &[&[(u32, f32)]], rows: &[u32]) -> Vec<u32> {
+    let mut groups_of: BTreeMap<u32, Vec<u32>> = rows.iter().map(|&r| (r, Vec::new())).collect();
+    for (g, column) in columns.iter().enumerate() {
+        for &(row, _) in column.iter() {
+            if let Some(groups) = groups_of.get_mut(&row) {
+                groups.push(g as u32);
+            }
+        }
+    }
+    let mut ordered: Vec<(Vec<u32>, u32)> = groups_of.into_iter().map(|(r, g)| (g, r)).collect();
+    ordered.sort_unstable();
+    ordered.into_iter().map(|(_, r)| r).collect()
 }
 
 /// A block's positions: its rest lanes plus each pair's weights times its group's
@@ -214,7 +219,8 @@ fn block_sum(
 mod tests {
     use super::*;
 
-    /// Two groups over ten rows (two blocks, the second partial, the first a run).
+    /// Two groups over eleven rows, one of them untouched: ordered by group, two blocks, the
+    /// second partial.
     fn product() -> (FusedProduct, Vec<Vec3>) {
         let rest: Vec<Vec3> = (0..12).map(|v| [v as f32, 1.0, -2.0]).collect();
         let first: Vec<(u32, f32)> = (0..8).map(|v| (v, 0.5)).collect();
@@ -227,7 +233,8 @@ mod tests {
     fn rows_get_rest_plus_weighted_displacements() {
         let (product, rest) = product();
         assert_eq!(product.block_count(), 2);
-        assert_eq!(product.block_rows(1), &[8, 9, 11]);
+        assert_eq!(product.block_rows(0), &[8, 0, 1, 2, 4, 5, 6, 7]);
+        assert_eq!(product.block_rows(1), &[3, 9, 11]);
         let mut positions = rest.clone();
         let mut changed = vec![false; 2];
         let d = [[2.0, 0.0, 0.0], [0.0, 4.0, 0.0]];
@@ -245,16 +252,12 @@ mod tests {
         assert!(product.apply(&d, &[false, true], &mut positions, &mut changed));
         assert_eq!(
             changed,
-            [true, true],
-            "the second group touches both blocks"
+            [false, true],
+            "the second group misses the first block"
         );
         changed.fill(false);
         assert!(product.apply(&d, &[true, false], &mut positions, &mut changed));
-        assert_eq!(
-            changed,
-            [true, false],
-            "the first group misses the second block"
-        );
+        assert_eq!(changed, [true, true], "the first group touches both blocks");
     }
 
     #[test]

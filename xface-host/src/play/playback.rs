@@ -55,6 +55,9 @@ pub fn check_failures(pose: &Pose, frame: u32) -> Result<(), FrameError> {
     }
 }
 
+/// The most positions one [`Frames::next_batch`] holds, in bytes.
+const BATCH_BYTES: usize = 64 * 1024 * 1024;
+
 /// The frames of a playback still to play, in order. It holds only where it is, so the
 /// playback is free between frames (a player publishes, renders and waits there).
 #[derive(Clone, Debug)]
@@ -79,8 +82,41 @@ impl Frames {
     }
 
     /// Frames left to play.
-    pub fn remaining(&self) -> u32 {
+    pub(crate) fn remaining(&self) -> u32 {
         self.end - self.next
+    }
+
+    /// The positions of the next frames played on `playback`'s face (no normals), one frame
+    /// after another in `out` as [`Face::deform_frames`] lays them out: at most `most` frames,
+    /// and no more than 64 MiB of positions. Returns the frames they are (empty after the last).
+    /// The playback's own pose is left with these positions and the normals of the frame
+    /// before; its next frame brings them up to date.
+    pub fn next_batch(
+        &mut self,
+        playback: &mut Playback,
+        most: u32,
+        out: &mut Vec<xface_plugin_api::Vec3>,
+    ) -> Result<Range<u32>, FrameError> {
+        let frame_bytes =
+            (playback.face.vertex_count() * std::mem::size_of::<xface_plugin_api::Vec3>()).max(1);
+        let fit = u32::try_from(BATCH_BYTES / frame_bytes)
+            .unwrap_or(u32::MAX)
+            .max(1);
+        let count = most.min(fit).min(self.remaining());
+        let first = self.next;
+        out.clear();
+        out.reserve(count as usize * playback.face.vertex_count());
+        for index in first..first + count {
+            self.next = index + 1;
+            let time = playback.timing().time_of(index);
+            let state = playback.sampler.state_at(time)?;
+            playback
+                .face
+                .deform_state_positions(state, &mut playback.pose);
+            check_failures(&playback.pose, index)?;
+            out.extend_from_slice(&playback.pose.positions);
+        }
+        Ok(first..first + count)
     }
 
     /// The next frame played on `playback`'s face, or `None` after the last.
@@ -209,5 +245,50 @@ impl Playback {
     /// The face, given back.
     pub fn into_face(self) -> Face {
         self.face
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use xface_plugin_api::FaceState;
+
+    use super::*;
+    use crate::animation::sampling::{Recorded, Timing};
+    use crate::face::batch_tests::{face, frames};
+
+    #[test]
+    fn batches_of_a_playback_are_its_frames() {
+        let face = face();
+        let n = face.vertex_count();
+        let states: Vec<FaceState> = frames()
+            .into_iter()
+            .map(|faps| {
+                let mut state = FaceState::new();
+                state.faps = faps;
+                state
+            })
+            .collect();
+        let timing = Timing::new(25.0, states.len() as f64 / 25.0).expect("a timing");
+        let recorded = || Recorded::new(states.clone(), timing).into_sampler();
+        let mut one_by_one = Playback::new(face, recorded());
+        let mut expected = Vec::new();
+        let mut frames = Frames::all(timing);
+        while let Some(frame) = frames.next(&mut one_by_one) {
+            expected.extend_from_slice(&frame.expect("plays").pose.positions);
+        }
+        let mut batched = Playback::new(one_by_one.into_face(), recorded());
+        let (mut frames, mut out, mut all) = (Frames::all(timing), Vec::new(), Vec::new());
+        let mut ranges = Vec::new();
+        loop {
+            let range = frames.next_batch(&mut batched, 5, &mut out).expect("plays");
+            if range.is_empty() {
+                break;
+            }
+            assert_eq!(out.len(), range.len() * n);
+            all.extend_from_slice(&out);
+            ranges.push(range);
+        }
+        assert_eq!(ranges, [0..5, 5..10, 10..12]);
+        assert_eq!(all, expected);
     }
 }
