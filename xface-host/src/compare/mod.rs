@@ -223,7 +223,8 @@ fn moving_in_either(face: &Face, reference: &Face) -> Vec<u32> {
     moving
 }
 
-/// Deforms one frame into `pose` and measures what needs only this deformer.
+/// Deforms one frame into `pose` and measures what needs only this deformer (positions: the
+/// metrics need no normals).
 fn measure_frame(
     face: &Face,
     geometry: &RestGeometry,
@@ -232,7 +233,7 @@ fn measure_frame(
     index: usize,
     fps: f64,
 ) -> FrameMetrics {
-    face.deform_state(state, pose);
+    face.deform_state_positions(state, pose);
     let mut row = FrameMetrics {
         frame: index as u32,
         time: index as f64 / fps,

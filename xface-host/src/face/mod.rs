@@ -771,16 +771,8 @@ impl Face {
 /// A triangle's normal, as long as twice its area.
 #[inline]
 fn triangle_normal(t: [u32; 3], positions: &[Vec3]) -> Vec3 {
-    let [a, b, c] = t.map(|v| positions[v as usize]);
-    let (e1, e2) = (
-        [b[0] - a[0], b[1] - a[1], b[2] - a[2]],
-        [c[0] - a[0], c[1] - a[1], c[2] - a[2]],
-    );
-    [
-        e1[1] * e2[2] - e1[2] * e2[1],
-        e1[2] * e2[0] - e1[0] * e2[2],
-        e1[0] * e2[1] - e1[1] * e2[0],
-    ]
+    let [a, b, c] = t.map(|v| glam::Vec3A::from_array(positions[v as usize]));
+    (b - a).cross(c - a).to_array()
 }
 
 #[inline]

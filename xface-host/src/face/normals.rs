@@ -36,17 +36,26 @@ pub(super) const FREE: u32 = u32::MAX;
 /// [`Motion::eye`] of a vertex of no eye.
 pub(super) const NO_EYE: u32 = u32::MAX;
 
-/// A triangle whose normal a frame can change, and what it depends on.
+/// A triangle whose normal a frame can change.
 #[derive(Clone, Copy, Debug)]
 struct Bending {
-    /// Index into [`NormalUpdate::around`].
+    /// Index into [`NormalUpdate::rest_triangle_normals`] (and a pose's triangle normals).
     triangle: u32,
-    /// The flags it is redone for: its corners' product blocks, and the every-frame or the
-    /// morph flag when a corner has one (the never-set flag where there is nothing).
-    flags: [u32; 4],
+    /// Its corners.
+    corners: [u32; 3],
     /// Its corners' slots in [`NormalUpdate::vertices`] (the spare slot past its end for a
     /// corner that is not recomputed).
     slots: [u32; 3],
+}
+
+/// Bending triangles that are redone for the same flags, checked once for all of them.
+#[derive(Clone, Copy, Debug)]
+struct Run {
+    /// Its triangles' corners' product blocks, and the every-frame or the morph flag when a
+    /// corner has one (the never-set flag where there is nothing), sorted.
+    flags: [u32; 4],
+    /// End of its triangles in [`NormalUpdate::bending`].
+    end: u32,
 }
 
 /// The normals of one face (module docs).
@@ -54,11 +63,11 @@ struct Bending {
 pub(super) struct NormalUpdate {
     /// Every vertex's normal at rest.
     pub(super) rest: Vec<Vec3>,
-    /// Every triangle of a recomputed vertex, in mesh order.
-    around: Vec<[u32; 3]>,
+    /// The rest normal of every triangle of a recomputed vertex, in mesh order.
     rest_triangle_normals: Vec<Padded>,
-    /// Those of `around` that can bend.
+    /// Those of `around` that can bend, by run.
     bending: Vec<Bending>,
+    runs: Vec<Run>,
     /// The recomputed vertices, ascending.
     vertices: Vec<u32>,
     /// For each of `vertices`, its triangles (indices into `around`):
@@ -148,11 +157,16 @@ impl NormalUpdate {
                 } else {
                     blocks
                 };
-                bending.push(Bending {
-                    triangle: i as u32,
-                    flags: [a, b, c, extra as u32],
-                    slots: t.map(|v| slot[v as usize].min(vertices.len() as u32)),
-                });
+                let mut flags = [a, b, c, extra as u32];
+                flags.sort_unstable();
+                bending.push((
+                    flags,
+                    Bending {
+                        triangle: i as u32,
+                        corners: *t,
+                        slots: t.map(|v| slot[v as usize].min(vertices.len() as u32)),
+                    },
+                ));
             }
         }
         let mut turned = vec![Vec::new(); eyes];
@@ -161,14 +175,25 @@ impl NormalUpdate {
                 turned[m.eye as usize].push(v as u32);
             }
         }
+        bending.sort_by_key(|(flags, t)| (*flags, t.triangle));
+        let mut runs: Vec<Run> = Vec::new();
+        for (i, (flags, _)) in bending.iter().enumerate() {
+            match runs.last_mut() {
+                Some(run) if run.flags == *flags => run.end = i as u32 + 1,
+                _ => runs.push(Run {
+                    flags: *flags,
+                    end: i as u32 + 1,
+                }),
+            }
+        }
         let mut update = NormalUpdate {
             rest: super::rest_normals(triangles, rest),
             rest_triangle_normals: around
                 .iter()
                 .map(|&t| padded(super::triangle_normal(t, rest)))
                 .collect(),
-            around,
-            bending,
+            bending: bending.into_iter().map(|(_, t)| t).collect(),
+            runs,
             vertices,
             turned,
             flag_count: blocks + 3,
@@ -214,18 +239,21 @@ impl NormalUpdate {
         *state.pending.last_mut().expect("the every-frame flag") = true;
         let pending = &state.pending;
         let mut triangles = 0;
-        for t in &self.bending {
-            let [a, b, c, d] = t.flags.map(|f| pending[f as usize]);
-            if !(a | b | c | d) {
-                continue;
+        let mut start = 0;
+        for run in &self.runs {
+            let end = run.end as usize;
+            let [a, b, c, d] = run.flags.map(|f| pending[f as usize]);
+            if a | b | c | d {
+                for t in &self.bending[start..end] {
+                    state.triangle_normals[t.triangle as usize] =
+                        padded(super::triangle_normal(t.corners, positions));
+                    for s in t.slots {
+                        state.vertex_due[s as usize] = true;
+                    }
+                }
+                triangles += end - start;
             }
-            let corners = self.around[t.triangle as usize];
-            state.triangle_normals[t.triangle as usize] =
-                padded(super::triangle_normal(corners, positions));
-            for s in t.slots {
-                state.vertex_due[s as usize] = true;
-            }
-            triangles += 1;
+            start = end;
         }
         state.full = false;
         state.pending.fill(false);
