@@ -150,21 +150,27 @@ impl FusedProduct {
             .flatten()
             .all(|d| d.abs() < self.finite_limit);
         let mut start = 0;
-        let blocks = self
-            .blocks
-            .iter()
-            .zip(&self.rest)
-            .zip(self.rows.chunks(LANES));
-        for (((block, rest), rows), flag) in blocks.zip(changed.iter_mut()) {
+        for (block, flag) in self.blocks.iter().zip(changed.iter_mut()) {
             let end = block.pairs_end as usize;
-            let groups = &self.pair_groups[start..end];
-            *flag |= groups.iter().any(|&g| moved[g as usize]);
-            let [x, y, z] = block_sum(rest, groups, &self.pair_weights[start..end], displacements);
+            *flag |= self.pair_groups[start..end]
+                .iter()
+                .any(|&g| moved[g as usize]);
+            start = end;
+        }
+        let mut start = 0;
+        for (b, block) in self.blocks.iter().enumerate() {
+            let end = block.pairs_end as usize;
+            let lanes = block_sum(
+                &self.rest[b],
+                &self.pair_groups[start..end],
+                &self.pair_weights[start..end],
+                displacements,
+            );
             start = end;
             // Written out here: in the kernel, taking the lanes apart makes the compiler
             // keep its sums in scalars (four times the instructions).
-            for (((&row, x), y), z) in rows.iter().zip(x).zip(y).zip(z) {
-                positions[row as usize] = [x, y, z];
+            for (lane, &row) in self.block_rows(b).iter().enumerate() {
+                positions[row as usize] = [lanes[0][lane], lanes[1][lane], lanes[2][lane]];
             }
         }
         within
