@@ -382,7 +382,8 @@ fn play(
     let mut largest = (0.0f32, 0usize);
     let mut baked_count = 0usize;
     for (k, state) in frames.states.iter().enumerate() {
-        face.deform_state(state, &mut pose);
+        // Positions only: the targets and the residual need no normals.
+        face.deform_state_positions(state, &mut pose);
         check_failures(&pose, u32::try_from(k).unwrap_or(u32::MAX))?;
         let faps = face.played_faps(state);
         let values: Vec<f32> = fields.iter().map(|f| faps.value_or_zero(f.fap)).collect();
