@@ -7,9 +7,9 @@
 //! the skin no FAP reaches), and turns with its eye when the class is an eye's; a vertex all of
 //! whose triangles do so keeps its rest normal, or turns it with the eye — no triangle is
 //! summed for it. Every other vertex is recomputed, and only in frames that moved one of its
-//! triangles' corners: the product marks the blocks of rows it changed, and the triangles
-//! read those marks. Each recomputed vertex sums its triangles in mesh order, as a full
-//! recompute does.
+//! triangles' corners: the product marks the blocks of rows whose weight groups moved, and
+//! the triangles, sorted into runs that depend on the same marks, read them once a run. Each
+//! recomputed vertex sums its triangles in mesh order, as a full recompute does.
 
 use glam::Mat3;
 use xface_plugin_api::Vec3;
@@ -65,7 +65,8 @@ pub(super) struct NormalUpdate {
     pub(super) rest: Vec<Vec3>,
     /// The rest normal of every triangle of a recomputed vertex, in mesh order.
     rest_triangle_normals: Vec<Padded>,
-    /// Those of `around` that can bend, by run.
+    /// The triangles of recomputed vertices that can bend, grouped in runs that share their
+    /// flags.
     bending: Vec<Bending>,
     runs: Vec<Run>,
     /// The recomputed vertices, ascending.

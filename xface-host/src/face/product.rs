@@ -1,7 +1,7 @@
 //! The fused product of the linear regions, laid out to stream.
 //!
-//! The rows the product moves are cut into blocks of [`LANES`] consecutive rows (in face
-//! vertex order). Each block stores, for every weight group that touches it, the group and its
+//! The rows the product moves, ordered by the weight groups that touch them, are cut into
+//! blocks of [`LANES`] rows. Each block stores, for every weight group that touches it, the group and its
 //! [`LANES`] weights (zero where the group misses a row), and its rows' rest positions by
 //! component. A frame sums `weight · displacement` over a block's groups in registers, one lane
 //! per row, and writes each row once: no reset pass, no scattered read-modify-write, a loop the
@@ -10,7 +10,8 @@
 //! Finite output is guaranteed without looking at every vertex: a row moves at most
 //! `max |displacement| · Σ|weight|` from a finite rest, so when the frame's largest group
 //! displacement is under [`FusedProduct::finite_limit`] every row is finite; only a frame past
-//! it (values near `f32::MAX`) or with a NaN is checked vertex by vertex.
+//! it (values near `f32::MAX`) or with a NaN is checked vertex by vertex, after the caller
+//! redoes the product by column.
 
 use std::collections::BTreeMap;
 
