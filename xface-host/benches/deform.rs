@@ -14,7 +14,7 @@ use xface_host::config::{ConfigFile, DeformerChoice};
 use xface_host::face::{Face, LoadOptions, load_face};
 use xface_host::formats::fap::FapSequence;
 use xface_host::plugins::Registry;
-use xface_plugin_api::{FapFrame, FapId};
+use xface_plugin_api::{FaceState, FapFrame, FapId};
 
 const DEFORMERS: [&str; 3] = ["raised-cosine", "rbf", "ffd"];
 
@@ -110,9 +110,10 @@ fn frame(c: &mut Criterion) {
             c.bench_function(&format!("frame/{name}/{deformer}"), |b| {
                 b.iter(|| face.deform(black_box(next.next().expect("cycle")), &mut pose))
             });
-            let mut out = Vec::new();
+            let states: Vec<FaceState> = frames.iter().cloned().map(FaceState::from).collect();
+            let mut out = vec![[0.0; 3]; states.len() * face.vertex_count()];
             c.bench_function(&format!("batch/{name}/{deformer}"), |b| {
-                b.iter(|| face.deform_frames(black_box(&frames), &mut pose, &mut out))
+                b.iter(|| face.deform_frames(black_box(&states), &mut pose, &mut out))
             });
             let all = every_fap();
             c.bench_function(&format!("deform-every-fap/{name}/{deformer}"), |b| {

@@ -21,7 +21,7 @@ use xface_plugin_api::{Deformer, PluginInfo, SourceFactory};
 use crate::diag::nearest;
 
 mod c_abi;
-pub use c_abi::{C_ABI_VERSION, PYTHON_BRIDGE_VARIABLE};
+pub use c_abi::{C_ABI_VERSION, PYTHON_BRIDGE_VARIABLE, in_process_deformer};
 
 /// Where a deformer comes from.
 #[derive(Clone, PartialEq, Eq, Debug)]
@@ -30,6 +30,9 @@ pub enum Origin {
     BuiltIn,
     /// Loaded from this dynamic library.
     Library(PathBuf),
+    /// Given by the program that embeds the host (e.g. a Python object, through the `xface`
+    /// package), as it names it.
+    Program(String),
 }
 
 impl fmt::Display for Origin {
@@ -37,6 +40,7 @@ impl fmt::Display for Origin {
         match self {
             Origin::BuiltIn => f.write_str("built-in"),
             Origin::Library(path) => write!(f, "{}", path.display()),
+            Origin::Program(what) => f.write_str(what),
         }
     }
 }
@@ -524,6 +528,7 @@ impl Origin {
         match self {
             Origin::Library(path) => path.clone(),
             Origin::BuiltIn => PathBuf::from("<built-in>"),
+            Origin::Program(what) => PathBuf::from(format!("<{what}>")),
         }
     }
 }

@@ -22,6 +22,16 @@ pub struct FaceState {
     weights: Vec<(String, f32)>,
 }
 
+impl From<FapFrame> for FaceState {
+    /// A state of these FAPs and no morph-target weight.
+    fn from(faps: FapFrame) -> FaceState {
+        FaceState {
+            faps,
+            weights: Vec::new(),
+        }
+    }
+}
+
 impl FaceState {
     /// A state that sets nothing.
     pub fn new() -> FaceState {

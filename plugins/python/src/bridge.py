@@ -124,6 +124,12 @@ def load(path):
         raise XfaceError(
             "defines no deformer: give it a class `Deformer`, or list its deformers in `DEFORMERS`"
         )
+    return describe_all(deformers)
+
+
+def describe_all(deformers):
+    """Deformers (classes are instantiated) as `load` gives them: the module's, or objects a
+    program that runs Python hands over directly (the `xface` package's `Registry.add`)."""
     return [_describe(d() if isinstance(d, type) else d) for d in deformers]
 
 

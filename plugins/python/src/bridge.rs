@@ -165,13 +165,44 @@ type Described = (
 );
 
 fn load(py: Python<'_>, path: &str) -> PyResult<Vec<*const XfaceDeformer>> {
-    let described = helper(py)?.call_method1("load", (path,))?;
+    descriptors(&helper(py)?.call_method1("load", (path,))?)
+}
+
+/// A descriptor for each of `bridge.py`'s described deformers.
+fn descriptors(described: &Bound<'_, PyAny>) -> PyResult<Vec<*const XfaceDeformer>> {
     let mut table = Vec::new();
     for item in described.try_iter()? {
         let (object, name, version, description, params): Described = item?.extract()?;
         table.push(descriptor(object, name, version, description, params)?);
     }
     Ok(table)
+}
+
+/// The deformers of the Python module at `path`, for a program that already runs Python and
+/// holds the GIL (the `xface` Python package): what `xface_python_deformers` gives the host,
+/// as descriptors that live for the rest of the process.
+pub fn module_deformers(py: Python<'_>, path: &str) -> Result<Vec<&'static XfaceDeformer>, String> {
+    guarded(|| load(py, path).map_err(|e| describe(py, e))).map(leaked)
+}
+
+/// Python deformer objects (or classes, instantiated) given directly, checked as a module's
+/// `DEFORMERS` are: the same descriptors as [`module_deformers`].
+pub fn object_deformers(
+    py: Python<'_>,
+    objects: &Bound<'_, PyAny>,
+) -> Result<Vec<&'static XfaceDeformer>, String> {
+    guarded(|| {
+        helper(py)
+            .and_then(|h| descriptors(&h.call_method1("describe_all", (objects,))?))
+            .map_err(|e| describe(py, e))
+    })
+    .map(leaked)
+}
+
+/// Descriptors made by [`descriptor`], which leaks them: they live as long as the process.
+fn leaked(table: Vec<*const XfaceDeformer>) -> Vec<&'static XfaceDeformer> {
+    // SAFETY: every pointer is a leaked `PyDeformer`'s first field, never freed.
+    table.into_iter().map(|raw| unsafe { &*raw }).collect()
 }
 
 fn descriptor(

@@ -9,12 +9,18 @@
 //! A linear Python deformer computes its weights once, at bind time; the host then does the
 //! per-frame product in its own fused kernel, so it costs per frame what a Rust one does. A
 //! deformer that is not linear runs its `apply` in Python every frame.
+//!
+//! A program that already runs Python (the `xface` package, `python/`) links the bridge as a
+//! Rust library instead and gets the same descriptors, checked by the same code, from
+//! `module_deformers` and `object_deformers` (with `python`).
 #![allow(unsafe_code)] // The C interface: extern functions and the pointers they are given.
 
 use xface_c_abi::{XFACE_C_ABI_VERSION, XfaceDeformer};
 
 #[cfg(feature = "python")]
 mod bridge;
+#[cfg(feature = "python")]
+pub use bridge::{module_deformers, object_deformers};
 
 /// The header version this bridge implements, read by the host before any call.
 #[unsafe(no_mangle)]

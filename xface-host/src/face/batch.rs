@@ -2,32 +2,41 @@
 //! arrays (metrics over a take, the Python package) rather than a pose per frame. Positions
 //! only: a batch skips the normals, most of a frame's cost.
 
-use xface_plugin_api::{FapFrame, Vec3};
+use xface_plugin_api::{FaceState, Vec3};
 
 use super::{Face, Pose};
 
 impl Face {
-    /// The positions of each of `frames` (steps 1–3 of a frame, in the head's frame), one
-    /// frame after another in `out`: frame `f`'s vertex `v` is `out[f · n + v]` for `n`
-    /// vertices. `out` is cleared first; its capacity is kept, so a caller that goes through a
-    /// take in chunks allocates once. `pose` carries the work from frame to frame.
+    /// The positions of each of `states` (steps 1–3 of a frame, with the head's turn applied:
+    /// where each vertex is in the scene, as an OBJ export writes it), one frame after another
+    /// in `out`: frame `f`'s vertex `v` is `out[f · n + v]` for `n` vertices. `out` holds
+    /// exactly `states.len() · n` positions (it panics otherwise), so a caller can hand it any
+    /// memory, a numpy array's included; `pose` carries the work from frame to frame.
     ///
-    /// Stops at the first frame a deformer failed on and returns its index in `frames`, with
+    /// Stops at the first frame a deformer failed on and returns its index in `states`, with
     /// the reasons in `pose.failures`; `out` then holds the frames before it.
     pub fn deform_frames(
         &self,
-        frames: &[FapFrame],
+        states: &[FaceState],
         pose: &mut Pose,
-        out: &mut Vec<Vec3>,
+        out: &mut [Vec3],
     ) -> Result<(), usize> {
-        out.clear();
-        out.reserve(frames.len() * self.vertex_count());
-        for (f, frame) in frames.iter().enumerate() {
-            self.deform_positions(frame, pose);
+        let n = self.vertex_count();
+        assert_eq!(
+            out.len(),
+            states.len() * n,
+            "a batch holds frames × vertices"
+        );
+        for (f, (state, slot)) in states
+            .iter()
+            .zip(out.chunks_exact_mut(n.max(1)))
+            .enumerate()
+        {
+            self.deform_state_positions(state, pose);
             if !pose.failures.is_empty() {
                 return Err(f);
             }
-            out.extend_from_slice(&pose.positions);
+            self.write_world_positions(pose, slot);
         }
         Ok(())
     }
@@ -35,7 +44,7 @@ impl Face {
 
 #[cfg(test)]
 pub(crate) mod tests {
-    use xface_plugin_api::FapId;
+    use xface_plugin_api::{Expression, FapId, Viseme};
 
     use super::*;
     use crate::face::{LoadOptions, open_face};
@@ -47,44 +56,79 @@ pub(crate) mod tests {
             .face
     }
 
-    pub(crate) fn frames() -> Vec<FapFrame> {
+    /// Every low-level FAP moving (the head's turn included), and a viseme and an
+    /// expression in every third frame (morph targets).
+    pub(crate) fn frames() -> Vec<FaceState> {
         (0..12)
             .map(|i| {
-                let mut frame = FapFrame::new();
+                let mut state = FaceState::new();
                 for fap in FapId::all().filter(|f| !f.is_high_level()) {
-                    frame.set(
+                    state.faps.set(
                         fap,
                         200.0 * (0.4 * i as f32 + f32::from(fap.number())).sin(),
                     );
                 }
-                frame
+                if i % 3 == 0 {
+                    state.faps.set_viseme(Some(Viseme {
+                        select1: 10,
+                        select2: 4,
+                        blend: 40,
+                        define: false,
+                    }));
+                    state.faps.set_expression(Some(Expression {
+                        select1: 1,
+                        intensity1: 50,
+                        ..Expression::default()
+                    }));
+                }
+                state
             })
             .collect()
     }
 
     #[test]
-    fn a_batch_holds_each_frames_positions_in_order() {
+    fn a_batch_holds_each_frames_world_positions_in_order() {
         let face = face();
         let (n, frames) = (face.vertex_count(), frames());
-        let mut out = Vec::new();
+        let mut out = vec![[0.0; 3]; frames.len() * n];
         let mut pose = face.rest_pose();
         assert_eq!(face.deform_frames(&frames, &mut pose, &mut out), Ok(()));
-        assert_eq!(out.len(), frames.len() * n);
         let mut one = face.rest_pose();
-        for (f, frame) in frames.iter().enumerate() {
-            face.deform_positions(frame, &mut one);
-            assert_eq!(&out[f * n..(f + 1) * n], &one.positions[..], "frame {f}");
+        for (f, state) in frames.iter().enumerate() {
+            face.deform_state(state, &mut one);
+            assert!(one.head.is_some(), "the head turns");
+            assert_eq!(
+                &out[f * n..(f + 1) * n],
+                &face.world_positions(&one)[..],
+                "frame {f}"
+            );
         }
+        let (rest, viseme) = (&face.rest_positions()[..], &out[..n]);
+        let moved = |a: &[Vec3], b: &[Vec3]| a.iter().zip(b).filter(|(p, q)| p != q).count();
+        let mut without = frames[0].clone();
+        without.faps.set_viseme(None);
+        without.faps.set_expression(None);
+        face.deform_state(&without, &mut one);
+        assert!(
+            moved(viseme, &face.world_positions(&one)) > 100,
+            "the viseme plays"
+        );
+        assert!(moved(viseme, rest) > 1000);
     }
 
     #[test]
     fn a_batch_stops_at_the_frame_a_deformer_failed_on() {
         let face = face();
         let mut frames = frames();
-        frames[4].set(FapId::new(3).expect("open_jaw"), f32::INFINITY);
-        let (mut out, mut pose) = (Vec::new(), face.rest_pose());
+        frames[4]
+            .faps
+            .set(FapId::new(3).expect("open_jaw"), f32::INFINITY);
+        let mut out = vec![[f32::NAN; 3]; frames.len() * face.vertex_count()];
+        let mut pose = face.rest_pose();
         assert_eq!(face.deform_frames(&frames, &mut pose, &mut out), Err(4));
-        assert_eq!(out.len(), 4 * face.vertex_count());
+        let written = 4 * face.vertex_count();
+        assert!(out[..written].iter().flatten().all(|c| c.is_finite()));
+        assert!(out[written..].iter().flatten().all(|c| c.is_nan()));
         assert!(!pose.failures.is_empty());
     }
 }

@@ -2,7 +2,7 @@
 
 use std::time::Instant;
 
-use xface_plugin_api::FapFrame;
+use xface_plugin_api::{FaceState, FapFrame};
 
 use super::Face;
 
@@ -63,8 +63,8 @@ pub struct FrameCosts {
     pub whole: Percentiles,
     /// Normals: the whole frame's median less the deformation's.
     pub normals: f64,
-    /// Per frame of a batch ([`Face::deform_frames`] over the whole file: positions out, no
-    /// normals).
+    /// Per frame of a batch ([`Face::deform_frames`] over the whole file: world positions
+    /// out, no normals).
     pub batch: Percentiles,
     /// Passes timed (one sample each: the pass's time over its frames).
     pub samples: usize,
@@ -83,7 +83,8 @@ pub fn time_frames(face: &Face, frames: &[FapFrame], passes: u32) -> FrameCosts 
     let per_frame =
         |elapsed: std::time::Duration| elapsed.as_secs_f64() * 1e6 / frames.len() as f64;
     let (mut deformation, mut whole, mut batch) = (Vec::new(), Vec::new(), Vec::new());
-    let mut out = Vec::new();
+    let states: Vec<FaceState> = frames.iter().cloned().map(FaceState::from).collect();
+    let mut out = vec![[0.0; 3]; states.len() * face.vertex_count()];
     let mut redone = (0usize, 0usize);
     for _ in 0..passes {
         let start = Instant::now();
@@ -100,7 +101,7 @@ pub fn time_frames(face: &Face, frames: &[FapFrame], passes: u32) -> FrameCosts 
         whole.push(per_frame(start.elapsed()));
         let start = Instant::now();
         // A frame a deformer fails on ends the batch early: that is timed too.
-        let _ = face.deform_frames(frames, &mut pose, &mut out);
+        let _ = face.deform_frames(&states, &mut pose, &mut out);
         batch.push(per_frame(start.elapsed()));
     }
     let (deformation, whole) = (

@@ -755,15 +755,21 @@ impl Face {
 
     /// The positions with the head's rotation applied: where each vertex is in the scene.
     pub fn world_positions(&self, pose: &Pose) -> Vec<Vec3> {
+        let mut world = vec![[0.0; 3]; pose.positions.len()];
+        self.write_world_positions(pose, &mut world);
+        world
+    }
+
+    /// [`Face::world_positions`] into `out`, as long as the pose's positions.
+    pub(crate) fn write_world_positions(&self, pose: &Pose, out: &mut [Vec3]) {
         match pose.head {
             Some((rotation, pivot)) => {
                 let pivot = glam::Vec3::from(pivot);
-                pose.positions
-                    .iter()
-                    .map(|&p| (pivot + rotation * (glam::Vec3::from(p) - pivot)).to_array())
-                    .collect()
+                for (world, &p) in out.iter_mut().zip(&pose.positions) {
+                    *world = (pivot + rotation * (glam::Vec3::from(p) - pivot)).to_array();
+                }
             }
-            None => pose.positions.clone(),
+            None => out.copy_from_slice(&pose.positions),
         }
     }
 }

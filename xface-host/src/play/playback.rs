@@ -87,26 +87,27 @@ impl Frames {
     }
 
     /// The positions of the next frames played on `playback`'s face (no normals), one frame
-    /// after another in `out` as [`Face::deform_frames`] lays them out: at most `most` frames,
-    /// and no more than 64 MiB of positions. Returns the frames they are (empty after the last).
-    /// The playback's own pose is left with these positions and the normals of the frame
-    /// before; its next frame brings them up to date.
+    /// after another in `out` as [`Face::deform_frames`] lays them out (the head's turn
+    /// applied): at most `most` frames, and no more than 64 MiB of positions. Returns the
+    /// frames they are (empty after the last). The playback's own pose is left with the last
+    /// frame's positions and the normals of the frame before; its next frame brings them up
+    /// to date.
     pub fn next_batch(
         &mut self,
         playback: &mut Playback,
         most: u32,
         out: &mut Vec<xface_plugin_api::Vec3>,
     ) -> Result<Range<u32>, FrameError> {
-        let frame_bytes =
-            (playback.face.vertex_count() * std::mem::size_of::<xface_plugin_api::Vec3>()).max(1);
+        let n = playback.face.vertex_count();
+        let frame_bytes = (n * std::mem::size_of::<xface_plugin_api::Vec3>()).max(1);
         let fit = u32::try_from(BATCH_BYTES / frame_bytes)
             .unwrap_or(u32::MAX)
             .max(1);
         let count = most.min(fit).min(self.remaining());
         let first = self.next;
         out.clear();
-        out.reserve(count as usize * playback.face.vertex_count());
-        for index in first..first + count {
+        out.resize(count as usize * n, [0.0; 3]);
+        for (index, slot) in (first..first + count).zip(out.chunks_exact_mut(n.max(1))) {
             self.next = index + 1;
             let time = playback.timing().time_of(index);
             let state = playback.sampler.state_at(time)?;
@@ -114,7 +115,7 @@ impl Frames {
                 .face
                 .deform_state_positions(state, &mut playback.pose);
             check_failures(&playback.pose, index)?;
-            out.extend_from_slice(&playback.pose.positions);
+            playback.face.write_world_positions(&playback.pose, slot);
         }
         Ok(first..first + count)
     }
@@ -250,8 +251,6 @@ impl Playback {
 
 #[cfg(test)]
 mod tests {
-    use xface_plugin_api::FaceState;
-
     use super::*;
     use crate::animation::sampling::{Recorded, Timing};
     use crate::face::batch_tests::{face, frames};
@@ -260,21 +259,16 @@ mod tests {
     fn batches_of_a_playback_are_its_frames() {
         let face = face();
         let n = face.vertex_count();
-        let states: Vec<FaceState> = frames()
-            .into_iter()
-            .map(|faps| {
-                let mut state = FaceState::new();
-                state.faps = faps;
-                state
-            })
-            .collect();
+        let states = frames();
+        // The same face again, to turn each frame's pose into the world as a batch does.
+        let world = crate::face::batch_tests::face();
         let timing = Timing::new(25.0, states.len() as f64 / 25.0).expect("a timing");
         let recorded = || Recorded::new(states.clone(), timing).into_sampler();
         let mut one_by_one = Playback::new(face, recorded());
         let mut expected = Vec::new();
         let mut frames = Frames::all(timing);
         while let Some(frame) = frames.next(&mut one_by_one) {
-            expected.extend_from_slice(&frame.expect("plays").pose.positions);
+            expected.extend(world.world_positions(frame.expect("plays").pose));
         }
         let mut batched = Playback::new(one_by_one.into_face(), recorded());
         let (mut frames, mut out, mut all) = (Frames::all(timing), Vec::new(), Vec::new());

@@ -119,6 +119,19 @@ fn deformers_of(
         .collect()
 }
 
+/// A deformer descriptor that is already in this process — a C plugin linked into the program,
+/// or the Python package's deformers (`python/`, through the bridge linked as a library) — as
+/// a [`Deformer`], checked and called exactly as a loaded C plugin's are.
+///
+/// # Safety
+/// `raw` keeps to `xface_deformer.h` for the rest of the process: its strings are
+/// NUL-terminated and its functions do what the header says with what they are given.
+pub unsafe fn in_process_deformer(
+    raw: &'static XfaceDeformer,
+) -> Result<Arc<dyn Deformer>, String> {
+    CDeformer::new(raw).map(|d| Arc::new(d) as Arc<dyn Deformer>)
+}
+
 /// The environment variable naming the Python bridge library.
 pub const PYTHON_BRIDGE_VARIABLE: &str = "XFACE_PYTHON_BRIDGE";
 
