@@ -128,6 +128,8 @@ impl TimeUnit {
 /// A blendshape take.
 pub struct ArkitSource {
     columns: Vec<Column>,
+    /// The header of each column in `columns`.
+    names: Vec<String>,
     times: Vec<f64>,
     /// Row-major values, one row per time.
     values: Vec<f32>,
@@ -187,6 +189,7 @@ impl ArkitSource {
         let unit = TimeUnit::of_header(headers.get(0).unwrap_or(""));
         let mut columns = Vec::new();
         let mut used = Vec::new();
+        let mut names = Vec::new();
         let mut ignored = Vec::new();
         let mut retargeted = Vec::new();
         for (i, header) in headers.iter().enumerate().skip(1) {
@@ -216,6 +219,7 @@ impl ArkitSource {
                 }
             }
             used.push(i);
+            names.push(header.to_owned());
         }
         let mut notices = Vec::new();
         if !retargeted.is_empty() {
@@ -294,10 +298,30 @@ impl ArkitSource {
         }
         Ok(ArkitSource {
             columns,
+            names,
             times,
             values,
             notices,
         })
+    }
+}
+
+impl ArkitSource {
+    /// The headers of the columns the take plays (blendshapes, head and eye angles), in file
+    /// order.
+    pub fn column_names(&self) -> &[String] {
+        &self.names
+    }
+
+    /// Each row's time in seconds, from 0 at the first row.
+    pub fn times(&self) -> &[f64] {
+        &self.times
+    }
+
+    /// The values, row-major: row `r`'s column `c` is `values()[r · column_names().len() + c]`
+    /// (a row without a tracked face holds the last tracked one).
+    pub fn values(&self) -> &[f32] {
+        &self.values
     }
 }
 

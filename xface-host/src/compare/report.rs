@@ -315,7 +315,7 @@ pub(crate) fn format_number(v: f64, integer: bool) -> String {
 }
 
 /// The columns of `metrics.csv`, in order.
-pub(crate) const CSV_COLUMNS: [&str; 17] = [
+pub const CSV_COLUMNS: [&str; 17] = [
     "deformer",
     "frame",
     "time",

@@ -103,7 +103,7 @@ pub(crate) mod tests {
                 "frame {f}"
             );
         }
-        let (rest, viseme) = (&face.rest_positions()[..], &out[..n]);
+        let (rest, viseme) = (face.rest_positions(), &out[..n]);
         let moved = |a: &[Vec3], b: &[Vec3]| a.iter().zip(b).filter(|(p, q)| p != q).count();
         let mut without = frames[0].clone();
         without.faps.set_viseme(None);
