@@ -235,6 +235,7 @@ fn every_room_and_folder_architecture_names_exists() {
                 "deformers/",
                 "tests/",
                 "docs/",
+                "python/",
             ]
             .iter()
             .any(|top| token.starts_with(top))
