@@ -103,3 +103,26 @@ def test_bad_input_raises_the_hosts_messages():
         face.deform(faps)
     with pytest.raises(xface.XfaceError, match=r"viseme, frame 0: blend is 64; expected 0 to 63"):
         face.deform(np.full(68, np.nan), viseme=[1, 2, 64, 0])
+
+
+def test_fit_recovers_the_faps_that_made_a_shape():
+    face = xface.Face.open()
+    faps = np.full(68, np.nan)
+    faps[2] = 350.0  # FAP 3, open_jaw
+    faps[30] = 120.0  # FAP 31, raise_l_i_eyebrow
+    target = face.deform(faps)
+    # Through this face's own deformation the shape is explained exactly, by those two FAPs.
+    found = xface.fit(face, target, map="face")
+    moved = {n + 1 for n, v in enumerate(found.faps) if abs(np.nan_to_num(v)) > 1.0}
+    assert moved == {3, 31}
+    assert found.faps[2] == pytest.approx(350.0, rel=1e-4)
+    assert found.faps[30] == pytest.approx(120.0, rel=1e-4)
+    assert found.rms_residual < 1e-6 * face.size
+    assert all(abs(angle) < 1e-6 for angle in found.turn)
+    # The standard's map asks each point to move by its own FAPs alone: the lips, which the
+    # jaw's zone also moves, take FAPs of their own, and the two given come back as given.
+    standard = xface.fit(face, target)
+    assert standard.faps[2] == pytest.approx(350.0, rel=0.01)
+    assert standard.faps[30] == pytest.approx(120.0, rel=0.01)
+    per_frame = face.fit(np.stack([face.rest, target]), map="face")
+    assert len(per_frame) == 2 and abs(np.nan_to_num(per_frame[0].faps)).max() < 1.0
