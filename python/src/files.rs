@@ -159,13 +159,12 @@ pub(crate) fn read_arkit(
     frame_rate: f64,
 ) -> PyResult<Bound<'_, PyDict>> {
     let take = ArkitSource::read(&path, frame_rate, &SourceContext::default()).map_err(error)?;
-    let columns = take.column_names().len();
-    let rows = take.times().len();
-    let values = Array2::from_shape_vec((rows, columns), take.values().to_vec())
+    let (names, times, values) = take.table();
+    let values = Array2::from_shape_vec((times.len(), names.len()), values.to_vec())
         .map_err(|e| error(format!("{}: {e}", path.display())))?;
     let out = PyDict::new(py);
-    out.set_item("columns", take.column_names())?;
-    out.set_item("times", PyArray1::from_slice(py, take.times()))?;
+    out.set_item("columns", names)?;
+    out.set_item("times", PyArray1::from_slice(py, times))?;
     out.set_item("values", values.into_pyarray(py))?;
     Ok(out)
 }

@@ -18,7 +18,7 @@ use crate::formats::fap::{FapReader, FapSequence};
 pub const SENTENCE: &str = "Hello! I am the Xface-rs talking head. I can smile, blink, and speak.";
 /// The project's own FAP sequence (a smile, a blink, an "ah", a glance), for machines without
 /// Festival.
-pub const HELLO_FAP: &str = include_str!("../../configs/examples/hello.fap");
+pub(crate) const HELLO_FAP: &str = include_str!("../../configs/examples/hello.fap");
 
 /// The demo's animation.
 pub struct Performance {
@@ -33,7 +33,7 @@ pub struct Performance {
 }
 
 /// The demo's animation on a face offering `context`: [`SENTENCE`] spoken by Festival into
-/// `stem.wav`/`.segs`, with a smile, blinks and a glance; without Festival, [`HELLO_FAP`].
+/// `stem.wav`/`.segs`, with a smile, blinks and a glance; without Festival, the project's `hello.fap`.
 pub fn performance(context: &SourceContext, stem: &Path) -> Result<Performance, SourceError> {
     match synthesise(SENTENCE, &TtsEngine::Festival, stem) {
         Ok(speech) => {

@@ -307,21 +307,12 @@ impl ArkitSource {
 }
 
 impl ArkitSource {
-    /// The headers of the columns the take plays (blendshapes, head and eye angles), in file
-    /// order.
-    pub fn column_names(&self) -> &[String] {
-        &self.names
-    }
-
-    /// Each row's time in seconds, from 0 at the first row.
-    pub fn times(&self) -> &[f64] {
-        &self.times
-    }
-
-    /// The values, row-major: row `r`'s column `c` is `values()[r · column_names().len() + c]`
-    /// (a row without a tracked face holds the last tracked one).
-    pub fn values(&self) -> &[f32] {
-        &self.values
+    /// The take as read: the headers of the columns it plays (blendshapes, head and eye
+    /// angles, in file order), each row's time in seconds from 0, and the values row-major
+    /// (row `r`'s column `c` at `r · columns + c`; a row without a tracked face holds the last
+    /// tracked one).
+    pub fn table(&self) -> (&[String], &[f64], &[f32]) {
+        (&self.names, &self.times, &self.values)
     }
 }
 

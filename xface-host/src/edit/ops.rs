@@ -172,7 +172,7 @@ pub(crate) fn mirror_vertex(mesh: &Mesh, part: &Part, vertex: u32) -> Option<u32
 
 /// Where the mirror image of `vertex` of `part` is: the nearest vertex of the same part or of
 /// its twin part (the other eyeball), with the part's name.
-pub fn mirror_target(
+pub(crate) fn mirror_target(
     config: &FaceConfig,
     meshes: &FaceCheck,
     part: &str,
@@ -263,7 +263,7 @@ fn vertex_nearest(mesh: &Mesh, part: &Part, point: [f32; 3]) -> u32 {
 }
 
 /// Places `point`'s left/right twin at the mirror image of each of `point`'s placements
-/// ([`mirror_target`]); returns the twin and how many placements it got.
+/// (`mirror_target`); returns the twin and how many placements it got.
 pub fn mirror_point(
     config: &mut FaceConfig,
     meshes: &FaceCheck,

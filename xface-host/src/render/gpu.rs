@@ -86,14 +86,14 @@ pub struct Gpu {
 
 /// The environment variable that turns Mesa's Vulkan device-selection layer off (its own
 /// `disable_environment`, in `VkLayer_MESA_device_select.json`).
-pub const MESA_DEVICE_SELECT_OFF: &str = "NODEVICE_SELECT";
+pub(crate) const MESA_DEVICE_SELECT_OFF: &str = "NODEVICE_SELECT";
 
 /// Whether Mesa's device-selection layer would print `error: XDG_RUNTIME_DIR is invalid or not
 /// set in the environment.` when Vulkan lists its devices: it asks Wayland for the display's GPU
 /// (wgpu enables the Wayland surface extension, and libwayland prints that line) even where
 /// there is no Wayland session to ask — `XDG_RUNTIME_DIR` unset or not a folder, as for root on
 /// a fresh machine. Then the layer has nothing to choose by, and a program may set
-/// [`MESA_DEVICE_SELECT_OFF`] to `1` before it starts a thread (`xface` does); unless the user
+/// `NODEVICE_SELECT` to `1` before it starts a thread (`xface` does); unless the user
 /// asked the layer for a device (`MESA_VK_DEVICE_SELECT`) or set the switch themselves.
 pub fn mesa_device_select_is_noisy() -> bool {
     let no_session =

@@ -145,7 +145,7 @@ pub struct Written {
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct RenderTimings {
     /// Finding the part of the frame the animation covers: the animation sampled (once, kept),
-    /// each frame posed an extra time and projected ([`animation_bounds`]).
+    /// each frame posed an extra time and projected (`animation_bounds`).
     pub bounds: Duration,
     /// Making each frame's pose: the animation, the deformers, the normals.
     pub pose: Duration,
@@ -369,7 +369,7 @@ pub(crate) const MOST_FRAMES_KEPT: u32 = 15_000;
 
 /// The part of `offscreen`'s frame that `playback`'s face covers in any of `states` (each posed,
 /// [`Offscreen::pixel_bounds`]); `None` when that is not bounded.
-pub fn animation_bounds(
+pub(crate) fn animation_bounds(
     playback: &mut Playback,
     offscreen: &Offscreen,
     states: &[FaceState],
@@ -384,7 +384,7 @@ pub fn animation_bounds(
 /// Draws every frame of `playback` and hands its pixels to `encode` (which says whether to go
 /// on), timing the pose, the drawing and the encoding. The animation is sampled once, in order
 /// (a stream cannot go back), and only the part of the frame it covers is drawn
-/// ([`animation_bounds`], [`Offscreen::draw_only`]), so each frame is the same whatever was
+/// (`animation_bounds`, [`Offscreen::draw_only`]), so each frame is the same whatever was
 /// drawn before it; past [`MOST_FRAMES_KEPT`] frames it is sampled as it plays and drawn whole.
 /// Each frame is drawn while the one before it is encoded ([`Offscreen::render_ahead`]).
 fn each_frame(
