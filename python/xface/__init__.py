@@ -152,10 +152,11 @@ def _take_arrays(
         array = np.ascontiguousarray(array, dtype=dtype)
         return array[np.newaxis, :] if array.ndim == 1 else array
 
-    names = list(weights or {})
+    given = dict(weights or {})
+    names = list(given)
     table = None
     if names:
-        columns = [np.asarray(weights[n], dtype=np.float32).reshape(-1) for n in names]
+        columns = [np.asarray(given[n], dtype=np.float32).reshape(-1) for n in names]
         table = np.ascontiguousarray(np.stack(columns, axis=1))
     return {
         "values": values,
@@ -364,7 +365,11 @@ def fit(
     vertex); ``rigid`` fits and removes the head's motion first."""
     target = np.asarray(target, dtype=np.float32)
     if target.ndim == 3:
-        return [fit(face, frame, first, rigid, map) for frame in target]
+        return [_fit_one(face, frame, first, rigid, map) for frame in target]
+    return _fit_one(face, target, first, rigid, map)
+
+
+def _fit_one(face: Face, target: np.ndarray, first: int, rigid: bool, map: str) -> Fit:
     found = face._native.fit(np.ascontiguousarray(target), first, rigid, map)
     return Fit(
         faps=found["faps"],
