@@ -36,10 +36,13 @@ const FLOORS: &[&[&str]] = &[
 ];
 
 /// The most `pub` items the host's library and `xface-core` may have together. It comes down
-/// when items become private (the aim is 600) and goes up only with a new room's API, said in
-/// its commit: 900 → 957 for `fit` (FAP fitting), `compare::truth`, `animation::retarget` and
-/// `limits::MAX_TRUTH_TARGETS`.
-const PUB_ITEMS_CEILING: usize = 957;
+/// when items become private and goes up only with a new room's API, said in its commit:
+/// 900 → 957 for `fit` (FAP fitting), `compare::truth`, `animation::retarget` and
+/// `limits::MAX_TRUTH_TARGETS`; 956 → 859 when every item was made `pub(crate)` and only
+/// those were made `pub` again that something outside the crate (the binary, an example, a
+/// bench, a plugin, the Python package, a test) needs, that a build with one feature alone
+/// would otherwise find dead, or that public documentation names.
+const PUB_ITEMS_CEILING: usize = 859;
 
 fn rust_files(dir: &Path) -> Vec<PathBuf> {
     let mut files = Vec::new();

@@ -15,7 +15,7 @@ pub struct Location {
 
 impl Location {
     /// A location in `file`.
-    pub fn new(file: impl Into<String>, line: usize, column: usize) -> Location {
+    pub(crate) fn new(file: impl Into<String>, line: usize, column: usize) -> Location {
         Location {
             file: file.into(),
             line,
@@ -50,7 +50,7 @@ pub(crate) fn line_column(text: &str, offset: usize) -> (usize, usize) {
 
 /// A whitespace-separated word of a line, with where it starts.
 #[derive(Clone, Copy, PartialEq, Eq, Debug)]
-pub struct Word<'a> {
+pub(crate) struct Word<'a> {
     /// The text.
     pub text: &'a str,
     /// Byte offset in the line.
@@ -67,7 +67,7 @@ impl Word<'_> {
 }
 
 /// The whitespace-separated words of a line, with their columns.
-pub fn words(line: &str) -> impl Iterator<Item = Word<'_>> {
+pub(crate) fn words(line: &str) -> impl Iterator<Item = Word<'_>> {
     let mut column = 1;
     let mut start: Option<(usize, usize)> = None;
     let mut chars = line
@@ -108,7 +108,11 @@ pub struct SyntaxError {
 
 impl SyntaxError {
     /// An error at `location`.
-    pub fn new(location: Location, expected: impl Into<String>, found: impl Into<String>) -> Self {
+    pub(crate) fn new(
+        location: Location,
+        expected: impl Into<String>,
+        found: impl Into<String>,
+    ) -> Self {
         SyntaxError {
             location,
             expected: expected.into(),
@@ -118,7 +122,7 @@ impl SyntaxError {
 }
 
 /// How to show a token in "found …": quoted, shortened when long.
-pub fn quoted(token: &str) -> String {
+pub(crate) fn quoted(token: &str) -> String {
     const MAX: usize = 40;
     if token.chars().count() > MAX {
         let short: String = token.chars().take(MAX).collect();

@@ -13,7 +13,7 @@ pub const MAX_INPUT_BYTES: u64 = 256 * 1024 * 1024;
 
 /// The longest line of a line-based format (FAP files and streams, phoneme files, `.anim`
 /// scripts), in bytes.
-pub(crate) const MAX_LINE_BYTES: usize = 1024 * 1024;
+pub const MAX_LINE_BYTES: usize = 1024 * 1024;
 
 /// The most frames a FAP file may announce: over 11 hours at 25 fps.
 pub const MAX_FAP_FRAMES: u32 = 1_000_000;

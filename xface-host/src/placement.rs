@@ -212,7 +212,7 @@ struct Placer<'m> {
 }
 
 /// Places the points of `rules`, with paths relative to `folder`.
-pub fn place(rules: &PlacementRules, folder: &Path) -> Result<Placement, PlacementError> {
+pub(crate) fn place(rules: &PlacementRules, folder: &Path) -> Result<Placement, PlacementError> {
     let load = |file: &str| -> Result<Mesh, PlacementError> {
         let path: PathBuf = normalize(&folder.join(file));
         load_obj(&path)

@@ -224,7 +224,7 @@ impl Registry {
     }
 
     /// The deformer with this name.
-    pub fn deformer(&self, name: &str) -> Result<&DeformerEntry, UnknownName> {
+    pub(crate) fn deformer(&self, name: &str) -> Result<&DeformerEntry, UnknownName> {
         find(&self.deformers, "deformer", name)
     }
 

@@ -286,7 +286,7 @@ impl<R: BufRead> FapReader<R> {
     }
 
     /// How the input was written.
-    pub fn format(&self) -> FapFormat {
+    pub(crate) fn format(&self) -> FapFormat {
         self.format
     }
 

@@ -188,7 +188,7 @@ impl FapuEstimate {
     }
 
     /// The distances that could not be computed and the points behind them.
-    pub fn missing(&self) -> MissingFeaturePoints {
+    pub(crate) fn missing(&self) -> MissingFeaturePoints {
         let units: Vec<&'static str> = self
             .named()
             .iter()

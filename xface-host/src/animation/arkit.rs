@@ -148,7 +148,7 @@ impl ArkitSource {
     }
 
     /// [`ArkitSource::read`], choosing how blendshapes are retargeted.
-    pub fn read_retargeted(
+    pub(crate) fn read_retargeted(
         path: &Path,
         frame_rate: f64,
         context: &SourceContext,

@@ -81,7 +81,7 @@ impl FapFileSource {
     }
 
     /// A source playing `sequence`, read from `file` (named in its notices).
-    pub fn named(sequence: FapSequence, sampling: Sampling, file: &str) -> FapFileSource {
+    pub(crate) fn named(sequence: FapSequence, sampling: Sampling, file: &str) -> FapFileSource {
         let notices = sequence.ignored.notices(file);
         FapFileSource {
             sequence,
@@ -140,7 +140,7 @@ pub(crate) struct FapStreamSource<R> {
 
 impl<R: BufRead> FapStreamSource<R> {
     /// A source reading `reader` (its header already read).
-    pub fn new(reader: FapReader<R>, sampling: Sampling) -> FapStreamSource<R> {
+    pub(crate) fn new(reader: FapReader<R>, sampling: Sampling) -> FapStreamSource<R> {
         FapStreamSource {
             reader,
             window: [FapFrame::new(), FapFrame::new()],

@@ -114,7 +114,7 @@ impl Default for Inputs {
 
 impl Inputs {
     /// The FAP file, when one is given (not standard input).
-    pub fn fap_file(&self) -> Option<&Path> {
+    pub(crate) fn fap_file(&self) -> Option<&Path> {
         self.fap.as_deref().filter(|f| *f != "-").map(Path::new)
     }
 
@@ -204,7 +204,7 @@ impl Inputs {
     }
 
     /// Lip sync for phonemes, in the inputs' language and with their options.
-    pub fn speech(
+    pub(crate) fn speech(
         &self,
         phonemes: &PhonemeTimeline,
         format: PhonemeFormat,

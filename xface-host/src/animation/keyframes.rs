@@ -38,7 +38,7 @@ impl Shape {
     }
 
     /// FAP values.
-    pub fn faps(faps: Vec<(FapId, f32)>) -> Shape {
+    pub(crate) fn faps(faps: Vec<(FapId, f32)>) -> Shape {
         Shape { target: None, faps }
     }
 
@@ -95,7 +95,7 @@ impl Channel {
     }
 
     /// Time of the last key (0 without keys).
-    pub fn end(&self) -> f64 {
+    pub(crate) fn end(&self) -> f64 {
         self.keys.last().map_or(0.0, |k| k.time)
     }
 

@@ -617,7 +617,7 @@ fn festival_segments(timeline: &PhonemeTimeline) -> String {
 /// Reads, speaks and times an SMIL-Agent script (its text, named `file` in messages): writes
 /// `stem.wav`, `stem.segs` and `stem.anim`; recorded WAVs are found by `resolve`. The notices
 /// (skipped elements, unknown actions) are in what it returns.
-pub fn speak(
+pub(crate) fn speak(
     text: &str,
     file: &str,
     stem: &Path,

@@ -24,7 +24,7 @@ use crate::mpeg4::angles::fap_of_radians;
 /// the one that knows the most of its symbols; between equals, the one whose phoneme set
 /// matches the format (Festival → `festival`, MBROLA → `mbrola…`, Xface `.pho` with numeric
 /// symbols → `sapi`), else the first.
-pub fn phoneme_map<'a>(
+pub(crate) fn phoneme_map<'a>(
     context: &'a SourceContext,
     language: &str,
     format: PhonemeFormat,

@@ -36,19 +36,19 @@ pub(super) fn id(point: &str) -> FeaturePointId {
 }
 
 impl PartsBuilder {
-    pub fn vertex(&mut self, p: Vec3, colour: Vec3) -> u32 {
+    pub(crate) fn vertex(&mut self, p: Vec3, colour: Vec3) -> u32 {
         self.positions.push(p);
         self.colours.push(colour);
         self.positions.len() as u32 - 1
     }
 
     /// Starts a part: the vertices made from now on are its own.
-    pub fn begin(&mut self, part: &'static str) {
+    pub(crate) fn begin(&mut self, part: &'static str) {
         self.parts.push((part, self.positions.len(), Vec::new()));
     }
 
     /// Places a feature point on a vertex (a mesh index) of `part`.
-    pub fn place(&mut self, point: &str, part: &'static str, vertex: u32) {
+    pub(crate) fn place(&mut self, point: &str, part: &'static str, vertex: u32) {
         let first = self
             .parts
             .iter()
@@ -61,7 +61,7 @@ impl PartsBuilder {
         });
     }
 
-    pub fn triangles(&mut self, part: &'static str) -> &mut Vec<[u32; 3]> {
+    pub(crate) fn triangles(&mut self, part: &'static str) -> &mut Vec<[u32; 3]> {
         let index = self
             .parts
             .iter()
@@ -126,7 +126,7 @@ impl PartsBuilder {
 
     /// An eyeball as its own part, looking down +z: white, with an iris of about half its
     /// radius and a pupil; its front pole carries the pupil's feature point.
-    pub fn eyeball(&mut self, part: &'static str, pupil: &str, centre: Vec3, radius: f32) {
+    pub(crate) fn eyeball(&mut self, part: &'static str, pupil: &str, centre: Vec3, radius: f32) {
         self.begin(part);
         let colour = |direction: Vec3| match direction[2] {
             c if c > 0.985 => PUPIL,
@@ -192,7 +192,7 @@ impl PartsBuilder {
     /// An ellipsoid tongue as its own part, its tip (6.1) the front pole; 6.2 on its back
     /// (top), 6.3 and 6.4 its sides, and the jaw's point 2.1 on its underside, where it rests
     /// on the jaw.
-    pub fn tongue(&mut self, centre: Vec3, radii: Vec3) {
+    pub(crate) fn tongue(&mut self, centre: Vec3, radii: Vec3) {
         self.begin("tongue");
         let tip = self.sphere("tongue", 8, 16, &ellipsoid(centre, radii, |_| TONGUE));
         self.place("6.1", "tongue", tip);
@@ -218,7 +218,7 @@ impl PartsBuilder {
 
     /// The mouth's cavity as its own part, `mouth`: the back of an ellipsoid, open toward the
     /// lips (cut at `open_z`), its triangles facing inward.
-    pub fn cavity(&mut self, centre: Vec3, radii: Vec3, open_z: f32) {
+    pub(crate) fn cavity(&mut self, centre: Vec3, radii: Vec3, open_z: f32) {
         const RINGS: usize = 10;
         const SEGMENTS: usize = 20;
         self.begin("mouth");
@@ -247,7 +247,7 @@ impl PartsBuilder {
     }
 
     /// The mesh, its parts in order, and the feature points placed.
-    pub fn finish(self) -> (Mesh, Vec<PlacedPoint>) {
+    pub(crate) fn finish(self) -> (Mesh, Vec<PlacedPoint>) {
         let ends: Vec<usize> = self
             .parts
             .iter()

@@ -62,7 +62,7 @@ pub(crate) struct RestGeometry {
 
 impl RestGeometry {
     /// Measures a face at rest.
-    pub fn new(face: &Face) -> RestGeometry {
+    pub(crate) fn new(face: &Face) -> RestGeometry {
         let rest: Vec<Vec3> = face
             .rest_positions()
             .iter()
@@ -116,7 +116,12 @@ impl RestGeometry {
 
     /// Fills the metrics that need only this deformer's frame: feature-point errors (from
     /// [`Face::feature_point_errors`]), smoothness and surface quality.
-    pub fn measure(&self, positions: &[[f32; 3]], fp_errors: &[f32], out: &mut FrameMetrics) {
+    pub(crate) fn measure(
+        &self,
+        positions: &[[f32; 3]],
+        fp_errors: &[f32],
+        out: &mut FrameMetrics,
+    ) {
         let p = |v: u32| Vec3::from(positions[v as usize]);
         let errors: Vec<f64> = fp_errors.iter().map(|&e| f64::from(e)).collect();
         out.fp_error_mean = mean(&errors);
@@ -161,7 +166,7 @@ impl RestGeometry {
     }
 
     /// Fills the differences from the reference's frame, over `moving` vertices.
-    pub fn compare(
+    pub(crate) fn compare(
         &self,
         positions: &[[f32; 3]],
         reference: &[[f32; 3]],

@@ -52,7 +52,7 @@ pub struct Result {
 }
 
 /// A contender loaded: it, its face, and the time the face took to load (ms).
-pub type Loaded = (Contender, Face, f64);
+pub(crate) type Loaded = (Contender, Face, f64);
 
 /// Why a comparison could not run.
 #[derive(Debug, thiserror::Error)]

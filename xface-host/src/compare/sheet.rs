@@ -15,7 +15,7 @@ use crate::render::{Offscreen, RenderError, View};
 const COLUMNS: [f64; 5] = [0.1, 0.3, 0.5, 0.7, 0.9];
 
 /// Heat-map colours from dark blue (no difference) to yellow (the largest), linear.
-pub fn heat(t: f32) -> [f32; 3] {
+pub(crate) fn heat(t: f32) -> [f32; 3] {
     const STOPS: [[f32; 3]; 5] = [
         [0.27, 0.00, 0.33],
         [0.23, 0.32, 0.55],
@@ -36,7 +36,7 @@ fn distance(a: &[f32; 3], b: &[f32; 3]) -> f32 {
 
 /// What the pictures of a comparison show: each contender's face, labelled, playing the same
 /// states, in square pictures framed as the reference's face is by default (brows to chin).
-pub struct Pictures<'a> {
+pub(crate) struct Pictures<'a> {
     /// One face per contender.
     pub faces: Vec<&'a Face>,
     /// Their labels, in the same order.

@@ -118,7 +118,7 @@ pub fn reference_index(contenders: &[Contender], name: &str) -> Result<usize, Co
 }
 
 /// A comparison measured, before its report is written.
-pub struct Measured {
+pub(crate) struct Measured {
     /// One result per contender, in order.
     pub results: Vec<super::Result>,
     /// The states every contender played.
@@ -134,7 +134,7 @@ pub struct Measured {
 impl Study {
     /// Samples the animation once and measures every contender on it; speech made for it is
     /// written into the output folder. `progress(done, total)` as in [`Study::run`].
-    pub fn measure(
+    pub(crate) fn measure(
         &self,
         registry: &Registry,
         progress: &(dyn Fn(u64, u64) + Sync),
@@ -171,7 +171,7 @@ impl Study {
     }
 
     /// The summary of a measured comparison (what `summary.json` holds).
-    pub fn summarise(
+    pub(crate) fn summarise(
         &self,
         measured: &Measured,
         registry: &Registry,

@@ -59,7 +59,7 @@ pub(crate) fn write_viewer(
 }
 
 /// The viewer's section of `index.html`.
-pub fn html() -> &'static str {
+pub(crate) fn html() -> &'static str {
     concat!(
         "<h2>In 3D</h2>\n",
         "<p>Each deformer's face playing the animation (drag to turn them all, scroll to zoom); ",

@@ -60,7 +60,7 @@ pub enum MeshStatus {
 
 impl MeshStatus {
     /// The loaded mesh, if any.
-    pub fn mesh(&self) -> Option<&Mesh> {
+    pub(crate) fn mesh(&self) -> Option<&Mesh> {
         match self {
             MeshStatus::Loaded { obj, .. } => Some(&obj.mesh),
             MeshStatus::Generated { built, .. } => Some(&built.mesh),
@@ -80,7 +80,12 @@ impl MeshStatus {
 impl FaceCheck {
     /// The vertices (part indices, ascending) of a feature point's zone on a part whose mesh is
     /// loaded: the zone's indices, or those its rule selects around vertex `centre`.
-    pub fn zone_vertices(&self, part_name: &str, centre: u32, zone: &Zone) -> Option<Vec<u32>> {
+    pub(crate) fn zone_vertices(
+        &self,
+        part_name: &str,
+        centre: u32,
+        zone: &Zone,
+    ) -> Option<Vec<u32>> {
         let (mesh_index, mesh, part) = self.part_mesh(part_name)?;
         Some(match zone {
             Zone::Indices(indices) => {

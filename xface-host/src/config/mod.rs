@@ -176,7 +176,7 @@ impl ConfigFile {
     }
 
     /// The folder relative paths in the config resolve against.
-    pub fn base_dir(&self) -> &Path {
+    pub(crate) fn base_dir(&self) -> &Path {
         match self.path.parent() {
             Some(dir) if !dir.as_os_str().is_empty() => dir,
             _ => Path::new("."),
@@ -184,12 +184,12 @@ impl ConfigFile {
     }
 
     /// A config-relative path resolved against [`ConfigFile::base_dir`].
-    pub fn resolve(&self, relative: &str) -> PathBuf {
+    pub(crate) fn resolve(&self, relative: &str) -> PathBuf {
         normalize(&self.base_dir().join(relative))
     }
 
     /// A problem at `path`, located in the file when there is one.
-    pub fn problem(&self, path: &[Step], message: impl Into<String>) -> Problem {
+    pub(crate) fn problem(&self, path: &[Step], message: impl Into<String>) -> Problem {
         self.problem_within(path, None, message)
     }
 
@@ -239,7 +239,7 @@ impl PathRebase {
     }
 
     /// From paths relative to `from` to paths relative to `to`; both folders must exist.
-    pub fn new(from: &Path, to: &Path) -> std::io::Result<PathRebase> {
+    pub(crate) fn new(from: &Path, to: &Path) -> std::io::Result<PathRebase> {
         let (from, to) = (from.canonicalize()?, to.canonicalize()?);
         Ok(PathRebase {
             folders: (from != to).then_some((from, to)),
@@ -258,7 +258,7 @@ impl PathRebase {
 
     /// The same file as `relative` (relative to the first folder), relative to the second,
     /// with `/` separators.
-    pub fn rebase(&self, relative: &str) -> String {
+    pub(crate) fn rebase(&self, relative: &str) -> String {
         let Some((from, to)) = &self.folders else {
             return relative.to_owned();
         };

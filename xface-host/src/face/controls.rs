@@ -34,7 +34,7 @@ pub(crate) enum Ignored {
 
 impl Control {
     /// The control of an influence, or why it has none under these conventions.
-    pub fn new(
+    pub(crate) fn new(
         fap: FapId,
         weight: f32,
         fapu: &Fapu,
@@ -60,7 +60,7 @@ impl Control {
     }
 
     /// The displacement this control asks for in `frame` (zero when its FAP is absent).
-    pub fn displacement(&self, frame: &FapFrame) -> Vec3 {
+    pub(crate) fn displacement(&self, frame: &FapFrame) -> Vec3 {
         let amount = frame.value_or_zero(self.fap) * self.scale;
         [
             amount * self.direction[0],

@@ -362,7 +362,7 @@ impl Face {
     }
 
     /// The face vertices a frame can move, ascending.
-    pub fn moving(&self) -> &[u32] {
+    pub(crate) fn moving(&self) -> &[u32] {
         &self.moving
     }
 

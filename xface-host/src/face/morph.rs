@@ -187,7 +187,7 @@ impl MorphTargets {
 
     /// The mesh-defined targets: each one's name and (face vertex, offset from rest) for every
     /// vertex it moves.
-    pub fn mesh_targets(&self) -> Vec<(&str, Vec<(u32, Vec3)>)> {
+    pub(crate) fn mesh_targets(&self) -> Vec<(&str, Vec<(u32, Vec3)>)> {
         self.targets
             .iter()
             .zip(&self.names)

@@ -29,7 +29,7 @@ pub struct Eye {
 
 /// The whole head, turned by FAPs 48 (pitch), 49 (yaw) and 50 (roll).
 #[derive(Clone, Debug, PartialEq)]
-pub struct Head {
+pub(crate) struct Head {
     /// Centre of rotation (feature point 7.1, the top of the spine).
     pub pivot: Vec3,
 }
@@ -53,7 +53,7 @@ fn rotate_about(
 
 impl Eye {
     /// The rotation for a frame: pitch first, then yaw.
-    pub fn rotation(&self, frame: &FapFrame) -> Mat3 {
+    pub(crate) fn rotation(&self, frame: &FapFrame) -> Mat3 {
         let (yaw, pitch) = (
             frame.value_or_zero(self.yaw) * ANGLE_UNIT,
             frame.value_or_zero(self.pitch) * ANGLE_UNIT,
@@ -62,7 +62,7 @@ impl Eye {
     }
 
     /// Turns the eye's vertices.
-    pub fn apply(&self, frame: &FapFrame, positions: &mut [Vec3]) {
+    pub(crate) fn apply(&self, frame: &FapFrame, positions: &mut [Vec3]) {
         let rotation = self.rotation(frame);
         if rotation != Mat3::IDENTITY {
             rotate_about(
@@ -77,14 +77,15 @@ impl Eye {
 
 impl Head {
     /// The rotation for a frame: roll first, then pitch, then yaw.
-    pub fn rotation(frame: &FapFrame) -> Mat3 {
+    pub(crate) fn rotation(frame: &FapFrame) -> Mat3 {
         Mat3::from_rotation_y(angle(frame, 49))
             * Mat3::from_rotation_x(angle(frame, 48))
             * Mat3::from_rotation_z(angle(frame, 50))
     }
 
-    /// Turns every vertex.
-    pub fn apply(&self, frame: &FapFrame, positions: &mut [Vec3]) {
+    /// Turns every vertex (the tests' reference for the face's own turn).
+    #[cfg(test)]
+    fn apply(&self, frame: &FapFrame, positions: &mut [Vec3]) {
         let rotation = Head::rotation(frame);
         if rotation != Mat3::IDENTITY {
             let count = positions.len();

@@ -15,7 +15,7 @@ pub(super) struct Builder {
 
 impl Builder {
     /// A view of `bytes`, 4-byte aligned.
-    pub fn view(
+    pub(crate) fn view(
         &mut self,
         bytes: &[u8],
         target: Option<json::buffer::Target>,
@@ -133,7 +133,7 @@ impl Builder {
     }
 
     /// Triangle indices.
-    pub fn indices(&mut self, data: &[u32]) -> Index<json::Accessor> {
+    pub(crate) fn indices(&mut self, data: &[u32]) -> Index<json::Accessor> {
         let view = self.view(
             bytemuck::cast_slice(data),
             Some(json::buffer::Target::ElementArrayBuffer),

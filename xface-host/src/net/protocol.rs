@@ -136,7 +136,7 @@ const TASK_NAMES: [(TaskName, &str); 20] = [
 
 impl TaskName {
     /// The name on the wire, e.g. `RESUME_PLAYBACK`.
-    pub fn as_str(self) -> &'static str {
+    pub(crate) fn as_str(self) -> &'static str {
         TASK_NAMES
             .iter()
             .find(|(name, _)| *name == self)
@@ -144,7 +144,7 @@ impl TaskName {
     }
 
     /// The task of a wire name (exact, as Xface's dictionary).
-    pub fn parse(text: &str) -> Option<TaskName> {
+    pub(crate) fn parse(text: &str) -> Option<TaskName> {
         TASK_NAMES
             .iter()
             .find(|(_, t)| *t == text)
@@ -152,7 +152,7 @@ impl TaskName {
     }
 
     /// Every task name, in dictionary order.
-    pub fn all() -> impl Iterator<Item = TaskName> {
+    pub(crate) fn all() -> impl Iterator<Item = TaskName> {
         TASK_NAMES.iter().map(|(name, _)| *name)
     }
 }
@@ -213,7 +213,7 @@ pub enum MessageError {
 
 impl Task {
     /// A task with these parts.
-    pub fn new(name: TaskName, owner: u64, id: u64, params: Vec<String>) -> Task {
+    pub(crate) fn new(name: TaskName, owner: u64, id: u64, params: Vec<String>) -> Task {
         Task {
             name,
             owner,
@@ -331,7 +331,7 @@ fn number(node: &roxmltree::Node, attribute: &'static str) -> Result<u64, Messag
 }
 
 /// Escapes text for XML content and attributes.
-pub fn escape(text: &str) -> String {
+pub(crate) fn escape(text: &str) -> String {
     let mut out = String::with_capacity(text.len());
     for c in text.chars() {
         match c {

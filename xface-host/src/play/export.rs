@@ -64,7 +64,7 @@ impl ObjExport {
 
     /// The files a pose is written to at `output`: `output` itself for a face of one mesh,
     /// else `NAME.<mesh>.obj` each.
-    pub fn files(&self, face: &Face, output: &Path) -> Vec<PathBuf> {
+    pub(crate) fn files(&self, face: &Face, output: &Path) -> Vec<PathBuf> {
         if self.originals.len() == 1 {
             return vec![output.to_owned()];
         }

@@ -68,12 +68,12 @@ pub struct Frames {
 
 impl Frames {
     /// Every frame of `timing`.
-    pub fn all(timing: Timing) -> Frames {
+    pub(crate) fn all(timing: Timing) -> Frames {
         Frames::of(timing, 0..timing.frame_count())
     }
 
     /// Frames `range` of `timing` (what of it is in the timing).
-    pub fn of(timing: Timing, range: Range<u32>) -> Frames {
+    pub(crate) fn of(timing: Timing, range: Range<u32>) -> Frames {
         let end = range.end.min(timing.frame_count());
         Frames {
             next: range.start.min(end),
@@ -121,7 +121,7 @@ impl Frames {
     }
 
     /// The next frame played on `playback`'s face, or `None` after the last.
-    pub fn next<'p>(
+    pub(crate) fn next<'p>(
         &mut self,
         playback: &'p mut Playback,
     ) -> Option<Result<Frame<'p>, FrameError>> {
@@ -232,7 +232,7 @@ impl Playback {
     }
 
     /// Frame `index`.
-    pub fn frame(&mut self, index: u32) -> Result<Frame<'_>, SourceError> {
+    pub(crate) fn frame(&mut self, index: u32) -> Result<Frame<'_>, SourceError> {
         let time = self.timing().time_of(index);
         let pose = self.pose_at(time)?;
         Ok(Frame { index, time, pose })

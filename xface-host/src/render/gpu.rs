@@ -128,7 +128,7 @@ impl Gpu {
 
     /// A device for offscreen work: Vulkan first (a GPU, or lavapipe on the CPU), then GL
     /// (only tried when Vulkan has no adapter, as probing EGL is noisy on a headless box).
-    pub fn headless() -> Result<Gpu, RenderError> {
+    pub(crate) fn headless() -> Result<Gpu, RenderError> {
         Gpu::new(
             Gpu::instance(wgpu::Backends::VULKAN | wgpu::Backends::METAL | wgpu::Backends::DX12),
             None,
@@ -137,7 +137,7 @@ impl Gpu {
     }
 
     /// An adapter (able to present to `surface`, when given) and its device.
-    pub fn new(
+    pub(crate) fn new(
         instance: wgpu::Instance,
         surface: Option<&wgpu::Surface<'_>>,
     ) -> Result<Gpu, RenderError> {
@@ -209,7 +209,7 @@ pub struct FaceRenderer {
 impl FaceRenderer {
     /// The renderer of `face` into targets of `format` with `samples` per pixel; `camera`
     /// defaults to [`Camera::framing`]; `background` is sRGB.
-    pub fn new(
+    pub(crate) fn new(
         gpu: &Gpu,
         face: &Face,
         format: wgpu::TextureFormat,
@@ -371,18 +371,18 @@ impl FaceRenderer {
     }
 
     /// The camera in use.
-    pub fn camera(&self) -> Camera {
+    pub(crate) fn camera(&self) -> Camera {
         self.camera
     }
 
     /// Looks through another camera from the next draw on (an editor's orbiting view).
-    pub fn set_camera(&mut self, camera: Camera) {
+    pub(crate) fn set_camera(&mut self, camera: Camera) {
         self.camera = camera;
     }
 
     /// The view-projection matrix the next draw uses, for an image of `aspect` = width /
     /// height (to pick a vertex under the mouse, or mark one).
-    pub fn view_projection(&self, aspect: f32) -> Mat4 {
+    pub(crate) fn view_projection(&self, aspect: f32) -> Mat4 {
         self.camera.view_projection(aspect, self.radius)
     }
 
@@ -782,7 +782,7 @@ pub struct Targets {
 
 impl Targets {
     /// Targets for drawing `width`×`height` pixels of `format`.
-    pub fn new(
+    pub(crate) fn new(
         device: &wgpu::Device,
         width: u32,
         height: u32,
@@ -1008,7 +1008,7 @@ impl Offscreen {
     }
 
     /// Width and height in pixels.
-    pub fn size(&self) -> (u32, u32) {
+    pub(crate) fn size(&self) -> (u32, u32) {
         (self.width, self.height)
     }
 

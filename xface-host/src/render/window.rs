@@ -1,6 +1,6 @@
 //! A face in a window (winit), drawn by the same renderer as offscreen frames.
 //!
-//! - [`Screen`]: a window and what draws a pose into it.
+//! - `Screen`: a window and what draws a pose into it.
 //! - [`play`]: a playback in real time with its audio (`xface play`): space pause/resume,
 //!   ←/→ seek 1 s, r rewind, d cycle the deformer of every region (the config's own, then
 //!   each registered deformer) on the same animation, q or Esc quit; the title shows time,
@@ -70,7 +70,7 @@ fn event_loop() -> Result<EventLoop<()>, WindowError> {
 }
 
 /// A window and what draws a face into it.
-pub struct Screen {
+pub(crate) struct Screen {
     window: Arc<Window>,
     surface: wgpu::Surface<'static>,
     config: wgpu::SurfaceConfiguration,
@@ -95,7 +95,7 @@ pub struct ScreenLook {
 
 impl Screen {
     /// Opens a window drawing `face`.
-    pub fn open(
+    pub(crate) fn open(
         event_loop: &ActiveEventLoop,
         face: &Face,
         look: ScreenLook,
@@ -149,7 +149,7 @@ impl Screen {
 
     /// Draws a pose; returns whether a frame was shown (not when the surface is being
     /// reconfigured).
-    pub fn draw(&mut self, pose: &Pose) -> bool {
+    pub(crate) fn draw(&mut self, pose: &Pose) -> bool {
         let frame = match self.surface.get_current_texture() {
             wgpu::CurrentSurfaceTexture::Success(frame)
             | wgpu::CurrentSurfaceTexture::Suboptimal(frame) => frame,

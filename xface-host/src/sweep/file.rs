@@ -89,7 +89,7 @@ pub enum SweepInput {
 
 impl SweepInput {
     /// Its kind, as plans and reports name it.
-    pub fn kind(&self) -> &'static str {
+    pub(crate) fn kind(&self) -> &'static str {
         match self {
             SweepInput::Fap(_) => "fap",
             SweepInput::Anim(_) => "anim",
@@ -143,7 +143,7 @@ pub struct RunOutputs {
 
 impl SweepFile {
     /// Reads a sweep file; errors name the file, line and column.
-    pub fn read(path: &Path) -> Result<SweepFile, SweepError> {
+    pub(crate) fn read(path: &Path) -> Result<SweepFile, SweepError> {
         let text = crate::files::read_input_text(path).map_err(|e| SweepError::Io {
             path: path.to_owned(),
             reason: e.to_string(),

@@ -103,7 +103,7 @@ fn stem_of(path: &Path, suffixes: &[&str]) -> String {
 
 impl PlannedSetting {
     /// The setting as a contender of a comparison.
-    pub fn contender(&self) -> Result<Contender, SweepError> {
+    pub(crate) fn contender(&self) -> Result<Contender, SweepError> {
         let choice = DeformerChoice::new(&self.name, self.params.as_deref())
             .map_err(|e| SweepError::Invalid(format!("setting `{}`: {e}", self.label)))?;
         Ok(Contender {
@@ -142,7 +142,7 @@ impl Plan {
     }
 
     /// Task `id`.
-    pub fn task(&self, id: u32) -> Result<&PlannedTask, SweepError> {
+    pub(crate) fn task(&self, id: u32) -> Result<&PlannedTask, SweepError> {
         self.tasks.get(id as usize).ok_or(SweepError::NoTask {
             task: id,
             count: self.tasks.len(),
@@ -150,7 +150,7 @@ impl Plan {
     }
 
     /// The settings as contenders.
-    pub fn contenders(&self) -> Result<Vec<Contender>, SweepError> {
+    pub(crate) fn contenders(&self) -> Result<Vec<Contender>, SweepError> {
         self.settings
             .iter()
             .map(PlannedSetting::contender)

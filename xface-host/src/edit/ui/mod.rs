@@ -209,7 +209,7 @@ impl EditorApp {
         &self.preview.pose
     }
 
-    /// The view's last picture (RGBA8, [`viewport::IMAGE_SIZE`] square).
+    /// The view's last picture (RGBA8, `viewport::IMAGE_SIZE` square).
     pub fn picture(&self) -> &[u8] {
         &self.viewport.pixels
     }
@@ -281,7 +281,7 @@ impl EditorApp {
     }
 
     /// Undoes the last edit, saying which.
-    pub fn undo(&mut self) {
+    pub(crate) fn undo(&mut self) {
         self.status = match self.session.undo() {
             Some(label) => format!("undid: {label}"),
             None => "nothing to undo".to_owned(),
@@ -289,7 +289,7 @@ impl EditorApp {
     }
 
     /// Redoes the last undone edit.
-    pub fn redo(&mut self) {
+    pub(crate) fn redo(&mut self) {
         self.status = match self.session.redo() {
             Some(label) => format!("redid: {label}"),
             None => "nothing to redo".to_owned(),
@@ -315,7 +315,7 @@ impl EditorApp {
     }
 
     /// Saves over the config's file (asking first if that drops comments).
-    pub fn save(&mut self, drop_comments: bool) {
+    pub(crate) fn save(&mut self, drop_comments: bool) {
         match self.session.save(drop_comments) {
             Ok(path) => self.status = format!("saved {}", path.display()),
             Err(SessionError::WouldDropComments { .. }) => {
@@ -479,7 +479,7 @@ impl EditorApp {
 
     /// The vertex of the chosen part under a point of the image: the hit triangle's corner
     /// nearest the hit.
-    pub fn pick(&self, at: egui::Pos2, image_rect: egui::Rect) -> Option<u32> {
+    pub(crate) fn pick(&self, at: egui::Pos2, image_rect: egui::Rect) -> Option<u32> {
         let (origin, direction) = self.viewport.ray(at, image_rect)?;
         let (mesh_index, _, part) = self.session.meshes().part_mesh(&self.part)?;
         let offset = self.display.mesh_range(mesh_index).start as u32;
@@ -705,7 +705,7 @@ impl EditorApp {
     }
 
     /// Opens another config or mesh (asking first when the edits are unsaved).
-    pub fn open(&mut self, path: PathBuf, discard: bool) {
+    pub(crate) fn open(&mut self, path: PathBuf, discard: bool) {
         if self.session.is_dirty() && !discard {
             self.confirm = Some(Confirm::Replace(path));
             return;

@@ -8,7 +8,7 @@ use crate::face::{Face, Pose};
 use crate::render::{Camera, Offscreen, View};
 
 /// Pixels of the rendered image (square); the view scales it to fit.
-pub const IMAGE_SIZE: u32 = 560;
+pub(crate) const IMAGE_SIZE: u32 = 560;
 
 /// A camera turning about a point.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -40,7 +40,7 @@ impl Orbit {
     }
 
     /// The camera on the orbit.
-    pub fn camera(&self) -> Camera {
+    pub(crate) fn camera(&self) -> Camera {
         let (sy, cy) = self.yaw.sin_cos();
         let (sp, cp) = self.pitch.sin_cos();
         Camera {
@@ -91,7 +91,7 @@ pub(crate) struct Viewport {
 
 impl Viewport {
     /// A view of `face` (any face of the same meshes as the ones shown later).
-    pub fn new(face: &Face) -> Viewport {
+    pub(crate) fn new(face: &Face) -> Viewport {
         let view = View {
             width: IMAGE_SIZE,
             height: IMAGE_SIZE,
@@ -135,7 +135,7 @@ impl Viewport {
     }
 
     /// Draws `pose` with per-vertex `colors` and keeps the picture for [`Viewport::show`].
-    pub fn render(&mut self, ctx: &egui::Context, pose: &Pose, colors: &[[f32; 3]]) {
+    pub(crate) fn render(&mut self, ctx: &egui::Context, pose: &Pose, colors: &[[f32; 3]]) {
         let Some(offscreen) = &mut self.offscreen else {
             return;
         };
@@ -162,7 +162,7 @@ impl Viewport {
 
     /// Shows the picture in the space left; returns the response (drags, clicks) and the
     /// rectangle the image fills.
-    pub fn show(&mut self, ui: &mut egui::Ui) -> (egui::Response, egui::Rect) {
+    pub(crate) fn show(&mut self, ui: &mut egui::Ui) -> (egui::Response, egui::Rect) {
         let available = ui.available_size();
         let side = available.x.min(available.y).max(64.0);
         let (rect, response) = ui.allocate_exact_size(
@@ -196,7 +196,7 @@ impl Viewport {
 
     /// Where a face-space point falls in the image rectangle, and whether it is in front of
     /// the camera.
-    pub fn project(&self, point: Vec3, image_rect: egui::Rect) -> Option<egui::Pos2> {
+    pub(crate) fn project(&self, point: Vec3, image_rect: egui::Rect) -> Option<egui::Pos2> {
         let clip = self.view_projection * point.extend(1.0);
         if clip.w <= 0.0 {
             return None;

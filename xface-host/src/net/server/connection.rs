@@ -26,7 +26,7 @@ pub(crate) type Outbox = SyncSender<Vec<u8>>;
 const OUTBOX_CAPACITY: usize = 1024;
 
 /// Sends a notification; a client gone already, or that reads nothing, is not an error.
-pub fn notify(outbox: &Outbox, notification: &Notification) {
+pub(crate) fn notify(outbox: &Outbox, notification: &Notification) {
     let _ = outbox.try_send(notification.to_wire());
 }
 
@@ -77,7 +77,7 @@ pub(crate) fn accept(stream: TcpStream, settings: Arc<Settings>, to_player: Send
 }
 
 /// Closes the socket once what was sent before has been written.
-pub fn close(outbox: &Outbox) {
+pub(crate) fn close(outbox: &Outbox) {
     let _ = outbox.try_send(Vec::new());
 }
 

@@ -155,7 +155,7 @@ pub(crate) struct Player {
 }
 
 impl Player {
-    pub fn new(
+    pub(crate) fn new(
         registry: Registry,
         settings: Arc<Settings>,
         stage: Option<Stage>,
@@ -215,7 +215,7 @@ impl Player {
     }
 
     /// The player's loop: until shutdown, or until every sender is gone.
-    pub fn run(mut self, inbox: &Receiver<Request>) {
+    pub(crate) fn run(mut self, inbox: &Receiver<Request>) {
         while !self.stopping {
             if self.turns.iter().all(|c| self.queue_len(*c) == 0) {
                 match inbox.recv() {
