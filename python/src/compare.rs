@@ -43,14 +43,7 @@ pub(crate) fn compare<'py>(
         .detach(|| {
             let switched = (!regions.is_empty()).then_some(regions.as_slice());
             let loaded = load_contenders(&face.file, &face.registry, &contenders, switched)?;
-            Ok::<_, xface_host::compare::CompareError>(measure(
-                loaded,
-                &face.registry,
-                &states,
-                fps,
-                reference,
-                &|| {},
-            ))
+            measure(loaded, &face.registry, &states, fps, reference, &|| {})
         })
         .map_err(error)?;
     let command = vec!["xface.compare".to_owned()];

@@ -13,7 +13,6 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use xface_host::animation::context_of;
 use xface_host::fit::{FitMap, FitOptions, Fitter, TargetShape};
-use xface_host::play::playback::check_failures;
 use xface_host::plugin_api::FaceState;
 use xface_host::prelude::{
     AnimationSpec, ConfigFile, DeformerChoice, Inputs, LoadOptions, Pose, Registry, open_face,
@@ -317,15 +316,11 @@ impl Face {
     /// Deforms `states` into `flat` (frames × vertices × 3) with the GIL released.
     fn deform_into(&self, py: Python<'_>, states: &[FaceState], flat: &mut [f32]) -> PyResult<()> {
         let out: &mut [[f32; 3]] = flat.as_chunks_mut().0;
-        let failed = py.detach(|| {
+        py.detach(|| {
             let mut pose = self.pose.lock().unwrap_or_else(|p| p.into_inner());
-            self.face
-                .deform_frames(states, &mut pose, out)
-                .map_err(|f| check_failures(&pose, f as u32).err())
-        });
-        failed.map_err(|failure| {
-            error(failure.map_or_else(|| "a deformer failed".to_owned(), |e| e.to_string()))
+            self.face.deform_frames(states, &mut pose, out)
         })
+        .map_err(error)
     }
 }
 

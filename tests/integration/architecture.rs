@@ -41,8 +41,11 @@ const FLOORS: &[&[&str]] = &[
 /// `limits::MAX_TRUTH_TARGETS`; 956 → 859 when every item was made `pub(crate)` and only
 /// those were made `pub` again that something outside the crate (the binary, an example, a
 /// bench, a plugin, the Python package, a test) needs, that a build with one feature alone
-/// would otherwise find dead, or that public documentation names.
-const PUB_ITEMS_CEILING: usize = 859;
+/// would otherwise find dead, or that public documentation names; 859 → 867 for the frame
+/// step every loop runs (`play::playback::play_state`, `Step`) and a playback walked by a
+/// program (`Frames::all`, `of`, `next`, `remaining`, `Playback::frame`,
+/// `Timing::frame_count`).
+const PUB_ITEMS_CEILING: usize = 867;
 
 fn rust_files(dir: &Path) -> Vec<PathBuf> {
     let mut files = Vec::new();

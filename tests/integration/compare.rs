@@ -47,7 +47,7 @@ fn run(
     states: &[FaceState],
 ) -> Vec<Result> {
     let loaded = load_contenders(file, registry, contenders, None).unwrap();
-    compare(loaded, registry, states, 25.0, 0, &|| {})
+    compare(loaded, registry, states, 25.0, 0, &|| {}).unwrap()
 }
 
 #[test]
@@ -86,7 +86,7 @@ fn raised_cosine_static_and_dynamic_differ_by_nothing() {
     let mut plugin = load_contenders(&file, &dynamic, &[contender("raised-cosine")], None).unwrap();
     plugin[0].0.label = "raised-cosine (plugin)".into();
     loaded.append(&mut plugin);
-    let results = compare(loaded, &builtin, &states(), 25.0, 0, &|| {});
+    let results = compare(loaded, &builtin, &states(), 25.0, 0, &|| {}).unwrap();
     assert!(
         results[1].frames.iter().all(|r| r.diff_max == 0.0),
         "{:?}",

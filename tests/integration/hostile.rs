@@ -9,6 +9,7 @@ use std::time::{Duration, Instant};
 
 use xface_host::animation::sampling::{Timing, TimingError};
 use xface_host::animation::speech::anim_timeline;
+use xface_host::compare::{CompareError, Contender, compare, load_contenders};
 use xface_host::config::ConfigFile;
 use xface_host::face::{LoadOptions, load_face};
 use xface_host::formats::fap::{FapReader, FapSequence};
@@ -18,9 +19,11 @@ use xface_host::mesh::parse_obj;
 use xface_host::net::client::Outgoing;
 use xface_host::net::protocol::{Frame, Framer, Status, TaskName};
 use xface_host::net::server::ServerEvent;
+use xface_host::play::playback::FrameError;
 use xface_host::plugins::{Origin, Registry};
 use xface_plugin_api::{
-    BoundDeformer, Deformer, DeformerError, PluginInfo, Region, SourceContext, Vec3,
+    BoundDeformer, Deformer, DeformerError, FaceState, FapId, PluginInfo, Region, SourceContext,
+    Vec3,
 };
 use xface_tests::{workspace, write_wav, xface};
 
@@ -282,6 +285,43 @@ fn a_deformers_nan_is_caught_naming_the_deformer_and_the_vertex() {
     assert!(
         pose.positions.iter().flatten().all(|c| c.is_finite()),
         "left at rest"
+    );
+}
+
+#[test]
+fn a_comparison_stops_at_the_frame_a_contenders_deformer_fails_on() {
+    let grid = workspace().join("configs/examples/grid.face.ron");
+    let file = ConfigFile::read(&grid).unwrap();
+    let registry = registry_with_broken();
+    let contenders = ["raised-cosine", "broken"].map(|name| Contender {
+        label: name.to_owned(),
+        choice: xface_host::config::DeformerChoice::new(name, None).unwrap(),
+    });
+    let loaded = load_contenders(&file, &registry, &contenders, None).unwrap();
+    // Frames 0 and 1 at rest (nothing moves, nothing fails), frame 2 opens the jaw.
+    let mut states = vec![FaceState::new(); 4];
+    for state in &mut states[2..] {
+        state.faps.set(FapId::new(3).unwrap(), 100.0);
+    }
+    let error = match compare(loaded, &registry, &states, 25.0, 0, &|| {}) {
+        Err(error) => error,
+        Ok(_) => panic!("a NaN measured as if the region stood at rest"),
+    };
+    assert!(
+        matches!(
+            &error,
+            CompareError::Frame { label, error: FrameError::Deformer { frame: 2, .. } }
+                if label == "broken"
+        ),
+        "{error:?}"
+    );
+    let message = error.to_string();
+    assert!(
+        message.starts_with("deformer `broken`: frame 2: region `")
+            && message.contains(
+                "` could not be deformed: deformer failed: deformer `broken` moved face vertex "
+            ),
+        "{message}"
     );
 }
 

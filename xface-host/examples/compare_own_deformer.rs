@@ -61,7 +61,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     });
     let loaded = load_contenders(&file, &registry, &contenders, None)?;
     let fps = sampler.timing().fps();
-    let results = compare(loaded, &registry, &states, fps, 0, &|| {});
+    let results = compare(loaded, &registry, &states, fps, 0, &|| {})?;
     let summary = summarise(&results, Vec::new(), Vec::new(), fps, &[], 0);
     print!("{}", table(&summary));
     Ok(())

@@ -115,7 +115,7 @@ impl Timing {
 
     /// Frames needed to cover the length: the animation ends within one frame after the last
     /// one; at least one.
-    pub(crate) fn frame_count(&self) -> u32 {
+    pub fn frame_count(&self) -> u32 {
         ((self.duration * self.fps - 1e-9).ceil().max(1.0)) as u32
     }
 

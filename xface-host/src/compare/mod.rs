@@ -23,6 +23,7 @@ use xface_plugin_api::FaceState;
 
 use crate::config::{ConfigFile, DeformerChoice};
 use crate::face::{Face, LoadOptions, Pose, load_face};
+use crate::play::playback::{FrameError, Step, play_state};
 use crate::plugins::Registry;
 use metrics::{FrameMetrics, RestGeometry};
 
@@ -106,6 +107,15 @@ pub enum CompareError {
     /// Nothing to compare.
     #[error("give at least one deformer")]
     NoContenders,
+    /// A contender's deformer failed on a frame: its region would be measured at rest.
+    #[error("deformer `{label}`: {error}")]
+    Frame {
+        /// The contender.
+        label: String,
+        /// The frame and the region.
+        #[source]
+        error: FrameError,
+    },
     /// A truth folder with more targets than a comparison holds.
     #[error("{}: holds {found} target OBJs, over {} (limits::MAX_TRUTH_TARGETS): each is held whole while every deformer is scored", .folder.display(), crate::limits::MAX_TRUTH_TARGETS)]
     TooManyTargets {
@@ -155,7 +165,8 @@ pub fn load_contenders(
 /// contender at `reference`; `progress` is called once per contender and frame measured.
 ///
 /// The contenders play in step, frame by frame, so a comparison holds one pose per contender
-/// however long the animation is.
+/// however long the animation is. A frame a contender's deformer fails on ends the comparison
+/// with [`CompareError::Frame`] (the first contender, in order, that failed on it).
 pub fn compare(
     loaded: Vec<Loaded>,
     registry: &Registry,
@@ -163,7 +174,7 @@ pub fn compare(
     fps: f64,
     reference: usize,
     progress: &(dyn Fn() + Sync),
-) -> Vec<Result> {
+) -> std::result::Result<Vec<Result>, CompareError> {
     let reference = reference.min(loaded.len().saturating_sub(1));
     let geometries: Vec<RestGeometry> = loaded
         .par_iter()
@@ -175,17 +186,23 @@ pub fn compare(
         .collect();
     let mut poses: Vec<Pose> = loaded.iter().map(|(_, face, _)| face.rest_pose()).collect();
     let mut frames: Vec<Vec<FrameMetrics>> = vec![Vec::with_capacity(states.len()); loaded.len()];
-    for (index, state) in states.iter().enumerate() {
-        let mut rows: Vec<FrameMetrics> = loaded
+    for (index, state) in (0..).zip(states) {
+        let mut rows = loaded
             .par_iter()
             .zip(&mut poses)
             .zip(&geometries)
-            .map(|(((_, face, _), pose), geometry)| {
+            .map(|(((contender, face, _), pose), geometry)| {
                 let row = measure_frame(face, geometry, state, pose, index, fps);
                 progress();
-                row
+                row.map_err(|error| CompareError::Frame {
+                    label: contender.label.clone(),
+                    error,
+                })
             })
-            .collect();
+            .collect::<Vec<_>>()
+            .into_iter()
+            // Sequentially: the first contender that failed, whatever order rayon ran them in.
+            .collect::<std::result::Result<Vec<FrameMetrics>, CompareError>>()?;
         let reference_positions = &poses[reference].positions;
         rows.par_iter_mut()
             .zip(&poses)
@@ -196,7 +213,7 @@ pub fn compare(
             });
         frames.iter_mut().zip(rows).for_each(|(f, row)| f.push(row));
     }
-    loaded
+    Ok(loaded
         .into_iter()
         .zip(frames)
         .map(|((contender, face, bind_ms), mut frames)| {
@@ -211,7 +228,7 @@ pub fn compare(
                 face,
             }
         })
-        .collect()
+        .collect())
 }
 
 /// The vertices either face moves: where a contender and the reference may differ.
@@ -223,25 +240,25 @@ fn moving_in_either(face: &Face, reference: &Face) -> Vec<u32> {
     moving
 }
 
-/// Deforms one frame into `pose` and measures what needs only this deformer (positions: the
+/// Plays one frame into `pose` and measures what needs only this deformer (positions: the
 /// metrics need no normals).
 fn measure_frame(
     face: &Face,
     geometry: &RestGeometry,
     state: &FaceState,
     pose: &mut Pose,
-    index: usize,
+    index: u32,
     fps: f64,
-) -> FrameMetrics {
-    face.deform_state_positions(state, pose);
+) -> std::result::Result<FrameMetrics, FrameError> {
+    play_state(face, state, pose, index, Step::Positions)?;
     let mut row = FrameMetrics {
-        frame: index as u32,
-        time: index as f64 / fps,
+        frame: index,
+        time: f64::from(index) / fps,
         ..FrameMetrics::default()
     };
     let errors = face.feature_point_errors(pose);
     geometry.measure(&pose.positions, &errors, &mut row);
-    row
+    Ok(row)
 }
 
 /// The cost of each frame, measured alone: the median of five runs, microseconds.

@@ -6,6 +6,7 @@ use std::path::Path;
 
 use super::sheet::{BACKGROUND, Margins, Pictures, paste_picture};
 use crate::face::Pose;
+use crate::play::playback::{Step, play_state};
 use crate::render::gpu::check_image_size;
 use crate::render::video::{VideoEncoder, VideoError};
 
@@ -83,15 +84,18 @@ pub(crate) fn side_by_side(
     let mut frame = blank.clone();
     let mut poses: Vec<Pose> = faces.iter().map(|face| face.rest_pose()).collect();
     let total = (states.len() * faces.len()) as u64;
-    for (index, state) in states.iter().enumerate() {
+    for (index, state) in (0..).zip(states.iter()) {
         frame.clone_from(&blank);
         for (column, (face, pose)) in faces.iter().zip(&mut poses).enumerate() {
-            face.deform_state(state, pose);
+            play_state(face, state, pose, index, Step::Drawn)?;
             let pixels = offscreen.render(pose)?;
             paste_picture(&mut frame, layout.corner(column), *size, pixels);
-            progress((index * faces.len() + column + 1) as u64, total);
+            progress(
+                u64::from(index) * faces.len() as u64 + column as u64 + 1,
+                total,
+            );
         }
-        layout.time(&mut frame, index as f64 / *fps);
+        layout.time(&mut frame, f64::from(index) / *fps);
         if !encoder.frame(frame.as_raw())? {
             break;
         }

@@ -160,7 +160,7 @@ impl Study {
                 progress(n, total);
             }
         };
-        let results = compare(loaded, registry, &states, fps, self.reference, &tick);
+        let results = compare(loaded, registry, &states, fps, self.reference, &tick)?;
         Ok(Measured {
             results,
             states,

@@ -16,9 +16,6 @@
 //! **Invariant:** vertex indices here are the concatenation of the config's meshes in order,
 //! each mesh's vertices in file order ([`Face::mesh_range`]).
 
-mod batch;
-#[cfg(test)]
-pub(crate) use batch::tests as batch_tests;
 pub mod bench;
 mod build;
 pub mod controls;

@@ -33,7 +33,7 @@ use xface_plugin_api::{FaceState, Vec3};
 use crate::animation::sampling::Progress;
 use crate::face::rigid::Head;
 use crate::face::{Face, UnitField};
-use crate::play::playback::{FrameError, Playback, check_failures};
+use crate::play::playback::{FrameError, Playback, Step, play_state};
 use crate::render::scene::Scene;
 use buffer::Builder;
 
@@ -381,10 +381,9 @@ fn play(
     let mut baked: Vec<(usize, HashMap<u32, Vec3>)> = Vec::new();
     let mut largest = (0.0f32, 0usize);
     let mut baked_count = 0usize;
-    for (k, state) in frames.states.iter().enumerate() {
+    for (frame, (k, state)) in (0..).zip(frames.states.iter().enumerate()) {
         // Positions only: the targets and the residual need no normals.
-        face.deform_state_positions(state, &mut pose);
-        check_failures(&pose, u32::try_from(k).unwrap_or(u32::MAX))?;
+        play_state(face, state, &mut pose, frame, Step::Positions)?;
         let faps = face.played_faps(state);
         let values: Vec<f32> = fields.iter().map(|f| faps.value_or_zero(f.fap)).collect();
         let largest_value = values.iter().fold(0.0f32, |m, v| m.max(v.abs()));

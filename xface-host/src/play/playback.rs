@@ -2,9 +2,11 @@
 //! window, `compare` and the editor's preview run.
 //!
 //! [`Playback`] is a [`Sampler`] and a face (clear → sample → deform), the pose reused, and the
-//! audio that goes with it. [`Frames`] walks its frames in order: the one loop over frames of
-//! a video, an OBJ export and the server's player, where a frame a deformer failed on is an
-//! error ([`FrameError`]), never a region left at rest without a word.
+//! audio that goes with it. [`Frames`] walks its frames in order: the loop over frames of a
+//! video, an OBJ export and the server's player. [`play_state`] is the one frame step: every
+//! loop over frames runs it (those of [`Frames`], a comparison's contenders in step, a glTF
+//! export, [`Face::deform_frames`], the side-by-side video), so a frame a deformer failed on
+//! is an error ([`FrameError`]) everywhere, never a region left at rest without a word.
 
 use std::ops::Range;
 use std::path::{Path, PathBuf};
@@ -43,6 +45,33 @@ pub enum FrameError {
     },
 }
 
+/// What a frame step makes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Step {
+    /// Positions only: what metrics, exports and batches read (the normals are most of a
+    /// frame's cost).
+    Positions,
+    /// Positions and normals: what is drawn.
+    Drawn,
+}
+
+/// Frame `frame` of an animation: `state` played on `face` into `pose` (steps 1–3 of a
+/// frame, and the normals when `step` is [`Step::Drawn`]). Fails when a region's deformer
+/// failed on it; `pose` then holds the frame with that region at rest.
+pub fn play_state(
+    face: &Face,
+    state: &FaceState,
+    pose: &mut Pose,
+    frame: u32,
+    step: Step,
+) -> Result<(), FrameError> {
+    match step {
+        Step::Positions => face.deform_state_positions(state, pose),
+        Step::Drawn => face.deform_state(state, pose),
+    }
+    check_failures(pose, frame)
+}
+
 /// Fails when a region's deformer failed on `pose`, frame `frame`.
 pub fn check_failures(pose: &Pose, frame: u32) -> Result<(), FrameError> {
     match pose.failures.first() {
@@ -68,12 +97,12 @@ pub struct Frames {
 
 impl Frames {
     /// Every frame of `timing`.
-    pub(crate) fn all(timing: Timing) -> Frames {
+    pub fn all(timing: Timing) -> Frames {
         Frames::of(timing, 0..timing.frame_count())
     }
 
     /// Frames `range` of `timing` (what of it is in the timing).
-    pub(crate) fn of(timing: Timing, range: Range<u32>) -> Frames {
+    pub fn of(timing: Timing, range: Range<u32>) -> Frames {
         let end = range.end.min(timing.frame_count());
         Frames {
             next: range.start.min(end),
@@ -82,7 +111,7 @@ impl Frames {
     }
 
     /// Frames left to play.
-    pub(crate) fn remaining(&self) -> u32 {
+    pub fn remaining(&self) -> u32 {
         self.end - self.next
     }
 
@@ -111,17 +140,21 @@ impl Frames {
             self.next = index + 1;
             let time = playback.timing().time_of(index);
             let state = playback.sampler.state_at(time)?;
-            playback
-                .face
-                .deform_state_positions(state, &mut playback.pose);
-            check_failures(&playback.pose, index)?;
+            play_state(
+                &playback.face,
+                state,
+                &mut playback.pose,
+                index,
+                Step::Positions,
+            )?;
             playback.face.write_world_positions(&playback.pose, slot);
         }
         Ok(first..first + count)
     }
 
-    /// The next frame played on `playback`'s face, or `None` after the last.
-    pub(crate) fn next<'p>(
+    /// The next frame played on `playback`'s face (drawn: with its normals), or `None` after
+    /// the last.
+    pub fn next<'p>(
         &mut self,
         playback: &'p mut Playback,
     ) -> Option<Result<Frame<'p>, FrameError>> {
@@ -130,15 +163,7 @@ impl Frames {
         }
         let index = self.next;
         self.next += 1;
-        Some(
-            playback
-                .frame(index)
-                .map_err(FrameError::from)
-                .and_then(|frame| {
-                    check_failures(frame.pose, index)?;
-                    Ok(frame)
-                }),
-        )
+        Some(playback.frame(index))
     }
 }
 
@@ -231,11 +256,16 @@ impl Playback {
         &self.pose
     }
 
-    /// Frame `index`.
-    pub(crate) fn frame(&mut self, index: u32) -> Result<Frame<'_>, SourceError> {
+    /// Frame `index`, drawn (with its normals); an error when a deformer failed on it.
+    pub fn frame(&mut self, index: u32) -> Result<Frame<'_>, FrameError> {
         let time = self.timing().time_of(index);
-        let pose = self.pose_at(time)?;
-        Ok(Frame { index, time, pose })
+        let state = self.sampler.state_at(time)?;
+        play_state(&self.face, state, &mut self.pose, index, Step::Drawn)?;
+        Ok(Frame {
+            index,
+            time,
+            pose: &self.pose,
+        })
     }
 
     /// What the source fell back on, once each (drained).
@@ -253,7 +283,7 @@ impl Playback {
 mod tests {
     use super::*;
     use crate::animation::sampling::{Recorded, Timing};
-    use crate::face::batch_tests::{face, frames};
+    use crate::play::batch::tests::{face, frames};
 
     #[test]
     fn batches_of_a_playback_are_its_frames() {
@@ -261,7 +291,7 @@ mod tests {
         let n = face.vertex_count();
         let states = frames();
         // The same face again, to turn each frame's pose into the world as a batch does.
-        let world = crate::face::batch_tests::face();
+        let world = crate::play::batch::tests::face();
         let timing = Timing::new(25.0, states.len() as f64 / 25.0).expect("a timing");
         let recorded = || Recorded::new(states.clone(), timing).into_sampler();
         let mut one_by_one = Playback::new(face, recorded());

@@ -36,7 +36,7 @@ use crate::formats::fap::{FapError, FapReader, FapSequence};
 use crate::net::confine::{PathError, upload_path};
 use crate::net::protocol::{Notification, Status, Task, TaskName};
 use crate::play::clock::{Clock, Soundtrack};
-use crate::play::playback::{FrameError, Frames, Playback, check_failures};
+use crate::play::playback::{FrameError, Frames, Playback};
 use crate::plugins::Registry;
 use crate::render::stage::Stage;
 use crate::render::video::{self, VideoError, VideoOptions, VideoOutput};
@@ -569,7 +569,9 @@ impl Player {
     /// Goes to the first frame, makes its pose and shows it.
     fn hold_first_frame(&mut self, status: &str) -> TaskResult {
         self.frame = 0;
-        self.playback.frame(0)?;
+        // Shown as it is: a deformer's failure is the error of the task that plays it.
+        let start = self.playback.timing().time_of(0);
+        self.playback.pose_at(start)?;
         self.publish(status);
         Ok(())
     }
@@ -789,7 +791,6 @@ impl Player {
     /// `RENDER_FRAME`: the current frame, written as a PNG when the server renders.
     fn render_frame(&mut self) -> TaskResult {
         self.playback.frame(self.frame)?;
-        check_failures(self.playback.pose(), self.frame)?;
         self.publish("frame rendered");
         if self.settings.config.output.is_some() {
             let path = self.fresh_output("frame", ".png")?;

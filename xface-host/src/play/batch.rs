@@ -4,7 +4,8 @@
 
 use xface_plugin_api::{FaceState, Vec3};
 
-use super::{Face, Pose};
+use super::playback::{FrameError, Step, play_state};
+use crate::face::{Face, Pose};
 
 impl Face {
     /// The positions of each of `states` (steps 1–3 of a frame, with the head's turn applied:
@@ -13,29 +14,23 @@ impl Face {
     /// exactly `states.len() · n` positions (it panics otherwise), so a caller can hand it any
     /// memory, a numpy array's included; `pose` carries the work from frame to frame.
     ///
-    /// Stops at the first frame a deformer failed on and returns its index in `states`, with
-    /// the reasons in `pose.failures`; `out` then holds the frames before it.
+    /// Stops at the first frame a deformer failed on (its index in `states` and the region
+    /// are in the error, every reason in `pose.failures`); `out` then holds the frames before
+    /// it.
     pub fn deform_frames(
         &self,
         states: &[FaceState],
         pose: &mut Pose,
         out: &mut [Vec3],
-    ) -> Result<(), usize> {
+    ) -> Result<(), FrameError> {
         let n = self.vertex_count();
         assert_eq!(
             out.len(),
             states.len() * n,
             "a batch holds frames × vertices"
         );
-        for (f, (state, slot)) in states
-            .iter()
-            .zip(out.chunks_exact_mut(n.max(1)))
-            .enumerate()
-        {
-            self.deform_state_positions(state, pose);
-            if !pose.failures.is_empty() {
-                return Err(f);
-            }
+        for (frame, (state, slot)) in (0..).zip(states.iter().zip(out.chunks_exact_mut(n.max(1)))) {
+            play_state(self, state, pose, frame, Step::Positions)?;
             self.write_world_positions(pose, slot);
         }
         Ok(())
@@ -92,7 +87,8 @@ pub(crate) mod tests {
         let (n, frames) = (face.vertex_count(), frames());
         let mut out = vec![[0.0; 3]; frames.len() * n];
         let mut pose = face.rest_pose();
-        assert_eq!(face.deform_frames(&frames, &mut pose, &mut out), Ok(()));
+        face.deform_frames(&frames, &mut pose, &mut out)
+            .expect("every frame plays");
         let mut one = face.rest_pose();
         for (f, state) in frames.iter().enumerate() {
             face.deform_state(state, &mut one);
@@ -125,7 +121,13 @@ pub(crate) mod tests {
             .set(FapId::new(3).expect("open_jaw"), f32::INFINITY);
         let mut out = vec![[f32::NAN; 3]; frames.len() * face.vertex_count()];
         let mut pose = face.rest_pose();
-        assert_eq!(face.deform_frames(&frames, &mut pose, &mut out), Err(4));
+        let error = face
+            .deform_frames(&frames, &mut pose, &mut out)
+            .unwrap_err();
+        assert!(
+            matches!(error, FrameError::Deformer { frame: 4, .. }),
+            "{error}"
+        );
         let written = 4 * face.vertex_count();
         assert!(out[..written].iter().flatten().all(|c| c.is_finite()));
         assert!(out[written..].iter().flatten().all(|c| c.is_nan()));
