@@ -161,27 +161,11 @@ fn fields<const N: usize>(
 }
 
 fn viseme_of(rows: ArrayView2<'_, i32>, f: usize) -> PyResult<Option<Viseme>> {
-    Ok(
-        fields("viseme", rows, f, VISEME_FIELDS)?.map(|[select1, select2, blend, define]| Viseme {
-            select1,
-            select2,
-            blend,
-            define: define == 1,
-        }),
-    )
+    Ok(fields("viseme", rows, f, VISEME_FIELDS)?.map(Viseme::from_fields))
 }
 
 fn expression_of(rows: ArrayView2<'_, i32>, f: usize) -> PyResult<Option<Expression>> {
-    Ok(fields("expression", rows, f, EXPRESSION_FIELDS)?.map(
-        |[select1, intensity1, select2, intensity2, init_face, define]| Expression {
-            select1,
-            intensity1,
-            select2,
-            intensity2,
-            init_face: init_face == 1,
-            define: define == 1,
-        },
-    ))
+    Ok(fields("expression", rows, f, EXPRESSION_FIELDS)?.map(Expression::from_fields))
 }
 
 /// States as the arrays `TakeArrays` reads, in a dict (`values`, `viseme`, `expression`,
@@ -205,19 +189,10 @@ pub(crate) fn arrays<'py>(py: Python<'py>, states: &[FaceState]) -> PyResult<Bou
             values[[f, fap.index()]] = f64::from(value);
         }
         if let Some(v) = state.faps.viseme() {
-            let row = [v.select1, v.select2, v.blend, u8::from(v.define)];
-            fill(viseme.row_mut(f), &row);
+            fill(viseme.row_mut(f), &v.fields());
         }
         if let Some(e) = state.faps.expression() {
-            let row = [
-                e.select1,
-                e.intensity1,
-                e.select2,
-                e.intensity2,
-                u8::from(e.init_face),
-                u8::from(e.define),
-            ];
-            fill(expression.row_mut(f), &row);
+            fill(expression.row_mut(f), &e.fields());
         }
         for (k, name) in names.iter().enumerate() {
             weights[[f, k]] = state.weight(name);

@@ -93,6 +93,59 @@ pub struct Expression {
     pub define: bool,
 }
 
+impl Viseme {
+    /// Its fields in the order a FAP file writes them: `[select1, select2, blend, define]`.
+    pub fn fields(&self) -> [u8; 4] {
+        [
+            self.select1,
+            self.select2,
+            self.blend,
+            u8::from(self.define),
+        ]
+    }
+
+    /// The viseme of [`Viseme::fields`] (a non-zero `define` sets the flag); the ranges are
+    /// the reader's to check.
+    pub fn from_fields([select1, select2, blend, define]: [u8; 4]) -> Viseme {
+        Viseme {
+            select1,
+            select2,
+            blend,
+            define: define != 0,
+        }
+    }
+}
+
+impl Expression {
+    /// Its fields in the order a FAP file writes them: `[select1, intensity1, select2,
+    /// intensity2, init_face, define]`.
+    pub fn fields(&self) -> [u8; 6] {
+        [
+            self.select1,
+            self.intensity1,
+            self.select2,
+            self.intensity2,
+            u8::from(self.init_face),
+            u8::from(self.define),
+        ]
+    }
+
+    /// The expression of [`Expression::fields`] (a non-zero flag sets it); the ranges are the
+    /// reader's to check.
+    pub fn from_fields(
+        [select1, intensity1, select2, intensity2, init_face, define]: [u8; 6],
+    ) -> Expression {
+        Expression {
+            select1,
+            intensity1,
+            select2,
+            intensity2,
+            init_face: init_face != 0,
+            define: define != 0,
+        }
+    }
+}
+
 /// The FAP values of one frame, with a presence mask.
 ///
 /// Low-level FAPs (3 to 68) carry a value in their own FAP unit (a FAPU fraction of 1/1024, or

@@ -499,23 +499,8 @@ impl From<&FaceState> for FfiFaceState {
                 .low_level()
                 .map(|(fap, value)| Tuple2(fap.number(), value))
                 .collect(),
-            viseme: frame
-                .viseme()
-                .map(|v| [v.select1, v.select2, v.blend, u8::from(v.define)])
-                .into(),
-            expression: frame
-                .expression()
-                .map(|e| {
-                    [
-                        e.select1,
-                        e.intensity1,
-                        e.select2,
-                        e.intensity2,
-                        u8::from(e.init_face),
-                        u8::from(e.define),
-                    ]
-                })
-                .into(),
+            viseme: frame.viseme().map(|v| v.fields()).into(),
+            expression: frame.expression().map(|e| e.fields()).into(),
             weights: state
                 .weights()
                 .map(|(name, w)| Tuple2(RString::from(name), w))
@@ -533,26 +518,8 @@ impl FfiFaceState {
                 frame.set(fap, value);
             }
         }
-        frame.set_viseme(
-            self.viseme
-                .into_option()
-                .map(|[s1, s2, blend, define]| Viseme {
-                    select1: s1,
-                    select2: s2,
-                    blend,
-                    define: define != 0,
-                }),
-        );
-        frame.set_expression(self.expression.into_option().map(
-            |[s1, i1, s2, i2, init, define]| Expression {
-                select1: s1,
-                intensity1: i1,
-                select2: s2,
-                intensity2: i2,
-                init_face: init != 0,
-                define: define != 0,
-            },
-        ));
+        frame.set_viseme(self.viseme.into_option().map(Viseme::from_fields));
+        frame.set_expression(self.expression.into_option().map(Expression::from_fields));
         for Tuple2(name, w) in &self.weights {
             state.set_weight(name, *w);
         }

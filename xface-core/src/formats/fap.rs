@@ -1007,20 +1007,11 @@ impl<W: Write> FapWriter<W> {
             }
             match fap {
                 FapId::VISEME => {
-                    let v = frame.viseme().unwrap_or_default();
-                    let fields = [v.select1, v.select2, v.blend, u8::from(v.define)];
+                    let fields = frame.viseme().unwrap_or_default().fields();
                     fields.iter().for_each(|f| data.push_str(&format!(" {f}")));
                 }
                 FapId::EXPRESSION => {
-                    let e = frame.expression().unwrap_or_default();
-                    let fields = [
-                        e.select1,
-                        e.intensity1,
-                        e.select2,
-                        e.intensity2,
-                        u8::from(e.init_face),
-                        u8::from(e.define),
-                    ];
+                    let fields = frame.expression().unwrap_or_default().fields();
                     fields.iter().for_each(|f| data.push_str(&format!(" {f}")));
                 }
                 _ => {
