@@ -44,8 +44,9 @@ const FLOORS: &[&[&str]] = &[
 /// would otherwise find dead, or that public documentation names; 859 → 867 for the frame
 /// step every loop runs (`play::playback::play_state`, `Step`) and a playback walked by a
 /// program (`Frames::all`, `of`, `next`, `remaining`, `Playback::frame`,
-/// `Timing::frame_count`).
-const PUB_ITEMS_CEILING: usize = 867;
+/// `Timing::frame_count`); 868 for `LipSync::new` (a timeline turned into viseme weights had
+/// no way in).
+const PUB_ITEMS_CEILING: usize = 868;
 
 fn rust_files(dir: &Path) -> Vec<PathBuf> {
     let mut files = Vec::new();

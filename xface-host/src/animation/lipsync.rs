@@ -63,7 +63,7 @@ pub struct LipSync {
 impl LipSync {
     /// Maps `timeline` through `viseme_of` (symbol → target, `None` for Rest or unknown) and
     /// applies the hold and coarticulation.
-    pub(crate) fn new(
+    pub fn new(
         timeline: &PhonemeTimeline,
         mut viseme_of: impl FnMut(&str) -> Option<String>,
         options: LipSyncOptions,
