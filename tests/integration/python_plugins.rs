@@ -67,6 +67,7 @@ const BIHARMONIC: &str = "plugins/examples/python/biharmonic.py";
 const SCIPY_RBF: &str = "plugins/examples/python/scipy_rbf.py";
 const GAUSSIAN: &str = "tests/data/python-plugins/gaussian.py";
 const MISBEHAVING: &str = "tests/data/python-plugins/misbehaving.py";
+const FAILS_LATE: &str = "tests/data/python-plugins/fails_late.py";
 
 /// The built-ins and the Python modules, loaded through `bridge`.
 fn registry_with(bridge: &Path, modules: &[&str]) -> Registry {
@@ -316,6 +317,46 @@ fn python_modules_that_cannot_load_say_why() {
             .deformers()
             .iter()
             .all(|d| d.info.name != "gaussian-py")
+    );
+}
+
+#[test]
+fn a_comparison_stops_at_the_frame_a_python_deformer_fails_on() {
+    let Some(bridge) = bridge() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let hello = workspace().join("configs/examples/hello.fap");
+    let output = xface_command(dir.path())
+        .env(PYTHON_BRIDGE_VARIABLE, bridge)
+        .args([
+            "--plugin",
+            module(FAILS_LATE).to_str().unwrap(),
+            "compare",
+            "--fap",
+        ])
+        .arg(&hello)
+        .args([
+            "--deformer",
+            "raised-cosine",
+            "--deformer",
+            "late-nan",
+            "--no-video",
+        ])
+        .args(["-o", "report"])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(output.status.code(), Some(2), "{stderr}");
+    assert_eq!(
+        stderr.lines().last(),
+        Some(
+            "error: deformer `late-nan`: frame 12: region `cheeks` could not be deformed: \
+             deformer failed: deformer `late-nan` moved face vertex 369 to [NaN, 0.0, 0.0]"
+        ),
+        "{stderr}"
+    );
+    assert!(
+        !dir.path().join("report/metrics.csv").exists(),
+        "no metrics for a comparison that could not run"
     );
 }
 

@@ -112,8 +112,7 @@ pub enum CompareError {
     Frame {
         /// The contender.
         label: String,
-        /// The frame and the region.
-        #[source]
+        /// The frame and the region (in the message: not a `source`, so it is said once).
         error: FrameError,
     },
     /// A truth folder with more targets than a comparison holds.
