@@ -45,8 +45,9 @@ const FLOORS: &[&[&str]] = &[
 /// step every loop runs (`play::playback::play_state`, `Step`) and a playback walked by a
 /// program (`Frames::all`, `of`, `next`, `remaining`, `Playback::frame`,
 /// `Timing::frame_count`); 868 for `LipSync::new` (a timeline turned into viseme weights had
-/// no way in).
-const PUB_ITEMS_CEILING: usize = 868;
+/// no way in); 869 for `net::client::Connection::send` (a client read notifications but could
+/// not send a task of its own).
+const PUB_ITEMS_CEILING: usize = 869;
 
 fn rust_files(dir: &Path) -> Vec<PathBuf> {
     let mut files = Vec::new();

@@ -200,7 +200,7 @@ impl Connection {
     }
 
     /// Sends a task (and its payload); returns it as sent.
-    pub(crate) fn send(&mut self, outgoing: &Outgoing) -> Result<Task, ClientError> {
+    pub fn send(&mut self, outgoing: &Outgoing) -> Result<Task, ClientError> {
         self.sent += 1;
         let task = Task::new(
             outgoing.name,
