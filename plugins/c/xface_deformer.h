@@ -1,12 +1,13 @@
 /*
- * xface_deformer.h — deformers for Xface-rs written in C or C++.
+ * xface_deformer.h — deformers and animation sources for Xface-rs written in C or C++.
  *
  * A plugin is a shared library (.so) that defines the variable `xface_c_abi_version` and the
- * function `xface_deformers`:
+ * function `xface_deformers`, and may define `xface_sources` (version 3):
  *
  *     #include "xface_deformer.h"
  *     XFACE_EXPORT const uint32_t xface_c_abi_version = XFACE_C_ABI_VERSION;
  *     XFACE_EXPORT const XfaceDeformer *const *xface_deformers(uint32_t *count);
+ *     XFACE_EXPORT const XfaceSource *const *xface_sources(uint32_t *count);
  *
  * and is loaded like any plugin: `xface --plugin ./libmine.so …`, or from a folder named in
  * XFACE_PLUGIN_PATH. The host reads `xface_c_abi_version` before it calls anything; a library
@@ -42,9 +43,14 @@
  * twice; displacements finite. It cannot guard against a crash inside the library: a plugin
  * runs in the host's process.
  *
- * Version 2 (version 1 was never released: its `bind` had no `deformer` argument). A change to
- * anything here raises XFACE_C_ABI_VERSION; the Rust mirror of these types is the crate
- * xface-c-abi beside this file.
+ * Sources (version 3): see `XfaceSource` at the end. A source is opened on its input (a file)
+ * with its params, says which FAPs and morph targets it sets and its timing, and is then
+ * sampled at times in seconds.
+ *
+ * Version 3 adds the sources and changes nothing before them: a library built against version
+ * 2 (deformers only) keeps loading. Version 1 was never released (its `bind` had no `deformer`
+ * argument). A change to anything here raises XFACE_C_ABI_VERSION; the Rust mirror of these
+ * types is the crate xface-c-abi beside this file.
  */
 #ifndef XFACE_DEFORMER_H
 #define XFACE_DEFORMER_H
@@ -55,7 +61,7 @@
 extern "C" {
 #endif
 
-#define XFACE_C_ABI_VERSION 2u
+#define XFACE_C_ABI_VERSION 3u
 
 #if defined(_WIN32)
 #define XFACE_EXPORT __declspec(dllexport)
@@ -161,6 +167,59 @@ typedef struct XfaceDeformer {
     /* Frees a message this plugin set in *error. */
     void (*free_error)(char *error);
 } XfaceDeformer;
+
+/* ---- Animation sources (version 3) ---------------------------------------------------- */
+
+/* An opened source: the plugin's own. */
+typedef struct XfaceStream XfaceStream;
+
+/* What an opened source says about itself, filled by `open`. Its pointers are the stream's and
+ * valid until `free_stream`. */
+typedef struct XfaceStreamInfo {
+    double duration;   /* length in seconds, or a negative number for an endless source */
+    double frame_rate; /* the rate its data comes at, or 0 when it has none */
+    const uint32_t *faps; /* the FAP numbers it sets (3 to 68, each once), in the order of
+                           * the values `sample` gives */
+    uint32_t fap_count;
+    const char *const *morph_targets; /* the morph targets it sets, by name, in the order of
+                                       * the weights `sample` gives */
+    uint32_t morph_target_count;
+} XfaceStreamInfo;
+
+/* A source of face states over time. */
+typedef struct XfaceSource {
+    uint32_t abi_version;    /* XFACE_C_ABI_VERSION */
+    const char *name;        /* registry name: lowercase, words joined by '-' */
+    const char *version;     /* of the implementation */
+    const char *description; /* one line */
+    const XfaceParamInfo *params; /* numeric params, as a deformer's */
+    uint32_t param_count;
+    void *user_data;         /* the plugin's own (the host never reads it) */
+
+    /* Opens the source on `input` (a file path, UTF-8; NULL when the params give none: the
+     * params' one string field, `input`), fills *info and returns the stream, or NULL with
+     * *error set. */
+    XfaceStream *(*open)(const struct XfaceSource *source, const char *input,
+                         const XfaceParam *params, uint32_t param_count, XfaceStreamInfo *info,
+                         char **error);
+
+    /* The state at `time` seconds from the start: writes info.fap_count FAP values (in the
+     * FAPs' units) to `faps` and info.morph_target_count weights to `weights`. Times past the
+     * end give the last state; times may go back (a player that seeks). Returns 0, or non-zero
+     * with *error set. One thread at a time calls it on a stream. */
+    int (*sample)(XfaceStream *stream, double time, float *faps, float *weights, char **error);
+
+    /* What the source fell back on since the last call that a user should hear about (frames
+     * it could not read, a value it held), one notice a line, or NULL when nothing; freed with
+     * `free_error`. May be NULL for a source that never has any. */
+    char *(*notices)(XfaceStream *stream);
+
+    /* Closes a stream. */
+    void (*free_stream)(XfaceStream *stream);
+
+    /* Frees a message this plugin set in *error. */
+    void (*free_error)(char *error);
+} XfaceSource;
 
 #ifdef __cplusplus
 }

@@ -306,7 +306,7 @@ fn the_rust_mirror_of_the_header_has_its_sizes_and_offsets() {
     use std::mem::{offset_of, size_of};
     use xface_c_abi::{
         XfaceControlPoint, XfaceDeformer, XfaceInfluence, XfaceParam, XfaceParamInfo, XfaceRegion,
-        XfaceWeights,
+        XfaceSource, XfaceStreamInfo, XfaceWeights,
     };
     if Command::new("cc").arg("--version").output().is_err() {
         skip("no C compiler `cc` (apt-get install gcc)");
@@ -371,6 +371,28 @@ fn the_rust_mirror_of_the_header_has_its_sizes_and_offsets() {
             linear_weights,
             apply,
             free_bound,
+            free_error
+        },
+        XfaceStreamInfo {
+            duration,
+            frame_rate,
+            faps,
+            fap_count,
+            morph_targets,
+            morph_target_count
+        },
+        XfaceSource {
+            abi_version,
+            name,
+            version,
+            description,
+            params,
+            param_count,
+            user_data,
+            open,
+            sample,
+            notices,
+            free_stream,
             free_error
         },
     ];

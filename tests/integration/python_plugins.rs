@@ -513,3 +513,125 @@ fn a_bridge_built_without_python_says_how_to_build_it() {
         )
     );
 }
+
+const SOURCES: &str = "tests/data/python-plugins/sources.py";
+
+/// The source `name` of the registry, opened with `params`, or the message it was refused with.
+fn open_source(
+    registry: &Registry,
+    name: &str,
+    params: Option<&str>,
+) -> Result<Box<dyn xface_plugin_api::AnimationSource>, String> {
+    registry
+        .source(name)
+        .map_err(|e| e.to_string())?
+        .factory
+        .create(params, &xface_plugin_api::SourceContext::default())
+        .map_err(|e| e.to_string())
+}
+
+#[test]
+fn a_python_source_gives_its_faps_weights_and_timing() {
+    let Some(bridge) = bridge() else { return };
+    let registry = registry_with(bridge, &[SOURCES]);
+    let entry = registry.source("wave").unwrap();
+    assert_eq!(
+        entry.info.description,
+        "the jaw opens once a second; a smile grows over the take"
+    );
+    let params: Vec<_> = entry.info.params.iter().map(|p| p.name.as_str()).collect();
+    assert_eq!(params, ["amplitude", "seconds"]);
+    let mut wave = open_source(&registry, "wave", Some("(amplitude: 300, seconds: 4)")).unwrap();
+    let timing = wave.timing();
+    assert_eq!(
+        (timing.duration, timing.frame_rate),
+        (Some(4.0), Some(25.0))
+    );
+    let mut state = xface_plugin_api::FaceState::new();
+    wave.sample(0.5, &mut state).unwrap();
+    let fap = |n| state.faps.get(xface_plugin_api::FapId::new(n).unwrap());
+    assert_eq!(fap(3), Some(300.0));
+    assert_eq!(fap(53), Some(75.0));
+    assert_eq!(fap(4), None, "a FAP the source does not set stays absent");
+    assert_eq!(state.weight("smile"), 0.125);
+    // Back in time: a source is sampled where the player asks.
+    wave.sample(0.0, &mut state).unwrap();
+    assert_eq!(
+        state.faps.get(xface_plugin_api::FapId::new(3).unwrap()),
+        Some(0.0)
+    );
+
+    let numbers = tempfile::tempdir().unwrap();
+    let input = numbers.path().join("jaw.txt");
+    std::fs::write(&input, "10\n20\n30\n").unwrap();
+    let params = format!("(input: {:?})", input.to_str().unwrap());
+    let mut readout = open_source(&registry, "readout", Some(&params)).unwrap();
+    assert_eq!(readout.timing().duration, Some(0.3));
+    readout.sample(0.15, &mut state).unwrap();
+    assert_eq!(
+        state.faps.get(xface_plugin_api::FapId::new(3).unwrap()),
+        Some(20.0)
+    );
+}
+
+#[test]
+fn python_sources_that_break_the_contract_are_refused_with_their_traceback() {
+    let Some(bridge) = bridge() else { return };
+    let registry = registry_with(bridge, &[SOURCES]);
+    let sampled = |name: &str, time: f64| {
+        let mut source = open_source(&registry, name, None).unwrap();
+        let mut state = xface_plugin_api::FaceState::new();
+        source
+            .sample(0.0, &mut state)
+            .and_then(|()| source.sample(time, &mut state))
+    };
+    let err = sampled("raises-in-sample", 1.0).unwrap_err().to_string();
+    for part in [
+        "source failed: source `raises-in-sample` at 1.000 s: Traceback (most recent call last):",
+        "sources.py\", line 60, in lookup",
+        "KeyError: 0",
+    ] {
+        assert!(err.contains(part), "{part}\nnot in\n{err}");
+    }
+    assert!(
+        !err.contains("xface python bridge"),
+        "the bridge's frames: {err}"
+    );
+    assert_eq!(
+        sampled("wrong-shape", 1.0).unwrap_err().to_string(),
+        "source failed: source `wrong-shape` at 0.000 s: `wrong-shape`.sample returned FAP values of shape (3,); expected (2,): a value per FAP in `faps`"
+    );
+    assert_eq!(
+        sampled("nan-value", 1.0).unwrap_err().to_string(),
+        "source failed: source `nan-value` at 1.000 s: `nan-value`.sample returned FAP values with nan at index 1"
+    );
+    assert_eq!(
+        open_source(&registry, "bad-fap", None).err().unwrap(),
+        "source `bad-fap`: `bad-fap`.open returned a stream that sets FAP 2; FAPs are 3 to 68"
+    );
+    let err = open_source(
+        &registry,
+        "raises-in-open",
+        Some("(input: \"/no/such/file\")"),
+    )
+    .err()
+    .unwrap();
+    assert!(
+        err.starts_with("source `raises-in-open`: Traceback"),
+        "{err}"
+    );
+    assert!(
+        err.contains("FileNotFoundError: [Errno 2] No such file or directory: '/no/such/file'"),
+        "{err}"
+    );
+    assert_eq!(
+        open_source(&registry, "wave", Some("(amplitud: 3)"))
+            .err()
+            .unwrap(),
+        "param `amplitud`: not a param of `wave` (did you mean `amplitude`?); its params: amplitude, seconds"
+    );
+    // The host carries on: the same registry still opens and samples a source that works.
+    let mut wave = open_source(&registry, "wave", None).unwrap();
+    wave.sample(0.5, &mut xface_plugin_api::FaceState::new())
+        .unwrap();
+}

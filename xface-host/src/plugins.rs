@@ -21,6 +21,7 @@ use xface_plugin_api::{Deformer, PluginInfo, SourceFactory};
 use crate::diag::nearest;
 
 mod c_abi;
+mod c_sources;
 pub use c_abi::{C_ABI_VERSION, PYTHON_BRIDGE_VARIABLE, in_process_deformer};
 
 /// Where a deformer comes from.
@@ -307,8 +308,8 @@ impl Registry {
         if is_python_module(path) {
             return self.load_python_module(path, &c_abi::python_bridge(path)?);
         }
-        if let Some(deformers) = c_abi::open(path)? {
-            return self.register_deformers(path, deformers);
+        if let Some(plugin) = c_abi::open(path)? {
+            return self.register_c_plugin(path, plugin);
         }
         let library = lib_header_from_path(path)
             .and_then(|header| header.init_root_module::<PluginLibraryRef>())
@@ -331,21 +332,28 @@ impl Registry {
         if !module.exists() {
             return Err(PluginError::Missing(module.to_owned()));
         }
-        let deformers = c_abi::open_python(module, bridge)?;
-        self.register_deformers(module, deformers)
+        let plugin = c_abi::open_python(module, bridge)?;
+        self.register_c_plugin(module, plugin)
     }
 
-    /// Registers the deformers of the plugin at `path`, all or nothing.
-    fn register_deformers(
+    /// Registers the deformers and sources of the C plugin (or Python module) at `path`, all
+    /// or nothing.
+    fn register_c_plugin(
         &mut self,
         path: &Path,
-        deformers: Vec<Arc<dyn Deformer>>,
+        plugin: c_abi::CPlugin,
     ) -> Result<Vec<String>, PluginError> {
-        let entries = deformers
+        let deformers = plugin
+            .deformers
             .into_iter()
             .map(|deformer| (deformer.info(), deformer))
             .collect();
-        self.register_all(path, entries, Vec::new())
+        let sources = plugin
+            .sources
+            .into_iter()
+            .map(|factory| (factory.info(), factory))
+            .collect();
+        self.register_all(path, deformers, sources)
     }
 
     /// Registers what a library exported, all or nothing.

@@ -11,12 +11,16 @@
 use std::ffi::{c_char, c_int, c_void};
 
 /// The header version (`XFACE_C_ABI_VERSION`).
-pub const XFACE_C_ABI_VERSION: u32 = 2;
+pub const XFACE_C_ABI_VERSION: u32 = 3;
+/// The oldest header version a host still loads: version 3 only added the sources.
+pub const XFACE_C_ABI_OLDEST: u32 = 2;
 
 /// The data symbol holding a plugin's header version.
 pub const VERSION_SYMBOL: &[u8] = b"xface_c_abi_version\0";
 /// The function listing a plugin's deformers ([`DeformersFn`]).
 pub const DEFORMERS_SYMBOL: &[u8] = b"xface_deformers\0";
+/// The function listing a plugin's animation sources ([`SourcesFn`]); optional.
+pub const SOURCES_SYMBOL: &[u8] = b"xface_sources\0";
 
 /// `XfaceFalloff`: how an influence measures distance from its feature point.
 pub type XfaceFalloff = u32;
@@ -176,6 +180,81 @@ pub struct XfaceDeformer {
 /// `xface_deformers`: the plugin's deformers and their count.
 pub type DeformersFn = unsafe extern "C" fn(count: *mut u32) -> *const *const XfaceDeformer;
 
+/// An opened source (the plugin's own).
+pub type XfaceStream = c_void;
+
+/// What an opened source says about itself; its pointers are the stream's.
+#[repr(C)]
+pub struct XfaceStreamInfo {
+    /// Length in seconds, or negative for an endless source.
+    pub duration: f64,
+    /// The rate its data comes at, or 0.
+    pub frame_rate: f64,
+    /// The FAP numbers it sets, in the order of `sample`'s values.
+    pub faps: *const u32,
+    /// Their count.
+    pub fap_count: u32,
+    /// The morph targets it sets, in the order of `sample`'s weights.
+    pub morph_targets: *const *const c_char,
+    /// Their count.
+    pub morph_target_count: u32,
+}
+
+/// `open`: the source, its input (or NULL) and params → the stream with `*info` filled, or
+/// NULL with `*error` set.
+pub type OpenFn = unsafe extern "C" fn(
+    source: *const XfaceSource,
+    input: *const c_char,
+    params: *const XfaceParam,
+    param_count: u32,
+    info: *mut XfaceStreamInfo,
+    error: *mut *mut c_char,
+) -> *mut XfaceStream;
+/// `sample`: the state at a time, as FAP values and weights; 0, or non-zero with `*error` set.
+pub type SampleFn = unsafe extern "C" fn(
+    stream: *mut XfaceStream,
+    time: f64,
+    faps: *mut f32,
+    weights: *mut f32,
+    error: *mut *mut c_char,
+) -> c_int;
+/// `notices`: what the source fell back on since the last call, a notice a line, or NULL.
+pub type NoticesFn = unsafe extern "C" fn(stream: *mut XfaceStream) -> *mut c_char;
+/// `free_stream`.
+pub type FreeStreamFn = unsafe extern "C" fn(stream: *mut XfaceStream);
+
+/// An animation source.
+#[repr(C)]
+pub struct XfaceSource {
+    /// `XFACE_C_ABI_VERSION`.
+    pub abi_version: u32,
+    /// Registry name.
+    pub name: *const c_char,
+    /// Of the implementation.
+    pub version: *const c_char,
+    /// One line.
+    pub description: *const c_char,
+    /// The declared params.
+    pub params: *const XfaceParamInfo,
+    /// Their count.
+    pub param_count: u32,
+    /// The plugin's own (the host never reads it).
+    pub user_data: *mut c_void,
+    /// See [`OpenFn`].
+    pub open: Option<OpenFn>,
+    /// See [`SampleFn`].
+    pub sample: Option<SampleFn>,
+    /// See [`NoticesFn`].
+    pub notices: Option<NoticesFn>,
+    /// See [`FreeStreamFn`].
+    pub free_stream: Option<FreeStreamFn>,
+    /// See [`FreeErrorFn`].
+    pub free_error: Option<FreeErrorFn>,
+}
+
+/// `xface_sources`: the plugin's sources and their count.
+pub type SourcesFn = unsafe extern "C" fn(count: *mut u32) -> *const *const XfaceSource;
+
 /// The Python bridge's entry (`plugins/python`), not part of the header: the deformers of the
 /// Python module at `path` (a NUL-terminated UTF-8 path), or NULL with `*error` set (freed by
 /// [`PYTHON_FREE_ERROR_SYMBOL`]). A bridge library also defines the header's two symbols.
@@ -188,3 +267,13 @@ pub type PythonDeformersFn = unsafe extern "C" fn(
     count: *mut u32,
     error: *mut *mut c_char,
 ) -> *const *const XfaceDeformer;
+
+/// The Python bridge's entry giving the sources of the Python module at `path`, as
+/// [`PYTHON_DEFORMERS_SYMBOL`] gives its deformers (errors freed the same way).
+pub const PYTHON_SOURCES_SYMBOL: &[u8] = b"xface_python_sources\0";
+/// See [`PYTHON_SOURCES_SYMBOL`].
+pub type PythonSourcesFn = unsafe extern "C" fn(
+    path: *const c_char,
+    count: *mut u32,
+    error: *mut *mut c_char,
+) -> *const *const XfaceSource;

@@ -98,12 +98,14 @@ class Region:
 
 
 _loaded = 0
+_modules = {}
 
 
-def load(path):
-    """The deformers of the module at `path`: (object, name, version, description, params),
-    params as (name, default, description)."""
+def _module(path):
+    """The module at `path`, run once (its deformers and its sources come from the same run)."""
     global _loaded
+    if path in _modules:
+        return _modules[path]
     directory = os.path.dirname(path)
     if directory not in sys.path:
         sys.path.insert(0, directory)
@@ -116,15 +118,39 @@ def load(path):
     module = importlib.util.module_from_spec(spec)
     sys.modules[name] = module
     spec.loader.exec_module(module)
+    if not any(hasattr(module, n) for n in ("DEFORMERS", "Deformer", "SOURCES", "Source")):
+        raise XfaceError(
+            "defines no deformer and no source: give it a class `Deformer` or `Source`, or "
+            "list them in `DEFORMERS` or `SOURCES`"
+        )
+    _modules[path] = module
+    return module
+
+
+def load(path):
+    """The deformers of the module at `path`: (object, name, version, description, params),
+    params as (name, default, description)."""
+    module = _module(path)
     if hasattr(module, "DEFORMERS"):
         deformers = list(module.DEFORMERS)
     elif hasattr(module, "Deformer"):
         deformers = [module.Deformer]
     else:
-        raise XfaceError(
-            "defines no deformer: give it a class `Deformer`, or list its deformers in `DEFORMERS`"
-        )
+        deformers = []
     return describe_all(deformers)
+
+
+def load_sources(path):
+    """The animation sources of the module at `path`, described as `load` describes
+    deformers."""
+    module = _module(path)
+    if hasattr(module, "SOURCES"):
+        sources = list(module.SOURCES)
+    elif hasattr(module, "Source"):
+        sources = [module.Source]
+    else:
+        sources = []
+    return [_describe(s() if isinstance(s, type) else s, "source", "open") for s in sources]
 
 
 def describe_all(deformers):
@@ -133,13 +159,16 @@ def describe_all(deformers):
     return [_describe(d() if isinstance(d, type) else d) for d in deformers]
 
 
-def _describe(deformer):
+_SIGNATURES = {"bind": "bind(self, region, params)", "open": "open(self, input, params)"}
+
+
+def _describe(deformer, role="deformer", method="bind"):
     kind = type(deformer).__name__
     name = getattr(deformer, "name", None)
     if not isinstance(name, str) or not name:
-        raise XfaceError(f"deformer class `{kind}` has no `name` (a string, e.g. \"biharmonic\")")
-    if not callable(getattr(deformer, "bind", None)):
-        raise XfaceError(f"deformer `{name}` has no method `bind(self, region, params)`")
+        raise XfaceError(f"{role} class `{kind}` has no `name` (a string, e.g. \"biharmonic\")")
+    if not callable(getattr(deformer, method, None)):
+        raise XfaceError(f"{role} `{name}` has no method `{_SIGNATURES[method]}`")
     version = str(getattr(deformer, "version", "0.1.0"))
     description = getattr(deformer, "description", None) or (type(deformer).__doc__ or "")
     description = " ".join(str(description).split())
@@ -150,7 +179,7 @@ def _describe(deformer):
             default = float(default)
         except (TypeError, ValueError):
             raise XfaceError(
-                f"deformer `{name}`: param `{param}` has the default {default!r}; "
+                f"{role} `{name}`: param `{param}` has the default {default!r}; "
                 "params are numbers"
             ) from None
         params.append((str(param), default, str(text)))
@@ -240,6 +269,87 @@ def apply(bound, name, controls, vertex_count):
         )
     with np.errstate(over="ignore", invalid="ignore"):
         return np.ascontiguousarray(_numbers(moved, name, "displacements"), dtype=np.float32).tobytes()
+
+
+def open_source(source, name, input, params):
+    """Opens `source` (called `name`) on `input` (a path or None) with `params` (a dict):
+    (stream, duration or -1, frame rate or 0, FAP numbers as uint32 bytes, morph target
+    names)."""
+    np = _numpy()
+    stream = source.open(input, params)
+    if stream is None or not callable(getattr(stream, "sample", None)):
+        raise XfaceError(
+            f"`{name}`.open returned {_kind(stream)}; expected an object with a method "
+            "sample(t) and the list `faps` of the FAP numbers it sets"
+        )
+    faps = getattr(stream, "faps", None)
+    try:
+        faps = [int(f) for f in faps]
+    except (TypeError, ValueError):
+        raise XfaceError(
+            f"`{name}`.open returned a stream whose `faps` is {_kind(faps)}; expected the list "
+            "of the FAP numbers (3 to 68) it sets, in the order of sample's values"
+        ) from None
+    bad = [f for f in faps if not 3 <= f <= 68]
+    if bad or len(set(faps)) != len(faps):
+        what = f"FAP {bad[0]}; FAPs are 3 to 68" if bad else "a FAP twice"
+        raise XfaceError(f"`{name}`.open returned a stream that sets {what}")
+    targets = [str(t) for t in getattr(stream, "morph_targets", [])]
+    duration = getattr(stream, "duration", None)
+    rate = getattr(stream, "frame_rate", None)
+    return (
+        stream,
+        -1.0 if duration is None else float(duration),
+        0.0 if rate is None else float(rate),
+        np.asarray(faps, dtype=np.uint32).tobytes(),
+        targets,
+    )
+
+
+def sample(stream, name, time, fap_count, target_count):
+    """One sample of an opened source: (FAP values, weights) as float32 bytes, checked."""
+    np = _numpy()
+    result = stream.sample(time)
+    if target_count:
+        if not (isinstance(result, tuple) and len(result) == 2):
+            raise XfaceError(
+                f"`{name}`.sample returned {_kind(result)}; expected (FAP values, weights): it "
+                f"sets {target_count} morph targets"
+            )
+        values, weights = result
+    else:
+        values, weights = result, np.zeros(0)
+    values = _samples(values, (fap_count,), name, "FAP values", "a value per FAP in `faps`")
+    weights = _samples(weights, (target_count,), name, "weights", "a weight per morph target")
+    return values.tobytes(), weights.tobytes()
+
+
+def notices(stream):
+    """What the stream's optional `notices()` gives since the last call, a notice a line."""
+    method = getattr(stream, "notices", None)
+    if not callable(method):
+        return ""
+    return "\n".join(str(n) for n in method() or [])
+
+
+def _samples(array, shape, name, what, meaning):
+    np = _numpy()
+    try:
+        array = np.asarray(array, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise XfaceError(f"`{name}`.sample returned {what} that are not numbers") from None
+    if array.shape != shape:
+        raise XfaceError(
+            f"`{name}`.sample returned {what} of shape {array.shape}; expected {shape}: {meaning}"
+        )
+    bad = np.flatnonzero(~np.isfinite(array))
+    if bad.size:
+        raise XfaceError(f"`{name}`.sample returned {what} with {array[bad[0]]} at index {bad[0]}")
+    with np.errstate(over="ignore"):
+        single = array.astype(np.float32)
+    if not np.isfinite(single).all():
+        raise XfaceError(f"`{name}`.sample returned {what} too large for 32-bit floats")
+    return single
 
 
 def _check_shape(found, expected, name):

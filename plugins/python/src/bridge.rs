@@ -9,7 +9,8 @@ use std::sync::{Mutex, OnceLock};
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict, PyModule};
 use xface_c_abi::{
-    XFACE_C_ABI_VERSION, XfaceDeformer, XfaceParam, XfaceParamInfo, XfaceRegion, XfaceWeights,
+    XFACE_C_ABI_VERSION, XfaceDeformer, XfaceParam, XfaceParamInfo, XfaceRegion, XfaceSource,
+    XfaceStreamInfo, XfaceWeights,
 };
 
 /// The Python side, `bridge.py`, NUL-terminated for `PyModule::from_code`.
@@ -131,6 +132,33 @@ pub(crate) unsafe fn deformers(
     count: *mut u32,
     error: *mut *mut c_char,
 ) -> *const *const XfaceDeformer {
+    // SAFETY: as the caller promises.
+    unsafe { table_of(path, count, error, load) }
+}
+
+/// The module's sources, for `xface_python_sources`.
+///
+/// # Safety
+/// As [`deformers`].
+pub(crate) unsafe fn sources(
+    path: *const c_char,
+    count: *mut u32,
+    error: *mut *mut c_char,
+) -> *const *const XfaceSource {
+    // SAFETY: as the caller promises.
+    unsafe { table_of(path, count, error, load_sources) }
+}
+
+/// The descriptors `load` makes of the module at `path`, as a table for the host.
+///
+/// # Safety
+/// As [`deformers`].
+unsafe fn table_of<T>(
+    path: *const c_char,
+    count: *mut u32,
+    error: *mut *mut c_char,
+    load: fn(Python<'_>, &str) -> PyResult<Vec<*const T>>,
+) -> *const *const T {
     let loaded = guarded(|| {
         if path.is_null() || count.is_null() {
             return Err("no path or no count".to_owned());
@@ -166,6 +194,24 @@ type Described = (
 
 fn load(py: Python<'_>, path: &str) -> PyResult<Vec<*const XfaceDeformer>> {
     descriptors(&helper(py)?.call_method1("load", (path,))?)
+}
+
+fn load_sources(py: Python<'_>, path: &str) -> PyResult<Vec<*const XfaceSource>> {
+    let mut table = Vec::new();
+    for item in helper(py)?
+        .call_method1("load_sources", (path,))?
+        .try_iter()?
+    {
+        let (object, name, version, description, params): Described = item?.extract()?;
+        table.push(source_descriptor(
+            object,
+            name,
+            version,
+            description,
+            params,
+        )?);
+    }
+    Ok(table)
 }
 
 /// A descriptor for each of `bridge.py`'s described deformers.
@@ -205,22 +251,24 @@ fn leaked(table: Vec<*const XfaceDeformer>) -> Vec<&'static XfaceDeformer> {
     table.into_iter().map(|raw| unsafe { &*raw }).collect()
 }
 
-fn descriptor(
-    object: Py<PyAny>,
-    name: String,
-    version: String,
-    description: String,
-    params: Vec<(String, f64, String)>,
-) -> PyResult<*const XfaceDeformer> {
-    let c = |text: &str| {
-        CString::new(text).map_err(|_| {
-            pyo3::exceptions::PyValueError::new_err(format!("`{text}` holds a NUL character"))
-        })
-    };
-    let mut strings = vec![c(&name)?, c(&version)?, c(&description)?];
+fn c_string(text: &str) -> PyResult<CString> {
+    CString::new(text).map_err(|_| {
+        pyo3::exceptions::PyValueError::new_err(format!("`{text}` holds a NUL character"))
+    })
+}
+
+/// A described deformer's or source's strings (name, version, description first, then the
+/// params') and its params, pointing into them.
+fn described_strings(
+    name: &str,
+    version: &str,
+    description: &str,
+    params: &[(String, f64, String)],
+) -> PyResult<(Vec<CString>, Vec<XfaceParamInfo>)> {
+    let mut strings = vec![c_string(name)?, c_string(version)?, c_string(description)?];
     let mut infos = Vec::new();
-    for (param, default_value, text) in &params {
-        let (param, text) = (c(param)?, c(text)?);
+    for (param, default_value, text) in params {
+        let (param, text) = (c_string(param)?, c_string(text)?);
         infos.push(XfaceParamInfo {
             name: param.as_ptr(),
             default_value: *default_value,
@@ -228,6 +276,17 @@ fn descriptor(
         });
         strings.extend([param, text]);
     }
+    Ok((strings, infos))
+}
+
+fn descriptor(
+    object: Py<PyAny>,
+    name: String,
+    version: String,
+    description: String,
+    params: Vec<(String, f64, String)>,
+) -> PyResult<*const XfaceDeformer> {
+    let (strings, infos) = described_strings(&name, &version, &description, &params)?;
     let deformer = Box::leak(Box::new(PyDeformer {
         raw: XfaceDeformer {
             abi_version: XFACE_C_ABI_VERSION,
@@ -311,12 +370,7 @@ fn bind_in_python(
 ) -> PyResult<BoundState> {
     let helper = helper(py)?;
     let region = region_in_python(py, &helper, region)?;
-    let values = PyDict::new(py);
-    for param in params {
-        // SAFETY: the host's param names are NUL-terminated, valid during the call.
-        let name = unsafe { CStr::from_ptr(param.name) }.to_string_lossy();
-        values.set_item(name.as_ref(), param.value)?;
-    }
+    let values = params_dict(py, params)?;
     let result = helper.call_method1("bind", (this.object.bind(py), &this.name, region, values))?;
     let kind: String = result.get_item(0)?.extract()?;
     if kind == "apply" {
@@ -337,6 +391,17 @@ fn bind_in_python(
         columns: bytemuck::allocation::pod_collect_to_vec(&part(2)?),
         values: bytemuck::allocation::pod_collect_to_vec(&part(3)?),
     })
+}
+
+/// The host's params as a dict of numbers by name.
+fn params_dict<'py>(py: Python<'py>, params: &[XfaceParam]) -> PyResult<Bound<'py, PyDict>> {
+    let values = PyDict::new(py);
+    for param in params {
+        // SAFETY: the host's param names are NUL-terminated, valid during the call.
+        let name = unsafe { CStr::from_ptr(param.name) }.to_string_lossy();
+        values.set_item(name.as_ref(), param.value)?;
+    }
+    Ok(values)
 }
 
 /// The region as `bridge.py`'s `Region`.
@@ -466,4 +531,215 @@ unsafe extern "C" fn free_bound(bound: *mut c_void) {
     if matches!(*state, BoundState::Nonlinear { .. }) {
         Python::attach(|_| drop(state));
     }
+}
+
+/// A Python source: its descriptor for the host (first, so the host's pointer is ours) and its
+/// object, leaked like a [`PyDeformer`].
+#[repr(C)]
+struct PySource {
+    raw: XfaceSource,
+    object: Py<PyAny>,
+    name: String,
+    _strings: Vec<CString>,
+    _params: Vec<XfaceParamInfo>,
+}
+
+fn source_descriptor(
+    object: Py<PyAny>,
+    name: String,
+    version: String,
+    description: String,
+    params: Vec<(String, f64, String)>,
+) -> PyResult<*const XfaceSource> {
+    let (strings, infos) = described_strings(&name, &version, &description, &params)?;
+    let source = Box::leak(Box::new(PySource {
+        raw: XfaceSource {
+            abi_version: XFACE_C_ABI_VERSION,
+            name: strings[0].as_ptr(),
+            version: strings[1].as_ptr(),
+            description: strings[2].as_ptr(),
+            params: infos.as_ptr(),
+            param_count: infos.len() as u32,
+            user_data: std::ptr::null_mut(),
+            open: Some(open_stream),
+            sample: Some(sample_stream),
+            notices: Some(stream_notices),
+            free_stream: Some(free_stream),
+            free_error: Some(free_message),
+        },
+        object,
+        name,
+        _strings: strings,
+        _params: infos,
+    }));
+    source.raw.user_data = (source as *mut PySource).cast();
+    Ok(&source.raw)
+}
+
+/// An opened Python source: the stream object and the storage `XfaceStreamInfo` points into.
+struct PyStream {
+    object: Py<PyAny>,
+    name: String,
+    faps: Vec<u32>,
+    _targets: Vec<CString>,
+    target_names: Vec<*const c_char>,
+}
+
+unsafe extern "C" fn open_stream(
+    source: *const XfaceSource,
+    input: *const c_char,
+    params: *const XfaceParam,
+    param_count: u32,
+    info: *mut XfaceStreamInfo,
+    error: *mut *mut c_char,
+) -> *mut c_void {
+    let opened = guarded(|| {
+        // SAFETY: the host passes the descriptor this bridge made (user_data is its PySource),
+        // an input that is NULL or NUL-terminated, and params valid during the call.
+        let (this, input, params) = unsafe {
+            let this = &*((*source).user_data as *const PySource);
+            let input = (!input.is_null()).then(|| CStr::from_ptr(input).to_string_lossy());
+            (this, input, items(params, param_count))
+        };
+        Python::attach(|py| {
+            open_in_python(py, this, input.as_deref(), params).map_err(|e| describe(py, e))
+        })
+    });
+    match opened {
+        Ok((stream, duration, frame_rate)) => {
+            let stream = Box::new(stream);
+            // SAFETY: the host's info slot; the pointers are into the boxed stream, which lives
+            // until `free_stream`.
+            unsafe {
+                *info = XfaceStreamInfo {
+                    duration,
+                    frame_rate,
+                    faps: stream.faps.as_ptr(),
+                    fap_count: stream.faps.len() as u32,
+                    morph_targets: stream.target_names.as_ptr(),
+                    morph_target_count: stream.target_names.len() as u32,
+                };
+            }
+            Box::into_raw(stream).cast()
+        }
+        Err(text) => {
+            // SAFETY: the host's error slot.
+            unsafe { set_error(error, text) };
+            std::ptr::null_mut()
+        }
+    }
+}
+
+fn open_in_python(
+    py: Python<'_>,
+    this: &PySource,
+    input: Option<&str>,
+    params: &[XfaceParam],
+) -> PyResult<(PyStream, f64, f64)> {
+    let values = params_dict(py, params)?;
+    let opened = helper(py)?.call_method1(
+        "open_source",
+        (this.object.bind(py), &this.name, input, values),
+    )?;
+    let (object, duration, frame_rate, faps, targets): (Py<PyAny>, f64, f64, Vec<u8>, Vec<String>) =
+        opened.extract()?;
+    let targets = targets
+        .iter()
+        .map(|t| c_string(t))
+        .collect::<PyResult<Vec<_>>>()?;
+    let stream = PyStream {
+        object,
+        name: this.name.clone(),
+        faps: bytemuck::allocation::pod_collect_to_vec(&faps),
+        target_names: targets.iter().map(|t| t.as_ptr()).collect(),
+        _targets: targets,
+    };
+    Ok((stream, duration, frame_rate))
+}
+
+unsafe extern "C" fn sample_stream(
+    stream: *mut c_void,
+    time: f64,
+    faps: *mut f32,
+    weights: *mut f32,
+    error: *mut *mut c_char,
+) -> c_int {
+    // SAFETY: a stream `open_stream` returned.
+    let stream = unsafe { &*stream.cast::<PyStream>() };
+    let (fap_count, target_count) = (stream.faps.len(), stream.target_names.len());
+    let sampled = guarded(|| {
+        Python::attach(|py| {
+            let helper = helper(py).map_err(|e| describe(py, e))?;
+            let (values, sampled_weights): (Vec<u8>, Vec<u8>) = helper
+                .call_method1(
+                    "sample",
+                    (
+                        stream.object.bind(py),
+                        &stream.name,
+                        time,
+                        fap_count,
+                        target_count,
+                    ),
+                )
+                .and_then(|r| r.extract())
+                .map_err(|e| describe(py, e))?;
+            Ok((
+                bytemuck::allocation::pod_collect_to_vec::<u8, f32>(&values),
+                bytemuck::allocation::pod_collect_to_vec::<u8, f32>(&sampled_weights),
+            ))
+        })
+    });
+    match sampled {
+        Ok((values, sampled_weights))
+            if values.len() == fap_count && sampled_weights.len() == target_count =>
+        {
+            // SAFETY: the host's buffers hold the counts `open_stream` gave.
+            unsafe {
+                std::ptr::copy_nonoverlapping(values.as_ptr(), faps, fap_count);
+                std::ptr::copy_nonoverlapping(sampled_weights.as_ptr(), weights, target_count);
+            }
+            0
+        }
+        Ok(_) => {
+            // SAFETY: the host's error slot.
+            unsafe { set_error(error, "sample gave the wrong number of values".to_owned()) };
+            1
+        }
+        Err(text) => {
+            // SAFETY: the host's error slot.
+            unsafe { set_error(error, text) };
+            1
+        }
+    }
+}
+
+unsafe extern "C" fn stream_notices(stream: *mut c_void) -> *mut c_char {
+    // SAFETY: a stream `open_stream` returned.
+    let stream = unsafe { &*stream.cast::<PyStream>() };
+    let notices = guarded(|| {
+        Python::attach(|py| {
+            helper(py)
+                .and_then(|h| h.call_method1("notices", (stream.object.bind(py),)))
+                .and_then(|r| r.extract::<String>())
+                .map_err(|e| describe(py, e))
+        })
+    });
+    match notices {
+        Ok(text) if text.is_empty() => std::ptr::null_mut(),
+        Ok(text) => message(text),
+        Err(text) => message(format!("its notices could not be read: {text}")),
+    }
+}
+
+unsafe extern "C" fn free_stream(stream: *mut c_void) {
+    // SAFETY: a stream `open_stream` returned, freed once (the header); its object is dropped
+    // with the GIL held, and its `close` (when it has one) called first.
+    let stream = unsafe { Box::from_raw(stream.cast::<PyStream>()) };
+    Python::attach(|py| {
+        let object = stream.object.bind(py);
+        if object.hasattr("close").unwrap_or(false) {
+            let _ = object.call_method0("close");
+        }
+        drop(stream);
+    });
 }

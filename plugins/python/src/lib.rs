@@ -1,8 +1,8 @@
 //! The Python bridge: deformers written in Python, as plugins of the Xface-rs host.
 //!
-//! The bridge is a C plugin library (`xface_deformer.h`, through `xface-c-abi`) with one more
-//! entry, `xface_python_deformers(path)`: the host loads it when it meets a `.py` plugin and
-//! asks it for that module's deformers. With the `python` feature it embeds CPython (PyO3);
+//! The bridge is a C plugin library (`xface_deformer.h`, through `xface-c-abi`) with more
+//! entries, `xface_python_deformers(path)` and `xface_python_sources(path)`: the host loads it
+//! when it meets a `.py` plugin and asks it for that module's deformers and animation sources. With the `python` feature it embeds CPython (PyO3);
 //! without it, it builds anywhere and says it was built without Python. The host itself never
 //! links Python.
 //!
@@ -54,7 +54,23 @@ pub unsafe extern "C" fn xface_python_deformers(
     unsafe { bridge::deformers(path, count, error) }
 }
 
-/// Frees an error of `xface_python_deformers`.
+/// The animation sources of the Python module at `path` (its `SOURCES`, or its class
+/// `Source`), or NULL with `*error` set.
+///
+/// # Safety
+/// As [`xface_python_deformers`].
+#[cfg(feature = "python")]
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn xface_python_sources(
+    path: *const std::ffi::c_char,
+    count: *mut u32,
+    error: *mut *mut std::ffi::c_char,
+) -> *const *const xface_c_abi::XfaceSource {
+    // SAFETY: as the caller promises.
+    unsafe { bridge::sources(path, count, error) }
+}
+
+/// Frees an error of `xface_python_deformers` or `xface_python_sources`.
 ///
 /// # Safety
 /// `error` is NULL or a message the bridge set.

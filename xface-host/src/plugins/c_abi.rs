@@ -1,7 +1,9 @@
-//! Deformers written in C or C++ against `plugins/c/xface_deformer.h`, loaded with libloading.
+//! Deformers and animation sources written in C or C++ against `plugins/c/xface_deformer.h`,
+//! loaded with libloading.
 //!
 //! **API boundary:** [`open`] takes a library's path and gives its deformers as ordinary
-//! [`Deformer`]s, or `None` when the library is not a C plugin (no `xface_c_abi_version`).
+//! [`Deformer`]s and its sources as [`SourceFactory`]s (`c_sources`), or `None` when the
+//! library is not a C plugin (no `xface_c_abi_version`).
 //!
 //! **Invariant:** the header's version is read from the library's data before any of its
 //! functions runs; a library of another version is refused without a call. Everything a plugin
@@ -18,46 +20,75 @@ use std::sync::Arc;
 
 use xface_c_abi::{
     ApplyFn, DEFORMERS_SYMBOL, DeformersFn, FreeErrorFn, PYTHON_DEFORMERS_SYMBOL,
-    PYTHON_FREE_ERROR_SYMBOL, PythonDeformersFn, VERSION_SYMBOL, XFACE_C_ABI_VERSION,
+    PYTHON_FREE_ERROR_SYMBOL, PYTHON_SOURCES_SYMBOL, PythonDeformersFn, PythonSourcesFn,
+    SOURCES_SYMBOL, SourcesFn, VERSION_SYMBOL, XFACE_C_ABI_OLDEST, XFACE_C_ABI_VERSION,
     XFACE_FALLOFF_ALONG_X, XFACE_FALLOFF_ALONG_Y, XFACE_FALLOFF_ALONG_Z, XFACE_FALLOFF_SPHERICAL,
     XFACE_FALLOFF_UNIFORM, XfaceControlPoint, XfaceDeformer, XfaceInfluence, XfaceParam,
-    XfaceRegion, XfaceWeights,
+    XfaceParamInfo, XfaceRegion, XfaceWeights,
 };
 use xface_plugin_api::{
     BoundDeformer, Deformer, DeformerError, Falloff, ParamInfo, ParamsError, PluginInfo, Region,
-    SparseWeights, Vec3, check_sizes,
+    SourceFactory, SparseWeights, Vec3, check_sizes,
 };
 
 use super::PluginError;
+use super::c_sources::sources_of;
 use crate::diag::nearest;
 
 /// The version of `xface_deformer.h` this host reads (`XFACE_C_ABI_VERSION`).
 pub const C_ABI_VERSION: u32 = XFACE_C_ABI_VERSION;
-/// More deformers than any library has: a count past it is garbage.
-const MAX_DEFORMERS: u32 = 1024;
+/// More deformers (or sources) than any library has: a count past it is garbage.
+pub(super) const MAX_DEFORMERS: u32 = 1024;
 /// More params than any deformer declares: a count past it is garbage.
 const MAX_PARAMS: u32 = 1024;
 
-/// The deformers of the C plugin at `path`, or `None` when it is not one (it may be an
-/// abi_stable plugin, or no library at all: the caller's loader says which).
-pub(super) fn open(path: &Path) -> Result<Option<Vec<Arc<dyn Deformer>>>, PluginError> {
-    let Some(library) = open_checked(path)? else {
+/// What a C plugin (or a Python module, through the bridge) gives.
+pub(super) struct CPlugin {
+    /// Its deformers.
+    pub deformers: Vec<Arc<dyn Deformer>>,
+    /// Its animation sources (none before header version 3).
+    pub sources: Vec<Arc<dyn SourceFactory>>,
+}
+
+/// The deformers and sources of the C plugin at `path`, or `None` when it is not one (it may
+/// be an abi_stable plugin, or no library at all: the caller's loader says which).
+pub(super) fn open(path: &Path) -> Result<Option<CPlugin>, PluginError> {
+    let Some((library, version)) = open_checked(path)? else {
         return Ok(None);
     };
-    // SAFETY: the header declares `xface_deformers` with this signature, at this version.
+    // SAFETY: the header declares `xface_deformers` with this signature, at these versions.
     let list: DeformersFn = unsafe { library.get::<DeformersFn>(DEFORMERS_SYMBOL) }
         .map(|symbol| *symbol)
         .map_err(|_| broken(path, "a C plugin without `xface_deformers`".to_owned()))?;
+    // SAFETY: version 3 declares the optional `xface_sources` with this signature.
+    let sources: Option<SourcesFn> = (version >= 3)
+        .then(|| {
+            unsafe { library.get::<SourcesFn>(SOURCES_SYMBOL) }
+                .ok()
+                .map(|s| *s)
+        })
+        .flatten();
     keep(library);
     let mut count = 0u32;
     // SAFETY: the plugin's function, called as declared; the count is checked after.
     let table = unsafe { list(&mut count) };
-    deformers_of(path, table, count, "xface_deformers").map(Some)
+    let deformers = deformers_of(path, table, count, "xface_deformers", version)?;
+    let sources = match sources {
+        Some(list) => {
+            let mut count = 0u32;
+            // SAFETY: as for `xface_deformers`.
+            let table = unsafe { list(&mut count) };
+            sources_of(path, table, count, "xface_sources", version)?
+        }
+        None => Vec::new(),
+    };
+    Ok(Some(CPlugin { deformers, sources }))
 }
 
-/// The library at `path` when it is a C plugin of this header version: `None` when it is no
-/// library or not a C plugin, an error when it is one of another version.
-fn open_checked(path: &Path) -> Result<Option<libloading::Library>, PluginError> {
+/// The library at `path` and its header version when it is a C plugin of a version this host
+/// reads: `None` when it is no library or not a C plugin, an error when it is one of another
+/// version.
+fn open_checked(path: &Path) -> Result<Option<(libloading::Library, u32)>, PluginError> {
     // SAFETY: opening a library runs its initialisers; that is what loading a plugin means,
     // and the user named this file as one.
     let Ok(library) = (unsafe { libloading::Library::new(path) }) else {
@@ -68,14 +99,14 @@ fn open_checked(path: &Path) -> Result<Option<libloading::Library>, PluginError>
         Ok(symbol) => unsafe { **symbol },
         Err(_) => return Ok(None),
     };
-    if version != C_ABI_VERSION {
+    if !(XFACE_C_ABI_OLDEST..=C_ABI_VERSION).contains(&version) {
         return Err(PluginError::WrongCVersion {
             path: path.to_owned(),
             plugin: version,
             host: C_ABI_VERSION,
         });
     }
-    Ok(Some(library))
+    Ok(Some((library, version)))
 }
 
 /// A plugin's code and data may be referenced as long as the process lives: never unloaded.
@@ -83,7 +114,7 @@ fn keep(library: libloading::Library) {
     std::mem::forget(library);
 }
 
-fn broken(path: &Path, reason: String) -> PluginError {
+pub(super) fn broken(path: &Path, reason: String) -> PluginError {
     PluginError::Broken {
         path: path.to_owned(),
         reason,
@@ -96,6 +127,7 @@ fn deformers_of(
     table: *const *const XfaceDeformer,
     count: u32,
     function: &str,
+    version: u32,
 ) -> Result<Vec<Arc<dyn Deformer>>, PluginError> {
     if table.is_null() || count > MAX_DEFORMERS {
         return Err(broken(
@@ -112,7 +144,7 @@ fn deformers_of(
             // long as the library (which is never unloaded).
             let raw = unsafe { (*table.add(i)).as_ref() }
                 .ok_or_else(|| broken(path, format!("deformer {i} of `{function}` is NULL")))?;
-            CDeformer::new(raw)
+            CDeformer::new(raw, version)
                 .map(|d| Arc::new(d) as Arc<dyn Deformer>)
                 .map_err(|reason| broken(path, format!("deformer {i} of `{function}`: {reason}")))
         })
@@ -129,19 +161,16 @@ fn deformers_of(
 pub unsafe fn in_process_deformer(
     raw: &'static XfaceDeformer,
 ) -> Result<Arc<dyn Deformer>, String> {
-    CDeformer::new(raw).map(|d| Arc::new(d) as Arc<dyn Deformer>)
+    CDeformer::new(raw, C_ABI_VERSION).map(|d| Arc::new(d) as Arc<dyn Deformer>)
 }
 
 /// The environment variable naming the Python bridge library.
 pub const PYTHON_BRIDGE_VARIABLE: &str = "XFACE_PYTHON_BRIDGE";
 
-/// The deformers of the Python module at `path`, through the Python bridge library `bridge`
-/// (`plugins/python`: a C plugin library that embeds CPython and has one more entry).
-pub(super) fn open_python(
-    path: &Path,
-    bridge: &Path,
-) -> Result<Vec<Arc<dyn Deformer>>, PluginError> {
-    let library = open_checked(bridge)?.ok_or_else(|| {
+/// The deformers and sources of the Python module at `path`, through the Python bridge library
+/// `bridge` (`plugins/python`: a C plugin library that embeds CPython and has more entries).
+pub(super) fn open_python(path: &Path, bridge: &Path) -> Result<CPlugin, PluginError> {
+    let (library, version) = open_checked(bridge)?.ok_or_else(|| {
         broken(
             path,
             format!(
@@ -159,12 +188,14 @@ pub(super) fn open_python(
             ),
         )
     };
-    // SAFETY: the bridge's entries, with the signatures `xface-c-abi` gives them.
-    let (load, free_error) = unsafe {
+    // SAFETY: the bridge's entries, with the signatures `xface-c-abi` gives them (the sources'
+    // entry from version 3 on).
+    let (load, load_sources, free_error) = unsafe {
         let load = library.get::<PythonDeformersFn>(PYTHON_DEFORMERS_SYMBOL);
         let free = library.get::<FreeErrorFn>(PYTHON_FREE_ERROR_SYMBOL);
+        let sources = library.get::<PythonSourcesFn>(PYTHON_SOURCES_SYMBOL);
         match (load, free) {
-            (Ok(load), Ok(free)) => (*load, *free),
+            (Ok(load), Ok(free)) => (*load, sources.ok().map(|s| *s), *free),
             _ => return Err(not_built()),
         }
     };
@@ -174,13 +205,9 @@ pub(super) fn open_python(
         .ok()
         .and_then(|p| p.to_str().and_then(|p| CString::new(p).ok()))
         .ok_or_else(|| broken(path, "the module's path is not UTF-8".to_owned()))?;
-    let mut count = 0u32;
-    let mut error: *mut c_char = std::ptr::null_mut();
-    // SAFETY: the bridge's entry, called as declared with a NUL-terminated path.
-    let table = unsafe { load(module.as_ptr(), &mut count, &mut error) };
-    if table.is_null() {
+    let failed = |error: *mut c_char, what: &str| {
         let message = if error.is_null() {
-            "the Python bridge gave no deformers and no message".to_owned()
+            format!("the Python bridge gave no {what} and no message")
         } else {
             // SAFETY: a NUL-terminated message of the bridge's, freed by it once copied.
             let text = unsafe { CStr::from_ptr(error) }
@@ -189,9 +216,28 @@ pub(super) fn open_python(
             unsafe { free_error(error) };
             text
         };
-        return Err(broken(path, message));
+        broken(path, message)
+    };
+    let mut count = 0u32;
+    let mut error: *mut c_char = std::ptr::null_mut();
+    // SAFETY: the bridge's entry, called as declared with a NUL-terminated path.
+    let table = unsafe { load(module.as_ptr(), &mut count, &mut error) };
+    if table.is_null() {
+        return Err(failed(error, "deformers"));
     }
-    deformers_of(path, table, count, "the Python module")
+    let deformers = deformers_of(path, table, count, "the Python module", version)?;
+    let sources = match load_sources {
+        Some(load_sources) => {
+            // SAFETY: as for the deformers (the module is loaded once, by the first call).
+            let table = unsafe { load_sources(module.as_ptr(), &mut count, &mut error) };
+            if table.is_null() {
+                return Err(failed(error, "sources"));
+            }
+            sources_of(path, table, count, "the Python module", version)?
+        }
+        None => Vec::new(),
+    };
+    Ok(CPlugin { deformers, sources })
 }
 
 /// How to build the bridge, for the messages that need it.
@@ -241,7 +287,7 @@ pub(super) fn python_bridge(module: &Path) -> Result<PathBuf, PluginError> {
 }
 
 /// A string of the plugin's, or what is wrong with it.
-fn plugin_str(text: *const c_char, what: &str) -> Result<String, String> {
+pub(super) fn plugin_str(text: *const c_char, what: &str) -> Result<String, String> {
     if text.is_null() {
         return Err(format!("its {what} is NULL"));
     }
@@ -266,10 +312,10 @@ unsafe impl Send for CDeformer {}
 unsafe impl Sync for CDeformer {}
 
 impl CDeformer {
-    fn new(raw: &'static XfaceDeformer) -> Result<CDeformer, String> {
-        if raw.abi_version != C_ABI_VERSION {
+    fn new(raw: &'static XfaceDeformer, version: u32) -> Result<CDeformer, String> {
+        if raw.abi_version != version {
             return Err(format!(
-                "it says header version {}, the library {C_ABI_VERSION}",
+                "it says header version {}, the library {version}",
                 raw.abi_version
             ));
         }
@@ -285,31 +331,7 @@ impl CDeformer {
             &plugin_str(raw.version, "version")?,
             &plugin_str(raw.description, "description")?,
         );
-        if raw.param_count > MAX_PARAMS {
-            return Err(format!(
-                "`{name}` declares {} params (at most {MAX_PARAMS})",
-                raw.param_count
-            ));
-        }
-        if raw.param_count > 0 && raw.params.is_null() {
-            return Err(format!(
-                "`{name}` declares {} params but gives none",
-                raw.param_count
-            ));
-        }
-        let mut defaults = Vec::new();
-        for p in 0..raw.param_count as usize {
-            // SAFETY: the plugin declares `param_count` params at `params` (not NULL, checked).
-            let param = unsafe { &*raw.params.add(p) };
-            let param_name = plugin_str(param.name, "param's name")?;
-            info.params.push(ParamInfo::new(
-                &param_name,
-                &format_number(param.default_value),
-                &plugin_str(param.description, "param's description")?,
-            ));
-            let c_name = CString::new(param_name).map_err(|e| e.to_string())?;
-            defaults.push((c_name, param.default_value));
-        }
+        let defaults = declared_params(&name, raw.params, raw.param_count, &mut info)?;
         Ok(CDeformer {
             raw,
             info,
@@ -319,51 +341,109 @@ impl CDeformer {
 
     /// The declared params with the config's values in place of their defaults.
     fn params(&self, text: Option<&str>) -> Result<Vec<(CString, f64)>, ParamsError> {
-        let mut values = self.defaults.clone();
-        let Some(text) = text else {
-            return Ok(values);
+        let given = match text {
+            Some(text) => numbers(text)?,
+            None => Vec::new(),
         };
-        for (name, value) in numbers(text)? {
-            let slot = values
-                .iter_mut()
-                .find(|(declared, _)| declared.to_bytes() == name.as_bytes());
-            match slot {
-                Some((_, slot)) => *slot = value,
-                None => return Err(self.unknown_param(&name)),
-            }
-        }
-        Ok(values)
-    }
-
-    fn unknown_param(&self, name: &str) -> ParamsError {
-        let declared: Vec<&str> = self.info.params.iter().map(|p| p.name.as_str()).collect();
-        let hint = match nearest(name, &declared) {
-            Some(near) => format!(" (did you mean `{near}`?)"),
-            None => String::new(),
-        };
-        let known = if declared.is_empty() {
-            "it has none".to_owned()
-        } else {
-            format!("its params: {}", declared.join(", "))
-        };
-        ParamsError::param(
-            name,
-            format!("not a param of `{}`{hint}; {known}", self.info.name),
-        )
+        param_values(&self.info, &self.defaults, given)
     }
 }
 
-/// A message the plugin `raw` set, copied and given back to it.
-fn take_error(raw: &XfaceDeformer, error: *mut c_char, otherwise: &str) -> String {
+/// The params a C plugin's deformer or source `name` declares, added to its `info`: their
+/// names and defaults, in order.
+pub(super) fn declared_params(
+    name: &str,
+    params: *const XfaceParamInfo,
+    count: u32,
+    info: &mut PluginInfo,
+) -> Result<Vec<(CString, f64)>, String> {
+    if count > MAX_PARAMS {
+        return Err(format!(
+            "`{name}` declares {count} params (at most {MAX_PARAMS})"
+        ));
+    }
+    if count > 0 && params.is_null() {
+        return Err(format!("`{name}` declares {count} params but gives none"));
+    }
+    let mut defaults = Vec::new();
+    for p in 0..count as usize {
+        // SAFETY: the plugin declares `count` params at `params` (not NULL, checked).
+        let param = unsafe { &*params.add(p) };
+        let param_name = plugin_str(param.name, "param's name")?;
+        info.params.push(ParamInfo::new(
+            &param_name,
+            &format_number(param.default_value),
+            &plugin_str(param.description, "param's description")?,
+        ));
+        let c_name = CString::new(param_name).map_err(|e| e.to_string())?;
+        defaults.push((c_name, param.default_value));
+    }
+    Ok(defaults)
+}
+
+/// The declared params (`defaults`) with the `given` values in their place; a name the plugin
+/// `info` does not declare is refused with the nearest one.
+pub(super) fn param_values(
+    info: &PluginInfo,
+    defaults: &[(CString, f64)],
+    given: Vec<(String, f64)>,
+) -> Result<Vec<(CString, f64)>, ParamsError> {
+    let mut values = defaults.to_vec();
+    for (name, value) in given {
+        let slot = values
+            .iter_mut()
+            .find(|(declared, _)| declared.to_bytes() == name.as_bytes());
+        match slot {
+            Some((_, slot)) => *slot = value,
+            None => return Err(unknown_param(info, &name)),
+        }
+    }
+    Ok(values)
+}
+
+fn unknown_param(info: &PluginInfo, name: &str) -> ParamsError {
+    let declared: Vec<&str> = info.params.iter().map(|p| p.name.as_str()).collect();
+    let hint = match nearest(name, &declared) {
+        Some(near) => format!(" (did you mean `{near}`?)"),
+        None => String::new(),
+    };
+    let known = if declared.is_empty() {
+        "it has none".to_owned()
+    } else {
+        format!("its params: {}", declared.join(", "))
+    };
+    ParamsError::param(
+        name,
+        format!("not a param of `{}`{hint}; {known}", info.name),
+    )
+}
+
+/// The params as the header passes them: pointers into `values`, which must outlive the call.
+pub(super) fn raw_params(values: &[(CString, f64)]) -> Vec<XfaceParam> {
+    values
+        .iter()
+        .map(|(name, value)| XfaceParam {
+            name: name.as_ptr(),
+            value: *value,
+        })
+        .collect()
+}
+
+/// A message a plugin set, copied and given back to its `free_error`.
+pub(super) fn take_error(
+    free_error: Option<FreeErrorFn>,
+    error: *mut c_char,
+    otherwise: &str,
+) -> String {
     if error.is_null() {
         return otherwise.to_owned();
     }
     // SAFETY: a message the plugin set, NUL-terminated; it is freed by the plugin's own
-    // `free_error` (present: checked in `CDeformer::new`) once copied.
+    // `free_error` (checked present when the descriptor was read) once copied.
     let message = unsafe { CStr::from_ptr(error) }
         .to_string_lossy()
         .into_owned();
-    if let Some(free) = raw.free_error {
+    if let Some(free) = free_error {
         unsafe { free(error) };
     }
     message
@@ -371,6 +451,19 @@ fn take_error(raw: &XfaceDeformer, error: *mut c_char, otherwise: &str) -> Strin
 
 /// The RON params struct `(name: number, …)` as names and values, by name.
 fn numbers(text: &str) -> Result<Vec<(String, f64)>, ParamsError> {
+    let (input, numbers) = fields(text)?;
+    match input {
+        Some(_) => Err(ParamsError::param(
+            "input",
+            "a deformer reads no input: its params are numbers",
+        )),
+        None => Ok(numbers),
+    }
+}
+
+/// The RON params struct `(input: "file", name: number, …)` as its one string field, `input`
+/// (a source's), and its numbers by name.
+pub(super) fn fields(text: &str) -> Result<(Option<String>, Vec<(String, f64)>), ParamsError> {
     let value: ron::Value = ron::from_str(text).map_err(|e| ParamsError {
         param: None,
         message: e.code.to_string(),
@@ -384,6 +477,7 @@ fn numbers(text: &str) -> Result<Vec<(String, f64)>, ParamsError> {
         });
     };
     let mut seen = BTreeMap::new();
+    let mut input = None;
     for (key, value) in map.iter() {
         let ron::Value::String(name) = key else {
             return Err(ParamsError {
@@ -392,15 +486,20 @@ fn numbers(text: &str) -> Result<Vec<(String, f64)>, ParamsError> {
                 position: None,
             });
         };
-        let ron::Value::Number(number) = value else {
-            return Err(ParamsError::param(
-                name,
-                format!("expected a number, found {value:?}"),
-            ));
-        };
-        seen.insert(name.clone(), (*number).into_f64());
+        match value {
+            ron::Value::Number(number) => {
+                seen.insert(name.clone(), (*number).into_f64());
+            }
+            ron::Value::String(file) if name == "input" => input = Some(file.clone()),
+            _ => {
+                return Err(ParamsError::param(
+                    name,
+                    format!("expected a number, found {value:?}"),
+                ));
+            }
+        }
     }
-    Ok(seen.into_iter().collect())
+    Ok((input, seen.into_iter().collect()))
 }
 
 /// A default as RON shows it: `0.4`, `2.0`.
@@ -509,13 +608,7 @@ impl Deformer for CDeformer {
         params: Option<&str>,
     ) -> Result<Box<dyn BoundDeformer>, DeformerError> {
         let params = self.params(params)?;
-        let raw_params: Vec<XfaceParam> = params
-            .iter()
-            .map(|(name, value)| XfaceParam {
-                name: name.as_ptr(),
-                value: *value,
-            })
-            .collect();
+        let raw_params = raw_params(&params);
         // The region's boundary and zones are borrowed from `region`, which outlives the call.
         let view = RegionView::new(region)?;
         let Some(bind) = self.raw.bind else {
@@ -535,7 +628,7 @@ impl Deformer for CDeformer {
         };
         if state.is_null() {
             return Err(DeformerError::Region(take_error(
-                self.raw,
+                self.raw.free_error,
                 error,
                 "bind returned no bound state and no message",
             )));
@@ -703,7 +796,11 @@ impl BoundDeformer for NonlinearC {
             )
         };
         if status != 0 {
-            let message = take_error(self.bound.raw, error, "apply failed without a message");
+            let message = take_error(
+                self.bound.raw.free_error,
+                error,
+                "apply failed without a message",
+            );
             return Err(DeformerError::Failed(message));
         }
         for (slot, moved) in out.iter_mut().zip(flat.chunks_exact(3)) {
