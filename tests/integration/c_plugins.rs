@@ -263,6 +263,44 @@ fn c_params_are_checked_by_name_and_the_plugin_checks_their_values() {
 }
 
 #[test]
+fn a_deformer_plugin_built_against_header_version_2_keeps_loading() {
+    // Version 3 only added the sources: the version-2 header is this one saying 2.
+    let header = std::fs::read_to_string(workspace().join("plugins/c/xface_deformer.h")).unwrap();
+    let old = workspace().join("target/c-plugins/header-v2");
+    std::fs::create_dir_all(&old).unwrap();
+    let define = "#define XFACE_C_ABI_VERSION 3u";
+    assert!(header.contains(define), "the header's version line moved");
+    std::fs::write(
+        old.join("xface_deformer.h"),
+        header.replace(define, "#define XFACE_C_ABI_VERSION 2u"),
+    )
+    .unwrap();
+    let Some(path) = compile(
+        "plugins/examples/c-gaussian/gaussian.c",
+        "gaussian_v2",
+        &["-iquote", old.to_str().unwrap()],
+    ) else {
+        return;
+    };
+    let mut registry = Registry::with_builtins();
+    assert_eq!(registry.load_library(&path).unwrap(), ["gaussian-c"]);
+    let Some(current) = c_gaussian() else { return };
+    let mut now = Registry::with_builtins();
+    now.load_library(&current).unwrap();
+    let grid = example();
+    let (old_face, new_face) = (
+        face_under(Some(&grid), &registry, "gaussian-c", None).unwrap(),
+        face_under(Some(&grid), &now, "gaussian-c", None).unwrap(),
+    );
+    let jaw = frame(&[(3, 300.0), (53, 120.0)]);
+    let (mut by_old, mut by_new) = (old_face.rest_pose(), new_face.rest_pose());
+    old_face.deform(&jaw, &mut by_old);
+    new_face.deform(&jaw, &mut by_new);
+    assert_eq!(bits(&by_old.positions), bits(&by_new.positions));
+    assert_ne!(by_old.positions, old_face.rest_pose().positions);
+}
+
+#[test]
 fn the_cli_lists_and_uses_a_c_plugin() {
     let Some(path) = c_gaussian() else {
         return;

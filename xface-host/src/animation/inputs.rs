@@ -17,6 +17,7 @@ use super::retarget::Retarget;
 use super::sampling::{Sampler, TimingError};
 use super::smil::{self, SmilError};
 use super::speech::{FormatChoice, anim_timeline, lipsync_timeline, read_phoneme_file};
+use super::track::{TrackError, TrackOptions, open_video};
 use super::tts::{TtsEngine, TtsError, synthesise};
 use crate::config::split_choice;
 use crate::formats::phonemes::{PhonemeFormat, PhonemeTimeline};
@@ -44,8 +45,13 @@ pub enum InputError {
     #[error(transparent)]
     UnknownSource(#[from] UnknownName),
     /// No input at all.
-    #[error("no animation: give a FAP file, an .anim script, phonemes, an ARKit take or a layer")]
+    #[error(
+        "no animation: give a FAP file, an .anim script, phonemes, an ARKit take, a video or a layer"
+    )]
     Empty,
+    /// The video could not be tracked.
+    #[error(transparent)]
+    Track(#[from] TrackError),
     /// The speech could not be synthesised.
     #[error(transparent)]
     Speech(#[from] TtsError),
@@ -68,7 +74,7 @@ pub struct Layer {
 }
 
 /// The animation inputs, layered bottom to top in this order: `fap`, `anim`, `pho`, `arkit`,
-/// then each of `layers` in turn.
+/// `video`, then each of `layers` in turn.
 #[derive(Clone, Debug)]
 pub struct Inputs {
     /// A FAP file (`-` reads a FAP stream from standard input).
@@ -91,6 +97,10 @@ pub struct Inputs {
     pub arkit: Option<PathBuf>,
     /// How the take's blendshapes reach the face.
     pub retarget: Retarget,
+    /// A video of a face, tracked into FAPs (`track`: MediaPipe through the Python bridge).
+    pub video: Option<PathBuf>,
+    /// How `video` is tracked.
+    pub tracking: TrackOptions,
     /// Sources on top, bottom first.
     pub layers: Vec<Layer>,
 }
@@ -107,6 +117,8 @@ impl Default for Inputs {
             lipsync: LipSyncOptions::default(),
             arkit: None,
             retarget: Retarget::Auto,
+            video: None,
+            tracking: TrackOptions::default(),
             layers: Vec::new(),
         }
     }
@@ -125,6 +137,7 @@ impl Inputs {
             ("anim", self.anim.as_deref()),
             ("phonemes", self.pho.as_deref()),
             ("arkit", self.arkit.as_deref()),
+            ("video", self.video.as_deref()),
         ]
         .into_iter()
         .filter_map(|(role, path)| path.map(|p| (role, p)))
@@ -135,7 +148,10 @@ impl Inputs {
     pub fn describe(&self) -> String {
         let mut parts: Vec<String> = Vec::new();
         parts.extend(self.fap.clone());
-        for path in [&self.anim, &self.pho, &self.arkit].into_iter().flatten() {
+        for path in [&self.anim, &self.pho, &self.arkit, &self.video]
+            .into_iter()
+            .flatten()
+        {
             parts.push(path.display().to_string());
         }
         parts.extend(self.layers.iter().map(|l| format!("layer {}", l.spec)));
@@ -148,6 +164,7 @@ impl Inputs {
             .or(self.anim.as_deref())
             .or(self.pho.as_deref())
             .or(self.arkit.as_deref())
+            .or(self.video.as_deref())
             .and_then(Path::file_stem)
             .map_or("frame".into(), |s| s.to_string_lossy().into_owned())
     }
@@ -181,6 +198,9 @@ impl Inputs {
             let take =
                 ArkitSource::read_retargeted(arkit, ARKIT_FRAME_RATE, context, self.retarget)?;
             layers.push(Box::new(take), LayerMode::Set);
+        }
+        if let Some(video) = &self.video {
+            layers.push(open_video(video, &self.tracking)?, LayerMode::Set);
         }
         if let Some(extra) = extra {
             layers.push(extra, LayerMode::Set);

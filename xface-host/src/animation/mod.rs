@@ -24,6 +24,7 @@ pub mod retarget;
 pub mod sampling;
 pub mod smil;
 pub mod speech;
+pub mod track;
 pub mod tts;
 
 use std::sync::Arc;

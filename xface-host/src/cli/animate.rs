@@ -11,6 +11,7 @@ use xface_host::animation::layers::LayerMode;
 use xface_host::animation::lipsync::LipSyncOptions;
 use xface_host::animation::retarget::Retarget;
 use xface_host::animation::sampling::Sampler;
+use xface_host::animation::track::TrackOptions;
 use xface_host::animation::tts::TtsEngine;
 use xface_host::formats::phonemes::PhonemeFormat;
 use xface_host::play::bake::{SayOptions, bake_fap, say as speak};
@@ -19,7 +20,7 @@ use xface_host::plugins::Registry;
 use super::{DeformerOverride, open, print_notices, write_file};
 
 /// The animation inputs a command can take, layered bottom to top in this order: `--fap`,
-/// `--anim`, `--pho`, `--arkit`, then each `--layer`/`--add-layer` in turn.
+/// `--anim`, `--pho`, `--arkit`, `--video`, then each `--layer`/`--add-layer` in turn.
 #[derive(clap::Args, Debug, Default)]
 pub struct SourceArgs {
     /// A FAP file (`-` reads a FAP stream from standard input).
@@ -52,6 +53,13 @@ pub struct SourceArgs {
     /// and the ARKit → FAP table for the rest; `fap`, the table for every blendshape.
     #[arg(long, value_enum, default_value_t, requires = "arkit")]
     retarget: RetargetArg,
+    /// A video of a face, tracked into FAPs by MediaPipe (needs the Python bridge and
+    /// `pip install mediapipe==0.10.14`; see `xface track`).
+    #[arg(long)]
+    video: Option<PathBuf>,
+    /// With --video: when the neutral face is, in seconds from the start.
+    #[arg(long, value_name = "SECONDS", default_value_t = TrackOptions::default().neutral, requires = "video")]
+    neutral: f64,
     /// A source on top whose FAPs and weights replace those below: NAME or NAME:PARAMS
     /// (e.g. `idle:(seed: 3)`, from `xface plugins list`). Repeatable.
     #[arg(long, value_name = "SOURCE")]
@@ -107,6 +115,11 @@ impl SourceArgs {
             retarget: match self.retarget {
                 RetargetArg::Auto => Retarget::Auto,
                 RetargetArg::Fap => Retarget::Fap,
+            },
+            video: self.video.clone(),
+            tracking: TrackOptions {
+                neutral: self.neutral,
+                ..TrackOptions::default()
             },
             layers: layers
                 .chain(added)

@@ -41,6 +41,7 @@ mod plugins;
 mod render;
 mod serve;
 mod sweep;
+mod track;
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -90,8 +91,11 @@ enum Command {
     Fit(Box<fit::FitArgs>),
     /// Time the per-frame path of a face playing a FAP file.
     Bench(bench::BenchArgs),
-    /// Sample animation sources (FAP, .anim, phonemes, ARKit, layers) into a FAP file.
+    /// Sample animation sources (FAP, .anim, phonemes, ARKit, video, layers) into a FAP file.
     Bake(animate::BakeArgs),
+    /// Track a video of a face into a FAP file: MediaPipe's face mesh (needs the Python bridge
+    /// and `pip install mediapipe==0.10.14`).
+    Track(track::TrackArgs),
     /// The main job: the built-in head performing a short sequence, rendered to demo.mp4
     /// (installing lavapipe, ffmpeg and Festival first when run as root without them).
     Demo(demo::DemoArgs),
@@ -206,6 +210,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Bench(args) => bench::run(args, &registry(&cli.plugins)?),
         Command::Fit(args) => fit::run(*args, &registry(&cli.plugins)?),
         Command::Bake(args) => animate::bake(args, &registry(&cli.plugins)?),
+        Command::Track(args) => track::run(args),
         Command::Compare(args) => {
             compare::run(*args, &registry(&cli.plugins)?, std::env::args().collect())
         }
