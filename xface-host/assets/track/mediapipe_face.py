@@ -18,6 +18,8 @@ It needs mediapipe 0.10.14: that wheel carries the face landmark model that
 import math
 import os
 import sys
+import tempfile
+import warnings
 
 try:  # the bridge's own error: its message is the whole story (no traceback)
     from xface_bridge import XfaceError
@@ -144,7 +146,41 @@ class OneEuro:
         return self.value.copy()
 
 
+def _quietly(work):
+    """Runs `work` with the process's standard error caught: MediaPipe's C++ side logs its
+    start-up there (TensorFlow Lite's delegate, absl's warnings). What it caught is told when
+    `work` fails unexpectedly."""
+    sys.stderr.flush()
+    saved = os.dup(2)
+    with tempfile.TemporaryFile() as caught:
+        os.dup2(caught.fileno(), 2)
+        try:
+            return work()
+        except Exception as error:
+            os.dup2(saved, 2)
+            caught.seek(0)
+            logged = caught.read().decode(errors="replace").strip()
+            if logged and not isinstance(error, XfaceError):
+                raise XfaceError(f"{error}\nMediaPipe said:\n{logged}") from error
+            raise
+        finally:
+            _flush_c_streams()  # what C and C++ buffered goes to the file caught, not after
+            os.dup2(saved, 2)
+            os.close(saved)
+
+
+def _flush_c_streams():
+    import ctypes
+
+    try:
+        ctypes.CDLL(None).fflush(None)
+    except (OSError, AttributeError):
+        pass
+
+
 def _mediapipe():
+    # mediapipe 0.10.14 calls a protobuf function that protobuf 4 warns is deprecated.
+    warnings.filterwarnings("ignore", message=r"SymbolDatabase\.GetPrototype\(\) is deprecated")
     try:
         import mediapipe
     except ImportError as error:
@@ -186,13 +222,9 @@ class Tracking:
         if not self.frame_rate > 0 or count <= 0:
             raise XfaceError(f"{path}: the video gives no frame rate or no frames")
         self.duration = count / self.frame_rate
-        self.mesh = mediapipe.solutions.face_mesh.FaceMesh(
-            static_image_mode=False,
-            max_num_faces=1,
-            refine_landmarks=True,
-            min_detection_confidence=params["confidence"],
-            min_tracking_confidence=params["confidence"],
-        )
+        self.mesh = None
+        self.started = False
+        self.params = params
         self.cv2 = cv2
         self.landmarks = []  # per frame read: (478, 3) in pixels, +y up, +z out; or None
         self.ended = False
@@ -207,7 +239,21 @@ class Tracking:
             self.pending.append(
                 f"tracking with mediapipe {version}; Xface-rs is tested with {MEDIAPIPE_VERSION}"
             )
+        # The graph starts on threads of its own and logs as it does: one window of quiet from
+        # its making to the neutral frames' end covers it.
+        _quietly(lambda: self._start(mediapipe))
+
+    def _start(self, mediapipe):
+        params = self.params
+        self.mesh = mediapipe.solutions.face_mesh.FaceMesh(
+            static_image_mode=False,
+            max_num_faces=1,
+            refine_landmarks=True,
+            min_detection_confidence=params["confidence"],
+            min_tracking_confidence=params["confidence"],
+        )
         self._neutral(params["neutral"], params["neutral_window"])
+        self.started = True
 
     def _read(self):
         """Reads and tracks the next frame; False at the video's end."""
@@ -218,7 +264,8 @@ class Tracking:
             self.ended = True
             return False
         height, width = image.shape[:2]
-        found = self.mesh.process(self.cv2.cvtColor(image, self.cv2.COLOR_BGR2RGB))
+        rgb = self.cv2.cvtColor(image, self.cv2.COLOR_BGR2RGB)
+        found = self._process(rgb)
         if not found.multi_face_landmarks:
             self.landmarks.append(None)
             return True
@@ -229,6 +276,11 @@ class Tracking:
             )
         )
         return True
+
+    def _process(self, rgb):
+        if self.started:
+            return _quietly(lambda: self.mesh.process(rgb))
+        return self.mesh.process(rgb)  # within _start's quiet
 
     def _neutral(self, start, window):
         first = int(round(start * self.frame_rate))
@@ -334,7 +386,7 @@ class Tracking:
         if points is None:
             self.held.append(index)
             self.missing += 1
-            previous = self.values[-1] if self.values else self._faps_of(self.neutral) * 0.0
+            previous = self.values[-1] if self.values else self.np.zeros(len(self.faps))
             self.values.append(previous)
         else:
             self._tell_held()
@@ -369,7 +421,8 @@ class Tracking:
         return told
 
     def close(self):
-        self.mesh.close()
+        if self.mesh is not None:
+            self.mesh.close()
         self.capture.release()
 
 

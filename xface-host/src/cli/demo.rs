@@ -68,7 +68,7 @@ pub fn run(args: DemoArgs, registry: &Registry) -> anyhow::Result<ExitCode> {
     let view = args.view.view(&loaded.file);
     let options = VideoOptions {
         force: args.force,
-        time: 0.0,
+        ..VideoOptions::default()
     };
     let output = VideoOutput::of(&args.output);
     let written = video::write(&mut playback, view, &output, options, &mut Bar::frames())?;

@@ -35,6 +35,10 @@ pub struct RenderArgs {
     /// Replace existing files.
     #[arg(long)]
     pub force: bool,
+    /// With --video: the video on the left of the face, in step with it, its audio the
+    /// output's (an .mp4 output).
+    #[arg(long)]
+    pub side_by_side: bool,
     /// Print where the time went: pose, upload, GPU (draw, resolve, copy), read-back, encoder.
     #[arg(long)]
     pub timings: bool,
@@ -52,9 +56,17 @@ pub fn run(args: RenderArgs, registry: &Registry) -> anyhow::Result<ExitCode> {
         Some(still) => timing.still_time(still, false).context(still_flag(still))?,
         None => 0.0,
     };
+    let beside = match (args.side_by_side, animation.sources.inputs().video) {
+        (true, Some(video)) => Some(video),
+        (true, None) => {
+            anyhow::bail!("--side-by-side shows the --video beside the face: give --video")
+        }
+        (false, _) => None,
+    };
     let options = VideoOptions {
         force: args.force,
         time,
+        beside,
     };
     let view = args.view.view(&config);
     let written = video::write(&mut playback, view, &output, options, &mut Bar::frames())?;

@@ -61,12 +61,15 @@ impl VideoOutput {
 }
 
 /// Choices of a write beyond the view.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct VideoOptions {
     /// Replace files that exist (by default nothing is replaced).
     pub force: bool,
     /// The time of a [`VideoOutput::Png`] frame, in seconds.
     pub time: f64,
+    /// A video to show on the left of the face, in step with it and at its height, its audio
+    /// the output's (a tracked performance beside the face playing it); a video output only.
+    pub beside: Option<PathBuf>,
 }
 
 /// Why a playback could not be written.
@@ -120,6 +123,12 @@ pub enum VideoError {
     /// A video was asked for and ffmpeg is not installed.
     #[error("ffmpeg is not installed (sudo apt-get install ffmpeg)")]
     NoFfmpeg,
+    /// A video beside the face was asked for an output that is not a video.
+    #[error(
+        "a video beside the face needs a video output (.mp4, .mov, .mkv, .avi), not {}",
+        .0.display()
+    )]
+    BesideNeedsVideo(PathBuf),
 }
 
 /// What was written.
@@ -238,14 +247,33 @@ pub fn write(
     }
     let timing = playback.timing();
     // ffmpeg starts first: it loads its libraries while the renderer is made.
-    let encoder = match output {
-        VideoOutput::Video(path) => {
+    let encoder = match (output, &options.beside) {
+        (VideoOutput::Video(path), Some(beside)) => {
+            let size = (view.width, view.height);
+            Some(VideoEncoder::start_beside(
+                path,
+                size,
+                timing.fps(),
+                beside,
+            )?)
+        }
+        (VideoOutput::Video(path), None) => {
             let size = (view.width, view.height);
             match VideoEncoder::start(path, size, timing.fps(), playback.audio()) {
                 Ok(encoder) => Some(encoder),
                 Err(VideoError::NoFfmpeg) => None,
                 Err(e) => return Err(e),
             }
+        }
+        (other, Some(_)) => {
+            let path = other.file().map_or_else(
+                || match other {
+                    VideoOutput::Frames(folder) => folder.clone(),
+                    _ => PathBuf::new(),
+                },
+                Path::to_owned,
+            );
+            return Err(VideoError::BesideNeedsVideo(path));
         }
         _ => None,
     };
@@ -522,10 +550,45 @@ impl VideoEncoder {
     /// is not installed.
     pub fn start(
         path: &Path,
-        (width, height): (u32, u32),
+        size: (u32, u32),
         fps: f64,
         audio: Option<&Path>,
     ) -> Result<VideoEncoder, VideoError> {
+        let mut command = Self::command(size, fps)?;
+        if let Some(wav) = audio {
+            command
+                .arg("-i")
+                .arg(wav)
+                .args(["-c:a", "aac", "-b:a", "128k"]);
+        }
+        Self::spawn(command, path, size)
+    }
+
+    /// Starts ffmpeg as [`VideoEncoder::start`] does, with the video `beside` on the left of
+    /// the frames: its frames taken at `fps` from its start (in step with the face's), scaled
+    /// to their height, and its audio as the output's.
+    pub fn start_beside(
+        path: &Path,
+        size: (u32, u32),
+        fps: f64,
+        beside: &Path,
+    ) -> Result<VideoEncoder, VideoError> {
+        let mut command = Self::command(size, fps)?;
+        let height = size.1;
+        command
+            .arg("-i")
+            .arg(beside)
+            .arg("-filter_complex")
+            .arg(format!(
+                "[1:v]fps={fps},scale=-2:{height},setsar=1,format=yuv420p[beside];[beside][0:v]hstack=inputs=2[both]"
+            ))
+            .args(["-map", "[both]", "-map", "1:a?", "-c:a", "aac", "-b:a", "128k"])
+            .arg("-shortest");
+        Self::spawn(command, path, size)
+    }
+
+    /// ffmpeg reading `size` frames at `fps` from its standard input.
+    fn command((width, height): (u32, u32), fps: f64) -> Result<Command, VideoError> {
         if width < 2 || height < 2 || width % 2 != 0 || height % 2 != 0 {
             return Err(VideoError::OddSize { width, height });
         }
@@ -536,12 +599,14 @@ impl VideoEncoder {
             .args(["-s", &format!("{width}x{height}")])
             .args(["-r", &fps.to_string()])
             .args(["-i", "-"]);
-        if let Some(wav) = audio {
-            command
-                .arg("-i")
-                .arg(wav)
-                .args(["-c:a", "aac", "-b:a", "128k"]);
-        }
+        Ok(command)
+    }
+
+    fn spawn(
+        mut command: Command,
+        path: &Path,
+        (width, height): (u32, u32),
+    ) -> Result<VideoEncoder, VideoError> {
         command
             .args(["-c:v", "libx264"])
             // The renderer needs both cores of a small machine: x264's fastest preset takes

@@ -384,7 +384,7 @@ fn write_outputs(
             };
             let options = VideoOptions {
                 force: true,
-                time: 0.0,
+                ..VideoOptions::default()
             };
             let output = VideoOutput::of(&videos.join(name));
             video::write(&mut playback, view, &output, options, &mut ())
