@@ -33,4 +33,5 @@ mod round_trips;
 mod server_support;
 mod sources;
 mod sweep;
+mod track;
 mod xface_exact;

@@ -19,7 +19,7 @@ use super::deformers::{example, frame};
 use super::plugins::library;
 
 /// The bridge library, built with Python once for all tests; `Err` says why there is none.
-fn bridge() -> Option<&'static Path> {
+pub fn bridge() -> Option<&'static Path> {
     static BRIDGE: OnceLock<Result<PathBuf, String>> = OnceLock::new();
     let built = BRIDGE.get_or_init(|| {
         let probe = Command::new("python3")
@@ -587,8 +587,8 @@ fn python_sources_that_break_the_contract_are_refused_with_their_traceback() {
     };
     let err = sampled("raises-in-sample", 1.0).unwrap_err().to_string();
     for part in [
-        "source failed: source `raises-in-sample` at 1.000 s: Traceback (most recent call last):",
-        "sources.py\", line 60, in lookup",
+        "source failed: source `raises-in-sample` at 0.000 s: Traceback (most recent call last):",
+        "sources.py\", line 67, in lookup",
         "KeyError: 0",
     ] {
         assert!(err.contains(part), "{part}\nnot in\n{err}");

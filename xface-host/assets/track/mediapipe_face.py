@@ -88,9 +88,13 @@ TRACKED_FAPS = (
 # jaw's, as in Xface, whose open_jaw moves the chin and the lower teeth and leaves the lower lip
 # to FAPs 5, 10, 11, 52, 57 and 58 (xface-reference §2).
 
-# Landmarks that move with the skull and not with the face's expression: the forehead, the
-# nose's bridge and tip, and the eyes' corners (the face's outline moves with the jaw).
-STABLE = [10, 151, 9, 8, 168, 6, 197, 195, 5, 4, 1, 33, 133, 362, 263]
+# Landmarks that move with the skull and not with the face's expression: the nose's bridge and
+# tip and the eyes' corners. MediaPipe's mesh moves its forehead with the brows and its outline
+# with the jaw; with them in the fit, the closed loop's r fell by up to 0.1.
+STABLE = [168, 6, 197, 195, 5, 4, 1, 33, 133, 362, 263]
+# The head's scale (its distance from the camera) changes slowly: its per-frame estimate, which
+# a moving mouth pulls on, is smoothed with this cutoff (Hz).
+SCALE_CUTOFF = 0.5
 
 
 def turn_of_rotation(m):
@@ -103,7 +107,8 @@ def turn_of_rotation(m):
 
 
 def similarity(source, target):
-    """Scale s, rotation R and translation t with s R source + t closest to target (Umeyama)."""
+    """Scale s, rotation R and translation t with s R source + t closest to target (Umeyama);
+    the translation is the centroids', so that another scale can be put in its place."""
     import numpy as np
 
     mu_s, mu_t = source.mean(axis=0), target.mean(axis=0)
@@ -223,6 +228,7 @@ class Tracking:
             raise XfaceError(f"{path}: the video gives no frame rate or no frames")
         self.duration = count / self.frame_rate
         self.mesh = None
+        self.scale = None  # the smoothed scale of the head against the neutral one
         self.started = False
         self.params = params
         self.cv2 = cv2
@@ -354,8 +360,10 @@ class Tracking:
     def _faps_of(self, points):
         """The FAP values of one frame's landmarks."""
         np = self.np
-        scale, rotation, shift = similarity(points[STABLE], self.neutral[STABLE])
-        aligned = (scale * points @ rotation.T + shift - self.neutral[STABLE].mean(axis=0))
+        scale, rotation, _ = similarity(points[STABLE], self.neutral[STABLE])
+        scale = self._smoothed_scale(scale)
+        centre = points[STABLE].mean(axis=0)
+        aligned = scale * (points - centre) @ rotation.T
         local = aligned @ self.frame
         moved = local - self.local_neutral
         head = self.frame.T @ rotation.T @ self.frame  # the head's turn from neutral
@@ -369,6 +377,15 @@ class Tracking:
             displacement = moved[FEATURE_POINTS[point]]
             values.append(sign * displacement[axis] / self.units[unit])
         return np.array(values)
+
+    def _smoothed_scale(self, scale):
+        if self.scale is None:
+            self.scale = scale
+        else:
+            tau = 1.0 / (2.0 * math.pi * SCALE_CUTOFF)
+            alpha = 1.0 / (1.0 + tau * self.frame_rate)
+            self.scale = alpha * scale + (1.0 - alpha) * self.scale
+        return self.scale
 
     def values_at(self, frame):
         """The FAP values of frame `frame` (the last frame's past the end)."""

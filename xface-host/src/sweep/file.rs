@@ -3,7 +3,7 @@
 //! ```ron
 //! Sweep(
 //!     faces: ["builtin", "faces/*.face.ron"],
-//!     inputs: [Fap("faps/*.fap"), Say("Hello there."), Arkit("takes/*.csv")],
+//!     inputs: [Fap("faps/*.fap"), Say("Hello there."), Arkit("takes/*.csv"), Video("takes/*.mp4")],
 //!     deformers: [
 //!         Deformer(name: "raised-cosine"),
 //!         Deformer(name: "rbf", grid: {"support": [1.0, 1.5, 2.0]}),
@@ -82,6 +82,8 @@ pub enum SweepInput {
     Smil(String),
     /// Text spoken by Festival.
     Say(String),
+    /// Videos of a face, tracked into FAPs (MediaPipe, as `xface track`).
+    Video(String),
     /// A folder of target shapes (OBJs with the topology of a mesh of the face), every
     /// setting scored against each as `xface compare --truth` does.
     Truth(String),
@@ -97,6 +99,7 @@ impl SweepInput {
             SweepInput::Arkit(_) => "arkit",
             SweepInput::Smil(_) => "smil",
             SweepInput::Say(_) => "say",
+            SweepInput::Video(_) => "video",
             SweepInput::Truth(_) => "truth",
         }
     }
@@ -109,6 +112,7 @@ impl SweepInput {
             | SweepInput::Pho(p)
             | SweepInput::Arkit(p)
             | SweepInput::Smil(p)
+            | SweepInput::Video(p)
             | SweepInput::Truth(p) => Some(p),
             SweepInput::Say(_) => None,
         }

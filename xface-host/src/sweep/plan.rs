@@ -269,6 +269,7 @@ fn with_path(input: &SweepInput, path: &Path) -> SweepInput {
         SweepInput::Pho(_) => SweepInput::Pho(path),
         SweepInput::Arkit(_) => SweepInput::Arkit(path),
         SweepInput::Smil(_) => SweepInput::Smil(path),
+        SweepInput::Video(_) => SweepInput::Video(path),
         SweepInput::Say(text) => SweepInput::Say(text.clone()),
         SweepInput::Truth(_) => SweepInput::Truth(path),
     }

@@ -331,6 +331,7 @@ fn animation(task: &PlannedTask, plan: &Plan) -> AnimationSpec {
             inputs.pho_format = plan.pho_format;
         }
         SweepInput::Arkit(path) => inputs.arkit = Some(path.into()),
+        SweepInput::Video(path) => inputs.video = Some(path.into()),
         SweepInput::Smil(path) => spoken = Spoken::Smil(path.into()),
         SweepInput::Say(text) => spoken = Spoken::Say(text.clone()),
         // Run by `run_truth`: no animation.
