@@ -46,8 +46,9 @@ const FLOORS: &[&[&str]] = &[
 /// program (`Frames::all`, `of`, `next`, `remaining`, `Playback::frame`,
 /// `Timing::frame_count`); 868 for `LipSync::new` (a timeline turned into viseme weights had
 /// no way in); 869 for `net::client::Connection::send` (a client read notifications but could
-/// not send a task of its own).
-const PUB_ITEMS_CEILING: usize = 869;
+/// not send a task of its own); 877 for `animation::track`, FAPs from video (`TrackOptions`,
+/// `TrackError`, `open_video`, `track_video`, `Tracked` and its `speed`, `tracker_module`).
+const PUB_ITEMS_CEILING: usize = 877;
 
 fn rust_files(dir: &Path) -> Vec<PathBuf> {
     let mut files = Vec::new();

@@ -21,9 +21,7 @@ use crate::mpeg4::{FAP_TABLE, FapMotion, FapUnit};
 use crate::plugins::{PluginError, Registry, UnknownName};
 
 /// The tracker's source name, as the module registers it.
-pub const TRACKER_SOURCE: &str = "mediapipe-face";
-/// The MediaPipe release the tracker is built and tested with.
-pub const MEDIAPIPE_VERSION: &str = "0.10.14";
+const TRACKER_SOURCE: &str = "mediapipe-face";
 
 const TRACKER_MODULE: &str = include_str!("../../assets/track/mediapipe_face.py");
 

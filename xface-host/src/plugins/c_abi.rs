@@ -461,9 +461,11 @@ fn numbers(text: &str) -> Result<Vec<(String, f64)>, ParamsError> {
     }
 }
 
-/// The RON params struct `(input: "file", name: number, …)` as its one string field, `input`
-/// (a source's), and its numbers by name.
-pub(super) fn fields(text: &str) -> Result<(Option<String>, Vec<(String, f64)>), ParamsError> {
+/// A params struct's one string field, `input` (a source's), and its numbers by name.
+pub(super) type Fields = (Option<String>, Vec<(String, f64)>);
+
+/// The RON params struct `(input: "file", name: number, …)` as [`Fields`].
+pub(super) fn fields(text: &str) -> Result<Fields, ParamsError> {
     let value: ron::Value = ron::from_str(text).map_err(|e| ParamsError {
         param: None,
         message: e.code.to_string(),

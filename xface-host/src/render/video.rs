@@ -567,7 +567,7 @@ impl VideoEncoder {
     /// Starts ffmpeg as [`VideoEncoder::start`] does, with the video `beside` on the left of
     /// the frames: its frames taken at `fps` from its start (in step with the face's), scaled
     /// to their height, and its audio as the output's.
-    pub fn start_beside(
+    fn start_beside(
         path: &Path,
         size: (u32, u32),
         fps: f64,
