@@ -292,7 +292,7 @@ fn python_modules_that_cannot_load_say_why() {
     assert_eq!(
         err.to_string(),
         format!(
-            "plugin {}: defines no deformer: give it a class `Deformer`, or list its deformers in `DEFORMERS`",
+            "plugin {}: defines no deformer and no source: give it a class `Deformer` or `Source`, or list them in `DEFORMERS` or `SOURCES`",
             nothing.display()
         )
     );
