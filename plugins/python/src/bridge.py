@@ -127,29 +127,23 @@ def _module(path):
     return module
 
 
+def _listed(module, listing, single):
+    """What a module lists in `listing` (e.g. DEFORMERS), else its class `single`, else none."""
+    if hasattr(module, listing):
+        return list(getattr(module, listing))
+    return [getattr(module, single)] if hasattr(module, single) else []
+
+
 def load(path):
     """The deformers of the module at `path`: (object, name, version, description, params),
     params as (name, default, description)."""
-    module = _module(path)
-    if hasattr(module, "DEFORMERS"):
-        deformers = list(module.DEFORMERS)
-    elif hasattr(module, "Deformer"):
-        deformers = [module.Deformer]
-    else:
-        deformers = []
-    return describe_all(deformers)
+    return describe_all(_listed(_module(path), "DEFORMERS", "Deformer"))
 
 
 def load_sources(path):
     """The animation sources of the module at `path`, described as `load` describes
     deformers."""
-    module = _module(path)
-    if hasattr(module, "SOURCES"):
-        sources = list(module.SOURCES)
-    elif hasattr(module, "Source"):
-        sources = [module.Source]
-    else:
-        sources = []
+    sources = _listed(_module(path), "SOURCES", "Source")
     return [_describe(s() if isinstance(s, type) else s, "source", "open") for s in sources]
 
 

@@ -232,7 +232,9 @@ class Tracking:
         self.started = False
         self.params = params
         self.cv2 = cv2
-        self.landmarks = []  # per frame read: (478, 3) in pixels, +y up, +z out; or None
+        # Per frame read: (478, 3) in pixels, +y up, +z out; None without a face, and once its
+        # FAPs are made (an hour's landmarks would take over a gigabyte; its FAPs, 30 MB).
+        self.landmarks = []
         self.ended = False
         self.faps = TRACKED_FAPS
         self.filter = OneEuro(self.frame_rate, params["min_cutoff"], params["beta"])
@@ -400,6 +402,7 @@ class Tracking:
                 self._tell_held()
                 return False
         points = self.landmarks[index]
+        self.landmarks[index] = None  # never read again: its FAPs are kept
         if points is None:
             self.held.append(index)
             self.missing += 1

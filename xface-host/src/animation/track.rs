@@ -156,8 +156,11 @@ fn written_module() -> Result<PathBuf, TrackError> {
     std::fs::create_dir_all(&folder).map_err(failed)?;
     // Written beside and renamed: a run that reads it meanwhile sees all of it or none.
     let partial = folder.join(format!("mediapipe_face.{}.partial", std::process::id()));
-    std::fs::write(&partial, &text).map_err(failed)?;
-    std::fs::rename(&partial, &path).map_err(failed)?;
+    let written = std::fs::write(&partial, &text).and_then(|()| std::fs::rename(&partial, &path));
+    if let Err(error) = written {
+        let _ = std::fs::remove_file(&partial); // a full disk leaves nothing half-written
+        return Err(failed(error));
+    }
     Ok(path)
 }
 
