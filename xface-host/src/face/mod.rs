@@ -38,7 +38,7 @@ use crate::mesh::Mesh;
 use controls::Control;
 use morph::{MorphScratch, MorphTargets};
 use normals::{NormalState, NormalUpdate};
-use product::FusedProduct;
+use product::{BlockSums, FusedProduct};
 pub use rigid::Eye;
 use rigid::Head;
 
@@ -297,6 +297,7 @@ pub struct Pose {
     groups: Vec<Vec3>,
     moved: Vec<bool>,
     normal_state: NormalState,
+    sums: BlockSums,
     /// The face it was sized for ([`Face`]'s `id`; 0 for none).
     face: u64,
     /// The morph meshes moved it in the last frame.
@@ -374,6 +375,7 @@ impl Face {
             groups: vec![[0.0; 3]; self.fused.groups.len()],
             moved: vec![false; self.fused.groups.len()],
             normal_state: self.normals.rest_state(),
+            sums: BlockSums::default(),
             face: self.id,
             morphed: false,
             region: Vec::with_capacity(
@@ -521,6 +523,7 @@ impl Face {
         let within = self.product.apply(
             &pose.groups,
             &pose.moved,
+            &mut pose.sums,
             &mut pose.positions,
             &mut pose.normal_state.pending[..blocks],
         );
@@ -773,34 +776,30 @@ impl Face {
 
 /// A triangle's normal, as long as twice its area.
 #[inline]
-fn triangle_normal(t: [u32; 3], positions: &[Vec3]) -> Vec3 {
+fn triangle_normal(t: [u32; 3], positions: &[Vec3]) -> glam::Vec3A {
     let [a, b, c] = t.map(|v| glam::Vec3A::from_array(positions[v as usize]));
-    (b - a).cross(c - a).to_array()
+    (b - a).cross(c - a)
 }
 
+/// `n` made unit length (+z for a zero vector).
 #[inline]
-fn normalize(n: &mut Vec3) {
-    let length = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
-    *n = if length > 0.0 {
-        let inverse = 1.0 / length;
-        [n[0] * inverse, n[1] * inverse, n[2] * inverse]
+fn normalized(n: glam::Vec3A) -> Vec3 {
+    let length = n.length();
+    if length > 0.0 {
+        (n * (1.0 / length)).to_array()
     } else {
         [0.0, 0.0, 1.0]
-    };
+    }
 }
 
 /// The area-weighted unit normals of a mesh at rest.
 fn rest_normals(triangles: &[[u32; 3]], positions: &[Vec3]) -> Vec<Vec3> {
-    let mut normals = vec![[0.0; 3]; positions.len()];
+    let mut sums = vec![glam::Vec3A::ZERO; positions.len()];
     for &t in triangles {
         let n = triangle_normal(t, positions);
-        for v in t {
-            let slot = &mut normals[v as usize];
-            (0..3).for_each(|k| slot[k] += n[k]);
-        }
+        t.iter().for_each(|&v| sums[v as usize] += n);
     }
-    normals.iter_mut().for_each(normalize);
-    normals
+    sums.into_iter().map(normalized).collect()
 }
 
 #[cfg(test)]

@@ -8,10 +8,11 @@
 //! whose triangles do so keeps its rest normal, or turns it with the eye — no triangle is
 //! summed for it. Every other vertex is recomputed, and only in frames that moved one of its
 //! triangles' corners: the product marks the blocks of rows whose weight groups moved, and
-//! the triangles, sorted into runs that depend on the same marks, read them once a run. Each
+//! each mark lists the triangles that depend on it, so a frame visits only the marked lists. Each
 //! recomputed vertex sums its triangles in mesh order, as a full recompute does.
 
-use glam::Mat3;
+use glam::{Mat3, Vec3A};
+use multiversion::multiversion;
 use xface_plugin_api::Vec3;
 
 /// How one vertex moves, as far as its normal is concerned.
@@ -48,16 +49,6 @@ struct Bending {
     slots: [u32; 3],
 }
 
-/// Bending triangles that are redone for the same flags, checked once for all of them.
-#[derive(Clone, Copy, Debug)]
-struct Run {
-    /// Its triangles' corners' product blocks, and the every-frame or the morph flag when a
-    /// corner has one (the never-set flag where there is nothing), sorted.
-    flags: [u32; 4],
-    /// End of its triangles in [`NormalUpdate::bending`].
-    end: u32,
-}
-
 /// The normals of one face (module docs).
 #[derive(Clone, Debug, Default)]
 pub(super) struct NormalUpdate {
@@ -65,10 +56,12 @@ pub(super) struct NormalUpdate {
     pub(super) rest: Vec<Vec3>,
     /// The rest normal of every triangle of a recomputed vertex, in mesh order.
     rest_triangle_normals: Vec<Padded>,
-    /// The triangles of recomputed vertices that can bend, grouped in runs that share their
-    /// flags.
+    /// The triangles of recomputed vertices that can bend.
     bending: Vec<Bending>,
-    runs: Vec<Run>,
+    /// For each flag, the bending triangles (indices into `bending`) that depend on it:
+    /// `flag_triangles[flag_triangle_ends[f - 1]..flag_triangle_ends[f]]`.
+    flag_triangle_ends: Vec<u32>,
+    flag_triangles: Vec<u32>,
     /// The recomputed vertices, ascending.
     vertices: Vec<u32>,
     /// For each of `vertices`, its triangles (indices into `around`):
@@ -82,7 +75,7 @@ pub(super) struct NormalUpdate {
 }
 
 /// A triangle normal padded to four lanes, so that summing one is one vector add.
-type Padded = [f32; 4];
+type Padded = Vec3A;
 
 /// A pose's side of the update.
 #[derive(Clone, Debug, Default)]
@@ -97,6 +90,8 @@ pub(super) struct NormalState {
     pub(super) eye_turns: Vec<Mat3>,
     /// Per recomputed vertex (and one spare): one of its triangles was redone.
     vertex_due: Vec<bool>,
+    /// Per bending triangle: one of its flags is pending.
+    triangle_due: Vec<bool>,
 }
 
 impl NormalUpdate {
@@ -176,25 +171,29 @@ impl NormalUpdate {
                 turned[m.eye as usize].push(v as u32);
             }
         }
-        bending.sort_by_key(|(flags, t)| (*flags, t.triangle));
-        let mut runs: Vec<Run> = Vec::new();
+        let mut by_flag: Vec<Vec<u32>> = vec![Vec::new(); blocks + 3];
         for (i, (flags, _)) in bending.iter().enumerate() {
-            match runs.last_mut() {
-                Some(run) if run.flags == *flags => run.end = i as u32 + 1,
-                _ => runs.push(Run {
-                    flags: *flags,
-                    end: i as u32 + 1,
-                }),
+            let mut flags = flags.to_vec();
+            flags.dedup();
+            // The never-set flag (`blocks`) stands for "no block": nothing to list.
+            for f in flags.into_iter().filter(|&f| f as usize != blocks) {
+                by_flag[f as usize].push(i as u32);
             }
+        }
+        let (mut flag_triangle_ends, mut flag_triangles) = (Vec::new(), Vec::new());
+        for list in by_flag {
+            flag_triangles.extend(list);
+            flag_triangle_ends.push(flag_triangles.len() as u32);
         }
         let mut update = NormalUpdate {
             rest: super::rest_normals(triangles, rest),
             rest_triangle_normals: around
                 .iter()
-                .map(|&t| padded(super::triangle_normal(t, rest)))
+                .map(|&t| super::triangle_normal(t, rest))
                 .collect(),
             bending: bending.into_iter().map(|(_, t)| t).collect(),
-            runs,
+            flag_triangle_ends,
+            flag_triangles,
             vertices,
             turned,
             flag_count: blocks + 3,
@@ -218,6 +217,7 @@ impl NormalUpdate {
             full: false,
             eye_turns: vec![Mat3::IDENTITY; self.turned.len()],
             vertex_due: vec![false; self.vertices.len() + 1],
+            triangle_due: vec![false; self.bending.len()],
         }
     }
 
@@ -238,43 +238,32 @@ impl NormalUpdate {
             state.pending.fill(true);
         }
         *state.pending.last_mut().expect("the every-frame flag") = true;
-        let pending = &state.pending;
-        let mut triangles = 0;
         let mut start = 0;
-        for run in &self.runs {
-            let end = run.end as usize;
-            let [a, b, c, d] = run.flags.map(|f| pending[f as usize]);
-            if a | b | c | d {
-                for t in &self.bending[start..end] {
-                    state.triangle_normals[t.triangle as usize] =
-                        padded(super::triangle_normal(t.corners, positions));
-                    for s in t.slots {
-                        state.vertex_due[s as usize] = true;
-                    }
+        for (&end, &pending) in self.flag_triangle_ends.iter().zip(&state.pending) {
+            if pending {
+                for &t in &self.flag_triangles[start..end as usize] {
+                    state.triangle_due[t as usize] = true;
                 }
-                triangles += end - start;
             }
-            start = end;
+            start = end as usize;
         }
+        let triangles = redo_triangles(
+            &self.bending,
+            &mut state.triangle_due,
+            positions,
+            &mut state.triangle_normals,
+            &mut state.vertex_due,
+        );
         state.full = false;
         state.pending.fill(false);
-        let mut vertices = 0;
-        let due = state.vertex_due.iter_mut().zip(&self.vertices);
-        let spans = self.vertex_triangle_offsets.windows(2);
-        for ((due, &v), span) in due.zip(spans) {
-            if !std::mem::take(due) {
-                continue;
-            }
-            let mut sum = [0.0f32; 4];
-            for &t in &self.vertex_triangles[span[0] as usize..span[1] as usize] {
-                let m = state.triangle_normals[t as usize];
-                (0..4).for_each(|k| sum[k] += m[k]);
-            }
-            let mut n = [sum[0], sum[1], sum[2]];
-            super::normalize(&mut n);
-            normals[v as usize] = n;
-            vertices += 1;
-        }
+        let vertices = redo_vertices(
+            &self.vertices,
+            &self.vertex_triangle_offsets,
+            &self.vertex_triangles,
+            &state.triangle_normals,
+            &mut state.vertex_due,
+            normals,
+        );
         let redone = (triangles, vertices);
         for (vertices, turn) in self.turned.iter().zip(&state.eye_turns) {
             for &v in vertices {
@@ -285,6 +274,51 @@ impl NormalUpdate {
     }
 }
 
-fn padded(n: Vec3) -> Padded {
-    [n[0], n[1], n[2], 0.0]
+/// The normals of the due bending triangles, their corners marked due; how many.
+#[multiversion(targets("x86_64+avx2+fma", "x86_64+sse4.1", "aarch64+neon"))]
+fn redo_triangles(
+    bending: &[Bending],
+    triangle_due: &mut [bool],
+    positions: &[Vec3],
+    triangle_normals: &mut [Padded],
+    vertex_due: &mut [bool],
+) -> usize {
+    let mut triangles = 0;
+    for (t, due) in bending.iter().zip(triangle_due) {
+        if std::mem::take(due) {
+            triangle_normals[t.triangle as usize] = super::triangle_normal(t.corners, positions);
+            for s in t.slots {
+                vertex_due[s as usize] = true;
+            }
+            triangles += 1;
+        }
+    }
+    triangles
+}
+
+/// Each due vertex's normal: its triangles' normals summed in mesh order, normalised; how
+/// many.
+#[multiversion(targets("x86_64+avx2+fma", "x86_64+sse4.1", "aarch64+neon"))]
+fn redo_vertices(
+    vertices: &[u32],
+    offsets: &[u32],
+    fans: &[u32],
+    triangle_normals: &[Padded],
+    vertex_due: &mut [bool],
+    normals: &mut [Vec3],
+) -> usize {
+    let mut redone = 0;
+    let spans = offsets.windows(2);
+    for ((due, &v), span) in vertex_due.iter_mut().zip(vertices).zip(spans) {
+        if !std::mem::take(due) {
+            continue;
+        }
+        let mut sum = Vec3A::ZERO;
+        for &t in &fans[span[0] as usize..span[1] as usize] {
+            sum += triangle_normals[t as usize];
+        }
+        normals[v as usize] = super::normalized(sum);
+        redone += 1;
+    }
+    redone
 }

@@ -23,13 +23,10 @@ pub(super) const LANES: usize = 8;
 
 type Lanes = [f32; LANES];
 
-/// One block of rows and the weight groups that touch it.
-#[derive(Clone, Debug)]
-struct Block {
-    /// End of its pairs in [`FusedProduct::pair_groups`] / `pair_weights` (start: the
-    /// previous block's end).
-    pairs_end: u32,
-}
+/// Each block's sums, as the kernel leaves them for the scatter into the positions; kept in
+/// the pose so that no frame allocates.
+#[derive(Clone, Debug, Default)]
+pub(super) struct BlockSums(Vec<[Lanes; 3]>);
 
 /// The linear regions' weights by block of rows (module docs).
 #[derive(Clone, Debug, Default)]
@@ -37,11 +34,17 @@ pub(super) struct FusedProduct {
     /// The face vertices the product writes, ordered by the groups that touch them
     /// ([`by_groups`]); block `b` holds `rows[LANES·b ..]`, at most `LANES` of them.
     rows: Vec<u32>,
-    blocks: Vec<Block>,
+    /// End of each block's pairs in `pair_groups` / `pair_weights` (start: the previous
+    /// block's end).
+    pair_ends: Vec<u32>,
     pair_groups: Vec<u32>,
     pair_weights: Vec<Lanes>,
     /// Each block's rest positions, x, y and z lanes.
     rest: Vec<[Lanes; 3]>,
+    /// The blocks each group touches:
+    /// `group_blocks[group_block_ends[g - 1]..group_block_ends[g]]`.
+    group_block_ends: Vec<u32>,
+    group_blocks: Vec<u32>,
     /// Group displacements (largest component) up to which every row stays finite.
     finite_limit: f32,
 }
@@ -67,6 +70,16 @@ impl FusedProduct {
             rows: rows.to_vec(),
             ..FusedProduct::default()
         };
+        let mut blocks_of_group: Vec<Vec<u32>> = vec![Vec::new(); columns.len()];
+        pairs
+            .keys()
+            .for_each(|&(b, g)| blocks_of_group[g as usize].push(b as u32));
+        for blocks in blocks_of_group {
+            product.group_blocks.extend(blocks);
+            product
+                .group_block_ends
+                .push(product.group_blocks.len() as u32);
+        }
         let mut row_weight_sums = vec![0.0f64; rows.len()];
         let mut pairs = pairs.into_iter().peekable();
         for b in 0..block_count {
@@ -80,9 +93,7 @@ impl FusedProduct {
                 product.pair_weights.push(weights);
             }
             let block_rows = &rows[b * LANES..rows.len().min((b + 1) * LANES)];
-            product.blocks.push(Block {
-                pairs_end: product.pair_groups.len() as u32,
-            });
+            product.pair_ends.push(product.pair_groups.len() as u32);
             let mut lanes = [[0.0; LANES]; 3];
             for (lane, &row) in block_rows.iter().enumerate() {
                 (0..3).for_each(|k| lanes[k][lane] = rest[row as usize][k]);
@@ -112,7 +123,7 @@ impl FusedProduct {
 
     /// Number of blocks.
     pub(super) fn block_count(&self) -> usize {
-        self.blocks.len()
+        self.pair_ends.len()
     }
 
     /// The rows of block `b`.
@@ -120,12 +131,13 @@ impl FusedProduct {
         &self.rows[b * LANES..self.rows.len().min((b + 1) * LANES)]
     }
 
-    /// Bytes the product reads per frame: weights, group indices, rest lanes and blocks.
+    /// Bytes the product reads per frame: weights, group indices, rest lanes, block ends and
+    /// rows (the sums it writes and reads back, and the positions, come on top).
     pub(super) fn bytes_per_frame(&self) -> usize {
         self.pair_weights.len() * std::mem::size_of::<Lanes>()
             + self.pair_groups.len() * 4
             + self.rest.len() * std::mem::size_of::<[Lanes; 3]>()
-            + self.blocks.len() * std::mem::size_of::<Block>()
+            + self.pair_ends.len() * 4
             + self.rows.len() * 4
     }
 
@@ -142,6 +154,7 @@ impl FusedProduct {
         &self,
         displacements: &[Vec3],
         moved: &[bool],
+        sums: &mut BlockSums,
         positions: &mut [Vec3],
         changed: &mut [bool],
     ) -> bool {
@@ -151,27 +164,29 @@ impl FusedProduct {
             .flatten()
             .all(|d| d.abs() < self.finite_limit);
         let mut start = 0;
-        for (block, flag) in self.blocks.iter().zip(changed.iter_mut()) {
-            let end = block.pairs_end as usize;
-            *flag |= self.pair_groups[start..end]
-                .iter()
-                .any(|&g| moved[g as usize]);
-            start = end;
+        for (&end, &moved) in self.group_block_ends.iter().zip(moved) {
+            if moved {
+                for &b in &self.group_blocks[start..end as usize] {
+                    changed[b as usize] = true;
+                }
+            }
+            start = end as usize;
         }
-        let mut start = 0;
-        for (b, block) in self.blocks.iter().enumerate() {
-            let end = block.pairs_end as usize;
-            let lanes = block_sum(
-                &self.rest[b],
-                &self.pair_groups[start..end],
-                &self.pair_weights[start..end],
-                displacements,
-            );
-            start = end;
-            // Written out here: in the kernel, taking the lanes apart makes the compiler
-            // keep its sums in scalars (four times the instructions).
-            for (lane, &row) in self.block_rows(b).iter().enumerate() {
-                positions[row as usize] = [lanes[0][lane], lanes[1][lane], lanes[2][lane]];
+        let sums = &mut sums.0;
+        sums.resize(self.rest.len(), [[0.0; LANES]; 3]);
+        block_sums(
+            &self.rest,
+            &self.pair_ends,
+            &self.pair_groups,
+            &self.pair_weights,
+            displacements,
+            sums,
+        );
+        // Outside the kernel: there, taking the lanes apart makes the compiler keep its sums in
+        // scalars (four times the instructions).
+        for (rows, [x, y, z]) in self.rows.chunks(LANES).zip(sums.iter()) {
+            for (((&row, &x), &y), &z) in rows.iter().zip(x).zip(y).zip(z) {
+                positions[row as usize] = [x, y, z];
             }
         }
         within
@@ -195,25 +210,33 @@ fn by_groups(columns: &[&[(u32, f32)]], rows: &[u32]) -> Vec<u32> {
     ordered.into_iter().map(|(_, r)| r).collect()
 }
 
-/// A block's positions: its rest lanes plus each pair's weights times its group's
-/// displacement.
+/// Every block's positions into `sums`: its rest lanes plus each of its pairs' weights times
+/// the pair's group displacement. One call for all blocks, so that the SIMD version's
+/// dispatch and the sums' trip through memory are paid once a frame, not once a block.
 #[multiversion(targets("x86_64+avx2+fma", "x86_64+sse4.1", "aarch64+neon"))]
-fn block_sum(
-    rest: &[Lanes; 3],
+fn block_sums(
+    rest: &[[Lanes; 3]],
+    pair_ends: &[u32],
     groups: &[u32],
     weights: &[Lanes],
     displacements: &[Vec3],
-) -> [Lanes; 3] {
-    let [mut x, mut y, mut z] = *rest;
-    for (&g, w) in groups.iter().zip(weights) {
-        let d = displacements[g as usize];
-        for lane in 0..LANES {
-            x[lane] += w[lane] * d[0];
-            y[lane] += w[lane] * d[1];
-            z[lane] += w[lane] * d[2];
+    sums: &mut [[Lanes; 3]],
+) {
+    let mut start = 0;
+    for ((rest, &end), sum) in rest.iter().zip(pair_ends).zip(sums) {
+        let end = end as usize;
+        let [mut x, mut y, mut z] = *rest;
+        for (&g, w) in groups[start..end].iter().zip(&weights[start..end]) {
+            let d = displacements[g as usize];
+            for lane in 0..LANES {
+                x[lane] += w[lane] * d[0];
+                y[lane] += w[lane] * d[1];
+                z[lane] += w[lane] * d[2];
+            }
         }
+        *sum = [x, y, z];
+        start = end;
     }
-    [x, y, z]
 }
 
 #[cfg(test)]
@@ -239,7 +262,8 @@ mod tests {
         let mut positions = rest.clone();
         let mut changed = vec![false; 2];
         let d = [[2.0, 0.0, 0.0], [0.0, 4.0, 0.0]];
-        assert!(product.apply(&d, &[true, true], &mut positions, &mut changed));
+        let mut sums = BlockSums::default();
+        assert!(product.apply(&d, &[true, true], &mut sums, &mut positions, &mut changed));
         assert_eq!(positions[0], [1.0, 1.0, -2.0]);
         assert_eq!(positions[3], [4.0, 5.0, -2.0]);
         assert_eq!(positions[8], rest[8]);
@@ -248,16 +272,16 @@ mod tests {
         assert_eq!(positions[11], [11.0, -3.0, -2.0]);
         assert_eq!(changed, [true, true]);
         changed.fill(false);
-        assert!(product.apply(&d, &[false, false], &mut positions, &mut changed));
+        assert!(product.apply(&d, &[false, false], &mut sums, &mut positions, &mut changed));
         assert_eq!(changed, [false, false], "no group moved");
-        assert!(product.apply(&d, &[false, true], &mut positions, &mut changed));
+        assert!(product.apply(&d, &[false, true], &mut sums, &mut positions, &mut changed));
         assert_eq!(
             changed,
             [false, true],
             "the second group misses the first block"
         );
         changed.fill(false);
-        assert!(product.apply(&d, &[true, false], &mut positions, &mut changed));
+        assert!(product.apply(&d, &[true, false], &mut sums, &mut positions, &mut changed));
         assert_eq!(changed, [true, true], "the first group touches both blocks");
     }
 
@@ -267,12 +291,13 @@ mod tests {
         let mut positions = rest;
         let mut changed = vec![false; 2];
         let zero = [true; 2];
+        let mut sums = BlockSums::default();
         let huge = [[f32::MAX, 0.0, 0.0], [0.0, 0.0, 0.0]];
-        assert!(!product.apply(&huge, &zero, &mut positions, &mut changed));
+        assert!(!product.apply(&huge, &zero, &mut sums, &mut positions, &mut changed));
         let nan = [[f32::NAN, 0.0, 0.0], [0.0, 0.0, 0.0]];
-        assert!(!product.apply(&nan, &zero, &mut positions, &mut changed));
+        assert!(!product.apply(&nan, &zero, &mut sums, &mut positions, &mut changed));
         let limit = [[product.finite_limit * 0.99, 0.0, 0.0], [0.0; 3]];
-        assert!(product.apply(&limit, &zero, &mut positions, &mut changed));
+        assert!(product.apply(&limit, &zero, &mut sums, &mut positions, &mut changed));
         assert!(positions.iter().flatten().all(|c| c.is_finite()));
     }
 }
