@@ -266,8 +266,9 @@ impl NormalUpdate {
         );
         let redone = (triangles, vertices);
         for (vertices, turn) in self.turned.iter().zip(&state.eye_turns) {
+            let turn = glam::Mat3A::from(*turn);
             for &v in vertices {
-                normals[v as usize] = (*turn * glam::Vec3::from(self.rest[v as usize])).to_array();
+                normals[v as usize] = (turn * Vec3A::from_array(self.rest[v as usize])).to_array();
             }
         }
         redone

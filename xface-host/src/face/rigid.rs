@@ -9,7 +9,7 @@
 //! large and rolls the other way (xface-reference §3.4–3.5); compatibility mode does not copy
 //! that.
 
-use glam::{Mat3, Vec3 as GVec3};
+use glam::{Mat3, Mat3A, Vec3A};
 use xface_plugin_api::{FapFrame, FapId, Vec3};
 
 use crate::mpeg4::ANGLE_UNIT;
@@ -44,9 +44,11 @@ fn rotate_about(
     positions: &mut [Vec3],
     vertices: impl Iterator<Item = usize>,
 ) {
-    let pivot = GVec3::from(pivot);
+    // The SIMD matrix: the same products summed in the same order as `Mat3`'s, fewer
+    // instructions.
+    let (pivot, rotation) = (Vec3A::from_array(pivot), Mat3A::from(rotation));
     for v in vertices {
-        let p = GVec3::from(positions[v]);
+        let p = Vec3A::from_array(positions[v]);
         positions[v] = (pivot + rotation * (p - pivot)).to_array();
     }
 }
