@@ -344,13 +344,8 @@ impl<'a> Builder<'a> {
             &eyes,
             rest.len(),
         );
-        let normals = super::NormalUpdate::new(
-            &triangles,
-            &rest,
-            &motion,
-            product.block_count(),
-            eyes.len(),
-        );
+        let normals =
+            super::NormalUpdate::new(&triangles, &rest, &motion, product.set_count(), eyes.len());
         Some(Face {
             name: self.file.config.name.clone(),
             meshes: meshes.into_iter().cloned().collect(),

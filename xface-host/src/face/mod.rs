@@ -4,7 +4,7 @@
 //! 1. **Controls** — every FAP influence becomes a control displacement,
 //!    `2·weight·FAP·FAPU·direction`, the same for every deformer ([`controls`]).
 //! 2. **Deformers** — each region maps its controls to vertex displacements. Linear regions are
-//!    fused at load into one sparse matrix over all vertices, laid out by blocks of rows so
+//!    fused at load into one sparse matrix over all vertices, laid out by blocks of consecutive vertices so
 //!    this is one streamed SIMD product per frame (`face/product.rs`); the others run one by one.
 //!    Displacements of overlapping regions add up.
 //! 3. **Rigid parts** — the eyeballs turn about their pivots (FAPs 23–26), by the standard's
@@ -38,7 +38,7 @@ use crate::mesh::Mesh;
 use controls::Control;
 use morph::{MorphScratch, MorphTargets};
 use normals::{NormalState, NormalUpdate};
-use product::{BlockSums, FusedProduct};
+use product::{FusedProduct, GroupLanes};
 pub use rigid::Eye;
 use rigid::Head;
 
@@ -70,7 +70,7 @@ pub struct Face {
     /// How long one mesh unit is in millimetres, when the config says.
     pub millimetres_per_unit: Option<f64>,
     fused: FusedWeights,
-    /// The same weights by block of rows, as a frame streams them.
+    /// The same weights by block of vertices, as a frame streams them.
     product: FusedProduct,
     /// Indices into `regions` of the regions without linear weights.
     nonlinear: Vec<usize>,
@@ -147,7 +147,7 @@ impl BoundRegion {
 /// displacements, and the sum moves face vertex `row` by `weight` times it for each
 /// `(row, weight)` in `entries[g.entries]`. The FAPs that move one feature point with one
 /// falloff (open_jaw, thrust_jaw and shift_jaw on the chin) share one group. A frame streams
-/// the same weights by row block ([`product`]); this form gives the fields per FAP.
+/// the same weights by vertex block ([`product`]); this form gives the fields per FAP.
 struct FusedWeights {
     groups: Vec<ColumnGroup>,
     members: Vec<u32>,
@@ -202,7 +202,7 @@ impl FusedWeights {
         }
     }
 
-    /// The same weights laid out by block of rows, for the frame's product.
+    /// The same weights laid out by block of vertices, for the frame's product.
     fn product(&self, rest: &[Vec3]) -> FusedProduct {
         let columns: Vec<&Column> = self
             .groups
@@ -213,7 +213,7 @@ impl FusedWeights {
     }
 }
 
-/// How each face vertex moves, for the normals ([`normals`]): the product block that writes
+/// How each face vertex moves, for the normals ([`normals`]): the product set of its row
 /// it, and its rigid class — vertices with the same product rows (exactly), the same eye or
 /// none, and no nonlinear region or morph target move as one body.
 fn vertex_motion(
@@ -232,7 +232,7 @@ fn vertex_motion(
     }
     let mut motion = vec![
         normals::Motion {
-            block: normals::NO_BLOCK,
+            set: normals::NO_SET,
             class: 0,
             always: false,
             morph: false,
@@ -240,10 +240,8 @@ fn vertex_motion(
         };
         vertex_count
     ];
-    for b in 0..product.block_count() {
-        for &v in product.block_rows(b) {
-            motion[v as usize].block = b as u32;
-        }
+    for (&v, &set) in product.rows().iter().zip(product.row_sets()) {
+        motion[v as usize].set = set;
     }
     for (e, eye) in eyes.iter().enumerate() {
         for &v in &eye.vertices {
@@ -297,7 +295,7 @@ pub struct Pose {
     groups: Vec<Vec3>,
     moved: Vec<bool>,
     normal_state: NormalState,
-    sums: BlockSums,
+    group_lanes: GroupLanes,
     /// The face it was sized for ([`Face`]'s `id`; 0 for none).
     face: u64,
     /// The morph meshes moved it in the last frame.
@@ -375,7 +373,7 @@ impl Face {
             groups: vec![[0.0; 3]; self.fused.groups.len()],
             moved: vec![false; self.fused.groups.len()],
             normal_state: self.normals.rest_state(),
-            sums: BlockSums::default(),
+            group_lanes: GroupLanes::default(),
             face: self.id,
             morphed: false,
             region: Vec::with_capacity(
@@ -505,7 +503,7 @@ impl Face {
         true
     }
 
-    /// The linear regions' rows: rest plus the product, with the blocks it changed marked for
+    /// The linear regions' rows: rest plus the product, with the sets it changed marked for
     /// the normals; whether they are certainly finite.
     fn add_fused(&self, pose: &mut Pose) -> bool {
         let w = &self.fused;
@@ -519,13 +517,13 @@ impl Face {
             *moved = sum != *d;
             *d = sum;
         }
-        let blocks = self.product.block_count();
+        let sets = self.product.set_count();
         let within = self.product.apply(
             &pose.groups,
             &pose.moved,
-            &mut pose.sums,
+            &mut pose.group_lanes,
             &mut pose.positions,
-            &mut pose.normal_state.pending[..blocks],
+            &mut pose.normal_state.pending[..sets],
         );
         if !within {
             self.add_fused_by_column(pose);
@@ -538,9 +536,7 @@ impl Face {
     /// group does not touch, so only the rows it touches may overflow, and are named.
     fn add_fused_by_column(&self, pose: &mut Pose) {
         let w = &self.fused;
-        for &v in &w.rows {
-            pose.positions[v as usize] = self.rest[v as usize];
-        }
+        self.product.reset(&self.rest, &mut pose.positions);
         for (group, d) in w.groups.iter().zip(&pose.groups) {
             if *d == [0.0; 3] {
                 continue;
@@ -553,10 +549,10 @@ impl Face {
         pose.normal_state.full = true;
     }
 
-    /// The normals' flag of the morph targets' meshes (after the product's blocks and the
+    /// The normals' flag of the morph targets' meshes (after the product's sets and the
     /// never-set flag).
     fn morph_set(&self) -> usize {
-        self.product.block_count() + 1
+        self.product.set_count() + 1
     }
 
     fn add_nonlinear(&self, r: usize, pose: &mut Pose) {

@@ -7,7 +7,7 @@
 //! the skin no FAP reaches), and turns with its eye when the class is an eye's; a vertex all of
 //! whose triangles do so keeps its rest normal, or turns it with the eye — no triangle is
 //! summed for it. Every other vertex is recomputed, and only in frames that moved one of its
-//! triangles' corners: the product marks the blocks of rows whose weight groups moved, and
+//! triangles' corners: the product marks the sets of rows whose weight groups moved, and
 //! each mark lists the triangles that depend on it, so a frame visits only the marked lists. Each
 //! recomputed vertex sums its triangles in mesh order, as a full recompute does.
 
@@ -18,8 +18,8 @@ use xface_plugin_api::Vec3;
 /// How one vertex moves, as far as its normal is concerned.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(super) struct Motion {
-    /// The product block that writes it, or [`NO_BLOCK`].
-    pub block: u32,
+    /// The product set its row is in, or [`NO_SET`].
+    pub set: u32,
     /// Its rigid class ([`FREE`] for a vertex that can bend on its own).
     pub class: u32,
     /// Moved outside the product in every frame (a nonlinear region, an eye).
@@ -30,8 +30,8 @@ pub(super) struct Motion {
     pub eye: u32,
 }
 
-/// [`Motion::block`] of a vertex the product does not write.
-pub(super) const NO_BLOCK: u32 = u32::MAX;
+/// [`Motion::set`] of a vertex the product does not write.
+pub(super) const NO_SET: u32 = u32::MAX;
 /// [`Motion::class`] of a vertex that is no rigid body's.
 pub(super) const FREE: u32 = u32::MAX;
 /// [`Motion::eye`] of a vertex of no eye.
@@ -70,7 +70,7 @@ pub(super) struct NormalUpdate {
     vertex_triangles: Vec<u32>,
     /// For each eye, the vertices whose normal turns with it.
     turned: Vec<Vec<u32>>,
-    /// Flags: the product's blocks, then one never set, the morph meshes', every frame's.
+    /// Flags: the product's sets, then one never set, the morph meshes', every frame's.
     flag_count: usize,
 }
 
@@ -81,7 +81,7 @@ type Padded = Vec3A;
 #[derive(Clone, Debug, Default)]
 pub(super) struct NormalState {
     triangle_normals: Vec<Padded>,
-    /// One flag per block of the product, then the never-set flag, the morph meshes' and the
+    /// One flag per set of the product, then the never-set flag, the morph meshes' and the
     /// every-frame flag: its positions changed since the normals were last updated.
     pub(super) pending: Vec<bool>,
     /// Everything is to redo (positions changed outside the flags' bookkeeping).
@@ -96,12 +96,12 @@ pub(super) struct NormalState {
 
 impl NormalUpdate {
     /// The update for a mesh's triangles and rest positions, with each vertex's motion and
-    /// the number of product blocks.
+    /// the number of product sets.
     pub(super) fn new(
         triangles: &[[u32; 3]],
         rest: &[Vec3],
         motion: &[Motion],
-        blocks: usize,
+        sets: usize,
         eyes: usize,
     ) -> NormalUpdate {
         let class = |v: u32| motion[v as usize].class;
@@ -141,17 +141,17 @@ impl NormalUpdate {
                 by_vertex[slot[v as usize] as usize].push(i as u32);
             }
             if !translated(t) {
-                let block = |v: u32| match motion[v as usize].block {
-                    NO_BLOCK => blocks as u32,
+                let set = |v: u32| match motion[v as usize].set {
+                    NO_SET => sets as u32,
                     b => b,
                 };
-                let [a, b, c] = t.map(block);
+                let [a, b, c] = t.map(set);
                 let extra = if t.iter().any(|&v| motion[v as usize].always) {
-                    blocks + 2
+                    sets + 2
                 } else if t.iter().any(|&v| motion[v as usize].morph) {
-                    blocks + 1
+                    sets + 1
                 } else {
-                    blocks
+                    sets
                 };
                 let mut flags = [a, b, c, extra as u32];
                 flags.sort_unstable();
@@ -171,12 +171,12 @@ impl NormalUpdate {
                 turned[m.eye as usize].push(v as u32);
             }
         }
-        let mut by_flag: Vec<Vec<u32>> = vec![Vec::new(); blocks + 3];
+        let mut by_flag: Vec<Vec<u32>> = vec![Vec::new(); sets + 3];
         for (i, (flags, _)) in bending.iter().enumerate() {
             let mut flags = flags.to_vec();
             flags.dedup();
-            // The never-set flag (`blocks`) stands for "no block": nothing to list.
-            for f in flags.into_iter().filter(|&f| f as usize != blocks) {
+            // The never-set flag (`sets`) stands for "no set": nothing to list.
+            for f in flags.into_iter().filter(|&f| f as usize != sets) {
                 by_flag[f as usize].push(i as u32);
             }
         }
@@ -196,7 +196,7 @@ impl NormalUpdate {
             flag_triangles,
             vertices,
             turned,
-            flag_count: blocks + 3,
+            flag_count: sets + 3,
             ..NormalUpdate::default()
         };
         update.vertex_triangle_offsets.push(0);
