@@ -276,26 +276,18 @@ impl Blocks<'_> {
         };
         let load = |a: &Lanes| -> __m256 { bytemuck::cast(*a) };
         let index = |i: [i32; LANES]| -> __m256i { bytemuck::cast(i) };
-        // Lane j of output register k is vertex (8k + j) / 3's component (8k + j) % 3: each
-        // component's register permuted there, then blended by the lanes it owns.
-        let [g0, g1, g2] = [
-            [
-                [0, 0, 0, 1, 0, 0, 2, 0],
-                [0, 0, 0, 0, 1, 0, 0, 2],
-                [0, 0, 0, 0, 0, 1, 0, 0],
-            ],
-            [
-                [0, 3, 0, 0, 4, 0, 0, 5],
-                [0, 0, 3, 0, 0, 4, 0, 0],
-                [2, 0, 0, 3, 0, 0, 4, 0],
-            ],
-            [
-                [0, 0, 6, 0, 0, 7, 0, 0],
-                [5, 0, 0, 6, 0, 0, 7, 0],
-                [0, 5, 0, 0, 6, 0, 0, 7],
-            ],
+        // Lane j of output register k is vertex (8k + j) / 3's component (8k + j) % 3. Each
+        // component's lanes are permuted so that every register takes them at the same lanes
+        // of the three, then blended: register 0 takes x at lanes 0, 3, 6, y at 1, 4, 7 and z
+        // at 2, 5; register 1 z, x, y there; register 2 y, z, x.
+        let [gx, gy, gz] = [
+            [0, 3, 6, 1, 4, 7, 2, 5],
+            [5, 0, 3, 6, 1, 4, 7, 2],
+            [2, 5, 0, 3, 6, 1, 4, 7],
         ]
-        .map(|by_component| by_component.map(index));
+        .map(index);
+        let interleave =
+            |a, b, c| _mm256_blend_ps::<0b0010_0100>(_mm256_blend_ps::<0b1001_0010>(a, b), c);
         let mut first = 0;
         let blocks = self.starts.iter().zip(self.rest).zip(self.pair_ends);
         for ((&start, rest), &end) in blocks {
@@ -312,26 +304,26 @@ impl Blocks<'_> {
                 z = _mm256_add_ps(z, _mm256_mul_ps(w, load(&d[2])));
             }
             first = end;
-            let p = |v, i| _mm256_permutevar8x32_ps(v, i);
-            // Output register 0 takes x at lanes 0, 3, 6, y at 1, 4, 7 and z at 2, 5; the
-            // others the same, shifted by one lane each.
-            let interleaved = [
-                _mm256_blend_ps::<0b0010_0100>(
-                    _mm256_blend_ps::<0b1001_0010>(p(x, g0[0]), p(y, g0[1])),
-                    p(z, g0[2]),
-                ),
-                _mm256_blend_ps::<0b0100_1001>(
-                    _mm256_blend_ps::<0b0010_0100>(p(x, g1[0]), p(y, g1[1])),
-                    p(z, g1[2]),
-                ),
-                _mm256_blend_ps::<0b1001_0010>(
-                    _mm256_blend_ps::<0b0100_1001>(p(x, g2[0]), p(y, g2[1])),
-                    p(z, g2[2]),
-                ),
-            ];
-            let out: [f32; 3 * LANES] =
-                bytemuck::cast(interleaved.map(bytemuck::cast::<__m256, Lanes>));
-            store(positions, start, &out);
+            let (x, y, z) = (
+                _mm256_permutevar8x32_ps(x, gx),
+                _mm256_permutevar8x32_ps(y, gy),
+                _mm256_permutevar8x32_ps(z, gz),
+            );
+            let interleaved: [Lanes; 3] = [
+                interleave(x, y, z),
+                interleave(z, x, y),
+                interleave(y, z, x),
+            ]
+            .map(bytemuck::cast);
+            let at = 3 * start as usize;
+            match positions.get_mut(at..at + 3 * LANES) {
+                Some(run) => {
+                    for (run, lanes) in run.chunks_exact_mut(LANES).zip(&interleaved) {
+                        run.copy_from_slice(lanes);
+                    }
+                }
+                None => store(positions, start, &bytemuck::cast(interleaved)),
+            }
         }
     }
 
