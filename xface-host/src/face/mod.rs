@@ -4,9 +4,9 @@
 //! 1. **Controls** — every FAP influence becomes a control displacement,
 //!    `2·weight·FAP·FAPU·direction`, the same for every deformer ([`controls`]).
 //! 2. **Deformers** — each region maps its controls to vertex displacements. Linear regions are
-//!    fused at load into one sparse matrix over all vertices, laid out by blocks of consecutive vertices so
-//!    this is one streamed SIMD product per frame (`face/product.rs`); the others run one by one.
-//!    Displacements of overlapping regions add up.
+//!    fused at load into one sparse matrix over all vertices, laid out by blocks of
+//!    consecutive vertices so this is one streamed SIMD product per frame (`face/product.rs`);
+//!    the others run one by one. Displacements of overlapping regions add up.
 //! 3. **Rigid parts** — the eyeballs turn about their pivots (FAPs 23–26), by the standard's
 //!    angles and axes ([`rigid`]); the whole head's rotation (FAPs 48–50) is given as a
 //!    transform ([`Pose::head`]), as a renderer wants it, not applied to every vertex.

@@ -7,8 +7,8 @@
 //! the skin no FAP reaches), and turns with its eye when the class is an eye's; a vertex all of
 //! whose triangles do so keeps its rest normal, or turns it with the eye — no triangle is
 //! summed for it. Every other vertex is recomputed, and only in frames that moved one of its
-//! triangles' corners: the product marks the sets of rows whose weight groups moved, and
-//! each mark lists the triangles that depend on it, so a frame visits only the marked lists. Each
+//! triangles' corners: the product marks the sets of rows whose weight groups moved, and each
+//! mark lists the triangles that depend on it, so a frame visits only the marked lists. Each
 //! recomputed vertex sums its triangles in mesh order, as a full recompute does.
 
 use glam::{Mat3, Vec3A};

@@ -6,14 +6,14 @@
 //! rest positions by component. A frame sums `weight · displacement` over a block's groups in
 //! registers, one lane per vertex, interleaves the sums into `x y z` and stores them as one
 //! run of the positions: no reset pass, no scattered writes. On AVX2 the kernel is written with
-//! its intrinsics (the interleave is three permutes and two blends per register); elsewhere the
+//! its intrinsics (the interleave is three permutes and six blends a block); elsewhere the
 //! compiler vectorises the sums for the CPU at hand. Both multiply, then add, in the same
 //! order, so every CPU gives the same bits.
 //!
 //! Blocks of consecutive vertices fill fewer lanes than blocks of rows ordered by their
 //! groups (55 against 83 % on the default face, 28 against 57 % on MediaPipe's), but a block
 //! of scattered rows costs twelve instructions a row to write back: the default face's
-//! deformation took 95.9k instructions that way, 74.1k this way.
+//! deformation took 95.9k instructions a frame that way, 67.0k this way (callgrind).
 //!
 //! For the normals, the rows are cut into *sets* by the groups that touch them: a set has
 //! changed when one of its groups moved, so the normals redo only what the frame moved.
@@ -39,7 +39,7 @@ type Lanes = [f32; LANES];
 #[derive(Clone, Debug, Default)]
 pub(super) struct GroupLanes(Vec<[Lanes; 3]>);
 
-/// The linear regions' weights by block of rows (module docs).
+/// The linear regions' weights by block of consecutive vertices (module docs).
 #[derive(Clone, Debug, Default)]
 pub(super) struct FusedProduct {
     /// Each block's first face vertex: block `b` covers the [`LANES`] vertices from
@@ -255,7 +255,8 @@ impl Blocks<'_> {
     /// pair's group displacement (`lanes`, by group), summed one lane per vertex in pair
     /// order (a multiply, then an add: the same sums on every CPU), interleaved into `x y z`
     /// and stored as one run of `positions`.
-    #[allow(unsafe_code)] // The one call of a function built for AVX2, after checking the CPU has it.
+    // The one call of a function built for AVX2, after checking that the CPU has it.
+    #[allow(unsafe_code)]
     fn write(&self, lanes: &[[Lanes; 3]], positions: &mut [f32]) {
         #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx2") {
