@@ -331,11 +331,18 @@ impl<'a> Builder<'a> {
         moving.sort_unstable();
         moving.dedup();
         let product = fused.product(&rest);
-        let reset: Vec<u32> = moving
-            .iter()
-            .copied()
-            .filter(|v| fused.rows.binary_search(v).is_err())
-            .collect();
+        // What the product does not write goes back to rest before a frame adds to it: every
+        // frame what the bending regions and the eyes move, after a morphed frame the morph
+        // meshes' vertices too.
+        let mut reset: Vec<u32> = bending_regions.clone();
+        reset.extend(eyes.iter().flat_map(|e| e.vertices.iter().copied()));
+        reset.sort_unstable();
+        reset.dedup();
+        reset.retain(|v| fused.rows.binary_search(v).is_err());
+        let mut morph_reset = morphs.vertices.clone();
+        morph_reset.sort_unstable();
+        morph_reset
+            .retain(|v| fused.rows.binary_search(v).is_err() && reset.binary_search(v).is_err());
         let motion = super::vertex_motion(
             &fused,
             &product,
@@ -378,6 +385,7 @@ impl<'a> Builder<'a> {
             nonlinear,
             moving,
             reset,
+            morph_reset,
             id: super::next_face_id(),
             eyes,
             head,

@@ -77,9 +77,12 @@ pub struct Face {
     /// Face vertices that any frame may move (by a region, an eye or a morph target),
     /// ascending; every other vertex stays at rest.
     moving: Vec<u32>,
-    /// The moving vertices the product does not write: reset to rest before a frame adds to
-    /// them.
+    /// The vertices the bending regions and eyes move and the product does not write: reset
+    /// to rest before a frame adds to them.
     reset: Vec<u32>,
+    /// The morph meshes' vertices in neither the product nor `reset`: reset after a frame the
+    /// morph meshes moved.
+    morph_reset: Vec<u32>,
     /// Tells this face's poses from another's.
     id: u64,
     eyes: Vec<Eye>,
@@ -409,7 +412,7 @@ impl Face {
         if meshes {
             self.morphs
                 .add_meshes(&mut pose.morph, &self.rest, &mut pose.positions);
-            pose.normal_state.pending[self.morph_set()] = true;
+            pose.normal_state.pending.insert(self.morph_set());
             pose.morphed = true;
         }
         pose.frame = frame;
@@ -448,6 +451,13 @@ impl Face {
         for &v in &self.reset {
             pose.positions[v as usize] = self.rest[v as usize];
         }
+        // The morph meshes' vertices go back to rest with the others.
+        if std::mem::take(&mut pose.morphed) {
+            for &v in &self.morph_reset {
+                pose.positions[v as usize] = self.rest[v as usize];
+            }
+            pose.normal_state.pending.insert(self.morph_set());
+        }
         pose.failures.clear();
         let mut finite = self.add_fused(pose);
         for &r in &self.nonlinear {
@@ -455,10 +465,6 @@ impl Face {
         }
         for eye in &self.eyes {
             eye.apply(frame, &mut pose.positions);
-        }
-        // The morph meshes' vertices went back to rest with the others.
-        if std::mem::take(&mut pose.morphed) {
-            pose.normal_state.pending[self.morph_set()] = true;
         }
         for (eye, turn) in self.eyes.iter().zip(&mut pose.normal_state.eye_turns) {
             *turn = eye.rotation(frame);
@@ -517,13 +523,12 @@ impl Face {
             *moved = sum != *d;
             *d = sum;
         }
-        let sets = self.product.set_count();
         let within = self.product.apply(
             &pose.groups,
             &pose.moved,
             &mut pose.group_lanes,
             &mut pose.positions,
-            &mut pose.normal_state.pending[..sets],
+            &mut pose.normal_state.pending,
         );
         if !within {
             self.add_fused_by_column(pose);

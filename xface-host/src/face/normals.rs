@@ -11,6 +11,7 @@
 //! mark lists the triangles that depend on it, so a frame visits only the marked lists. Each
 //! recomputed vertex sums its triangles in mesh order, as a full recompute does.
 
+use fixedbitset::FixedBitSet;
 use glam::{Mat3, Vec3A};
 use multiversion::multiversion;
 use xface_plugin_api::Vec3;
@@ -83,7 +84,7 @@ pub(super) struct NormalState {
     triangle_normals: Vec<Padded>,
     /// One flag per set of the product, then the never-set flag, the morph meshes' and the
     /// every-frame flag: its positions changed since the normals were last updated.
-    pub(super) pending: Vec<bool>,
+    pub(super) pending: FixedBitSet,
     /// Everything is to redo (positions changed outside the flags' bookkeeping).
     pub(super) full: bool,
     /// Each eye's turn in the last frame.
@@ -213,7 +214,7 @@ impl NormalUpdate {
     pub(super) fn rest_state(&self) -> NormalState {
         NormalState {
             triangle_normals: self.rest_triangle_normals.clone(),
-            pending: vec![false; self.flag_count],
+            pending: FixedBitSet::with_capacity(self.flag_count),
             full: false,
             eye_turns: vec![Mat3::IDENTITY; self.turned.len()],
             vertex_due: vec![false; self.vertices.len() + 1],
@@ -235,17 +236,16 @@ impl NormalUpdate {
         state: &mut NormalState,
     ) -> (usize, usize) {
         if state.full {
-            state.pending.fill(true);
+            state.pending.insert_range(..);
         }
-        *state.pending.last_mut().expect("the every-frame flag") = true;
-        let mut start = 0;
-        for (&end, &pending) in self.flag_triangle_ends.iter().zip(&state.pending) {
-            if pending {
-                for &t in &self.flag_triangles[start..end as usize] {
-                    state.triangle_due[t as usize] = true;
-                }
+        state.pending.insert(self.flag_count - 1);
+        for flag in state.pending.ones() {
+            let start = flag
+                .checked_sub(1)
+                .map_or(0, |f| self.flag_triangle_ends[f]);
+            for &t in &self.flag_triangles[start as usize..self.flag_triangle_ends[flag] as usize] {
+                state.triangle_due[t as usize] = true;
             }
-            start = end as usize;
         }
         let triangles = redo_triangles(
             &self.bending,
@@ -255,7 +255,7 @@ impl NormalUpdate {
             &mut state.vertex_due,
         );
         state.full = false;
-        state.pending.fill(false);
+        state.pending.clear();
         let vertices = redo_vertices(
             &self.vertices,
             &self.vertex_triangle_offsets,

@@ -26,6 +26,7 @@
 
 use std::collections::BTreeMap;
 
+use fixedbitset::{Block, FixedBitSet};
 use multiversion::multiversion;
 use xface_plugin_api::Vec3;
 
@@ -58,9 +59,12 @@ pub(super) struct FusedProduct {
     pair_weights: Vec<Lanes>,
     /// Each block's rest positions, x, y and z lanes.
     rest: Vec<[Lanes; 3]>,
-    /// The sets each group touches: `group_sets[group_set_ends[g - 1]..group_set_ends[g]]`.
-    group_set_ends: Vec<u32>,
-    group_sets: Vec<u32>,
+    /// The sets each group touches, as words of a bit set over the sets (index, bits):
+    /// `group_words[group_word_ends[g - 1]..group_word_ends[g]]`. A group's sets are few
+    /// words apart, so marking them is a handful of ORs (the makehuman-17k face: 35 groups,
+    /// 2,515 sets marked one by one, 145 words).
+    group_word_ends: Vec<u32>,
+    group_words: Vec<(u32, Block)>,
     /// Group displacements (largest component) up to which every row stays finite.
     finite_limit: f32,
 }
@@ -158,8 +162,12 @@ impl FusedProduct {
         }
         self.set_count = numbers.len();
         for sets in sets_of_group {
-            self.group_sets.extend(sets);
-            self.group_set_ends.push(self.group_sets.len() as u32);
+            let mut words: BTreeMap<u32, Block> = BTreeMap::new();
+            for set in sets {
+                *words.entry(set / Block::BITS).or_default() |= 1 << (set % Block::BITS);
+            }
+            self.group_words.extend(words);
+            self.group_word_ends.push(self.group_words.len() as u32);
         }
     }
 
@@ -201,7 +209,7 @@ impl FusedProduct {
     }
 
     /// Writes `rest + Σ weight · displacement` into every vertex of every block in
-    /// `positions`, from each group's displacement; sets `changed[s]` for each set one of
+    /// `positions`, from each group's displacement; inserts in `changed` each set one of
     /// whose groups has `moved` (its displacement differs from the frame before). Returns
     /// whether every row is certainly finite (else the caller checks them).
     pub(super) fn apply(
@@ -210,25 +218,28 @@ impl FusedProduct {
         moved: &[bool],
         lanes: &mut GroupLanes,
         positions: &mut [Vec3],
-        changed: &mut [bool],
+        changed: &mut FixedBitSet,
     ) -> bool {
         // `<` is false for a NaN, so a NaN displacement counts as past the limit.
         let within = displacements
             .iter()
             .flatten()
             .all(|d| d.abs() < self.finite_limit);
+        let words = changed.as_mut_slice();
         let mut start = 0;
-        for (&end, &moved) in self.group_set_ends.iter().zip(moved) {
+        for (&end, &moved) in self.group_word_ends.iter().zip(moved) {
             if moved {
-                for &set in &self.group_sets[start..end as usize] {
-                    changed[set as usize] = true;
+                for &(word, bits) in &self.group_words[start..end as usize] {
+                    words[word as usize] |= bits;
                 }
             }
             start = end as usize;
         }
         let lanes = &mut lanes.0;
-        lanes.clear();
-        lanes.extend(displacements.iter().map(|d| d.map(|c| [c; LANES])));
+        lanes.resize(displacements.len(), [[0.0; LANES]; 3]);
+        for (lanes, d) in lanes.iter_mut().zip(displacements) {
+            *lanes = [[d[0]; LANES], [d[1]; LANES], [d[2]; LANES]];
+        }
         let blocks = Blocks {
             starts: &self.starts,
             rest: &self.rest,
@@ -292,19 +303,31 @@ impl Blocks<'_> {
         let mut first = 0;
         let blocks = self.starts.iter().zip(self.rest).zip(self.pair_ends);
         for ((&start, rest), &end) in blocks {
-            let end = end as usize;
             let [mut x, mut y, mut z] = rest.map(|r| load(&r));
-            for (&g, w) in self.groups[first..end]
-                .iter()
-                .zip(&self.weights[first..end])
-            {
+            let mut add = |g: u32, w: &Lanes| {
                 let w = load(w);
                 let d = &lanes[g as usize];
                 x = _mm256_add_ps(x, _mm256_mul_ps(w, load(&d[0])));
                 y = _mm256_add_ps(y, _mm256_mul_ps(w, load(&d[1])));
                 z = _mm256_add_ps(z, _mm256_mul_ps(w, load(&d[2])));
+            };
+            // Two pairs a turn (still one chain of sums in pair order): a loop of one pair a
+            // turn ran at up to half speed on Zen 5 when its last bytes fell in the next 64-byte
+            // line, which the linker's placement decides.
+            let (groups, weights) = (
+                &self.groups[first..end as usize],
+                &self.weights[first..end as usize],
+            );
+            let (group_twos, weight_twos) = (groups.chunks_exact(2), weights.chunks_exact(2));
+            let rest = group_twos.remainder().iter().zip(weight_twos.remainder());
+            for (g, w) in group_twos.zip(weight_twos) {
+                add(g[0], &w[0]);
+                add(g[1], &w[1]);
             }
-            first = end;
+            for (&g, w) in rest {
+                add(g, w);
+            }
+            first = end as usize;
             let (x, y, z) = (
                 _mm256_permutevar8x32_ps(x, gx),
                 _mm256_permutevar8x32_ps(y, gy),
@@ -405,7 +428,7 @@ mod tests {
         // Sets in row order: {first}, {first, second} (row 3), {} (row 8), {second}.
         assert_eq!(product.row_sets(), &[0, 0, 0, 1, 0, 0, 0, 0, 2, 3, 3]);
         let mut positions = rest.clone();
-        let mut changed = vec![false; product.set_count()];
+        let mut changed = FixedBitSet::with_capacity(product.set_count());
         let d = [[2.0, 0.0, 0.0], [0.0, 4.0, 0.0]];
         let mut lanes = GroupLanes::default();
         assert!(product.apply(&d, &[true, true], &mut lanes, &mut positions, &mut changed));
@@ -420,8 +443,9 @@ mod tests {
         assert_eq!(positions[9], [9.0, 2.0, -2.0]);
         assert_eq!(positions[10], rest[10], "no group touches it: at rest");
         assert_eq!(positions[11], [11.0, -3.0, -2.0]);
-        assert_eq!(changed, [true, true, false, true]);
-        changed.fill(false);
+        let marked = |changed: &FixedBitSet| changed.ones().collect::<Vec<_>>();
+        assert_eq!(marked(&changed), [0, 1, 3]);
+        changed.clear();
         assert!(product.apply(
             &d,
             &[false, false],
@@ -429,13 +453,9 @@ mod tests {
             &mut positions,
             &mut changed
         ));
-        assert_eq!(changed, [false; 4], "no group moved");
+        assert!(changed.is_clear(), "no group moved");
         assert!(product.apply(&d, &[false, true], &mut lanes, &mut positions, &mut changed));
-        assert_eq!(
-            changed,
-            [false, true, false, true],
-            "the second group's sets"
-        );
+        assert_eq!(marked(&changed), [1, 3], "the second group's sets");
     }
 
     #[test]
@@ -488,7 +508,7 @@ mod tests {
         let column = [(1, 1.0), (3, 2.0)];
         let product = FusedProduct::new(&[&column], &[1, 3], &rest);
         let mut positions = rest.clone();
-        let mut changed = vec![false; product.set_count()];
+        let mut changed = FixedBitSet::with_capacity(product.set_count());
         let mut lanes = GroupLanes::default();
         assert!(product.apply(
             &[[0.0, 1.0, 0.0]],
@@ -513,7 +533,7 @@ mod tests {
     fn displacements_past_the_finite_limit_ask_for_a_check() {
         let (product, rest) = product();
         let mut positions = rest;
-        let mut changed = vec![false; product.set_count()];
+        let mut changed = FixedBitSet::with_capacity(product.set_count());
         let zero = [true; 2];
         let mut lanes = GroupLanes::default();
         let huge = [[f32::MAX, 0.0, 0.0], [0.0, 0.0, 0.0]];
