@@ -178,11 +178,13 @@ impl FapFrame {
     }
 
     /// The value of a low-level FAP, or `None` when it is absent or high-level.
+    #[inline]
     pub fn get(&self, fap: FapId) -> Option<f32> {
         (self.present[fap.index()] && !fap.is_high_level()).then(|| self.values[fap.index()])
     }
 
     /// The value of a FAP, 0 when absent.
+    #[inline]
     pub fn value_or_zero(&self, fap: FapId) -> f32 {
         self.get(fap).unwrap_or(0.0)
     }
