@@ -136,3 +136,31 @@ fn under_the_xface_fap_files_the_skin_stays_whole_and_the_lips_apart() {
         );
     }
 }
+
+#[test]
+fn a_frame_after_a_blendshape_puts_the_morph_meshes_back_at_rest() {
+    if !available() {
+        return;
+    }
+    // The bench face's zones leave most of the blendshapes' vertices to the morph meshes
+    // alone, so only a morphed frame moves them.
+    let face = load(
+        &data("bench/makehuman-17k.face.ron"),
+        &Registry::with_builtins(),
+        None,
+    );
+    let plain = xface_plugin_api::FaceState::from(super::deformers::frame(&[(3, 300.0)]));
+    let mut smiling = plain.clone();
+    smiling.set_weight("mouthSmileLeft", 1.0);
+    let mut pose = face.rest_pose();
+    face.deform_state(&plain, &mut pose);
+    let before = pose.positions.clone();
+    face.deform_state(&smiling, &mut pose);
+    let moved = |a: &[[f32; 3]], b: &[[f32; 3]]| a.iter().zip(b).filter(|(p, q)| p != q).count();
+    assert!(moved(&pose.positions, &before) > 100, "the smile moves");
+    face.deform_state(&plain, &mut pose);
+    let mut fresh = face.rest_pose();
+    face.deform_state(&plain, &mut fresh);
+    assert_eq!(moved(&pose.positions, &fresh.positions), 0);
+    assert_eq!(pose.normals, fresh.normals);
+}
