@@ -161,6 +161,14 @@ fn a_frame_after_a_blendshape_puts_the_morph_meshes_back_at_rest() {
     face.deform_state(&plain, &mut pose);
     let mut fresh = face.rest_pose();
     face.deform_state(&plain, &mut fresh);
-    assert_eq!(moved(&pose.positions, &fresh.positions), 0);
-    assert_eq!(pose.normals, fresh.normals);
+    assert_eq!(
+        moved(&pose.positions, &fresh.positions),
+        0,
+        "positions off rest"
+    );
+    assert_eq!(
+        moved(&pose.normals, &fresh.normals),
+        0,
+        "normals not redone"
+    );
 }

@@ -934,34 +934,6 @@ mod tests {
     }
 
     #[test]
-    fn a_frame_after_a_morphed_one_puts_the_morph_meshes_back_at_rest() {
-        let face = builtin_face(None);
-        let mut morphed = FaceState::new();
-        morphed.faps = frames()[3].clone();
-        morphed.faps.set_viseme(Some(xface_plugin_api::Viseme {
-            select1: 10,
-            select2: 4,
-            blend: 40,
-            define: false,
-        }));
-        let mut plain = FaceState::new();
-        plain.faps = frames()[4].clone();
-        let mut pose = face.rest_pose();
-        face.deform_state(&plain, &mut pose);
-        let before = pose.positions.clone();
-        face.deform_state(&morphed, &mut pose);
-        assert!(
-            largest_difference(&pose.positions, &before) > 0.01 * face.size(),
-            "the viseme moves the morph meshes"
-        );
-        face.deform_state(&plain, &mut pose);
-        let mut fresh = face.rest_pose();
-        face.deform_state(&plain, &mut fresh);
-        assert_eq!(pose.positions, fresh.positions);
-        assert_eq!(pose.normals, fresh.normals);
-    }
-
-    #[test]
     fn values_past_the_float_range_are_refused_and_the_normals_stay_whole() {
         let face = builtin_face(None);
         let mut pose = face.rest_pose();

@@ -319,12 +319,12 @@ impl Blocks<'_> {
                 &self.weights[first..end as usize],
             );
             let (group_twos, weight_twos) = (groups.chunks_exact(2), weights.chunks_exact(2));
-            let rest = group_twos.remainder().iter().zip(weight_twos.remainder());
+            let odd = group_twos.remainder().iter().zip(weight_twos.remainder());
             for (g, w) in group_twos.zip(weight_twos) {
                 add(g[0], &w[0]);
                 add(g[1], &w[1]);
             }
-            for (&g, w) in rest {
+            for (&g, w) in odd {
                 add(g, w);
             }
             first = end as usize;
