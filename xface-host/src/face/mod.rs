@@ -767,7 +767,7 @@ impl Face {
             Some((rotation, pivot)) => {
                 let pivot = glam::Vec3::from(pivot);
                 for (world, &p) in out.iter_mut().zip(&pose.positions) {
-                    *world = (pivot + rotation * (glam::Vec3::from(p) - pivot)).to_array();
+                    *world = rigid::turned(pivot, rotation, p);
                 }
             }
             None => out.copy_from_slice(&pose.positions),

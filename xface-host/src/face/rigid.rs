@@ -50,9 +50,16 @@ fn rotate_about(pivot: Vec3, rotation: Mat3, positions: &mut [Vec3], vertices: &
     for run in vertices.chunk_by(|a, b| *b == a + 1) {
         let (first, last) = (run[0] as usize, run[run.len() - 1] as usize);
         for p in &mut positions[first..=last] {
-            *p = (pivot + rotation * (glam::Vec3::from(*p) - pivot)).to_array();
+            *p = turned(pivot, rotation, *p);
         }
     }
+}
+
+/// `p` turned by `rotation` about `pivot`: what the eyes and the head's turn into the world
+/// both do.
+#[inline]
+pub(super) fn turned(pivot: glam::Vec3, rotation: Mat3, p: Vec3) -> Vec3 {
+    (pivot + rotation * (glam::Vec3::from(p) - pivot)).to_array()
 }
 
 impl Eye {
