@@ -352,6 +352,32 @@ fn deform_by_a_morph_target_and_by_a_preset() {
     );
 }
 
+/// `xface bench` times the original engine's loop beside the frame, on the same weights: the
+/// built-in face's 7,722 (vertex, control) weights, 370 of them on vertices past eight.
+#[test]
+fn bench_times_the_original_engine_beside_the_frame() {
+    let Some(joy) = shared_file("data/xface/faps/joy.fap") else {
+        return;
+    };
+    let output = run(&["bench", "--fap", joy.to_str().unwrap(), "--passes", "2"]);
+    assert!(output.status.success(), "{}", output.stderr);
+    let text = output.stdout;
+    assert!(
+        text.contains("  original engine (Xface's loop, 8 slots)       : median "),
+        "{text}"
+    );
+    let ratio = text
+        .lines()
+        .find_map(|l| l.strip_prefix("  the deformation runs "))
+        .and_then(|l| l.split_once("x the original's speed, in this run "))
+        .unwrap_or_else(|| panic!("no ratio line in {text}"));
+    assert!(ratio.0.parse::<f64>().is_ok_and(|r| r > 0.0), "{text}");
+    assert_eq!(
+        ratio.1,
+        "(7352 weights in slots, 370 dropped past eight a vertex)"
+    );
+}
+
 /// Every command of `xface`, as `--help` lists them.
 const COMMANDS: [&str; 19] = [
     "fap",

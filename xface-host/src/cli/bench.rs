@@ -85,6 +85,15 @@ pub fn run(args: BenchArgs, registry: &Registry) -> anyhow::Result<ExitCode> {
         "batch (the file's positions in one call)      ",
         costs.batch,
     )?;
+    print_line(
+        "original engine (Xface's loop, 8 slots)       ",
+        costs.original,
+    )?;
+    let (kept, dropped) = costs.original_slots;
+    outln!(
+        "  the deformation runs {:.1}x the original's speed, in this run ({kept} weights in slots, {dropped} dropped past eight a vertex)",
+        costs.original.median / costs.deformation.median.max(f64::MIN_POSITIVE),
+    );
     Ok(ExitCode::SUCCESS)
 }
 

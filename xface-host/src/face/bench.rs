@@ -5,6 +5,7 @@ use std::time::Instant;
 use xface_plugin_api::{FaceState, FapFrame};
 
 use super::Face;
+use super::original::OriginalEngine;
 
 /// Percentiles of per-frame times, in microseconds.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -70,13 +71,20 @@ pub struct FrameCosts {
     pub samples: usize,
     /// Triangles and vertex normals redone per frame, on average.
     pub normals_redone: (f64, f64),
+    /// The original Xface engine's deformation of the same frames, rebuilt on this face's
+    /// linear weights (eight slots a vertex, xface-reference §3.2–3.3) and timed in turn with
+    /// the others: the reference the deformation is measured against.
+    pub original: Percentiles,
+    /// The original engine's weights given a slot, and those dropped for want of one.
+    pub original_slots: (usize, usize),
 }
 
 /// Times `frames`, `passes` times over, after one untimed pass (so caches and the allocator
 /// are warm). Each sample is one pass over every frame, timed by one pair of clock readings
 /// and divided by the frame count: two readings cost tens of nanoseconds, a visible share of a
 /// frame that costs a fraction of a microsecond. Deformation and whole frames are timed in
-/// turn; the normals are the difference. A third pass in turn times the batch.
+/// turn; the normals are the difference. A third pass in turn times the batch, a fourth the
+/// original engine's loop.
 pub fn time_frames(face: &Face, frames: &[FapFrame], passes: u32) -> FrameCosts {
     let mut pose = face.rest_pose();
     frames.iter().for_each(|f| face.deform(f, &mut pose));
@@ -86,6 +94,12 @@ pub fn time_frames(face: &Face, frames: &[FapFrame], passes: u32) -> FrameCosts 
     let states: Vec<FaceState> = frames.iter().cloned().map(FaceState::from).collect();
     let mut out = vec![[0.0; 3]; states.len() * face.vertex_count()];
     let mut redone = (0usize, 0usize);
+    let engine = OriginalEngine::new(face);
+    let played: Vec<_> = frames.iter().map(|f| face.played(f).into_owned()).collect();
+    let (mut original_pose, mut original) = (engine.rest_pose(), Vec::new());
+    played
+        .iter()
+        .for_each(|f| engine.deform(f, &mut original_pose));
     for _ in 0..passes {
         let start = Instant::now();
         for frame in frames {
@@ -103,6 +117,11 @@ pub fn time_frames(face: &Face, frames: &[FapFrame], passes: u32) -> FrameCosts 
         // A frame a deformer fails on ends the batch early: that is timed too.
         let _ = face.deform_frames(&states, &mut pose, &mut out);
         batch.push(per_frame(start.elapsed()));
+        let start = Instant::now();
+        for frame in &played {
+            engine.deform(frame, &mut original_pose);
+        }
+        original.push(per_frame(start.elapsed()));
     }
     let (deformation, whole) = (
         Percentiles::of(&mut deformation),
@@ -116,6 +135,8 @@ pub fn time_frames(face: &Face, frames: &[FapFrame], passes: u32) -> FrameCosts 
         batch: Percentiles::of(&mut batch),
         samples: passes as usize,
         normals_redone: (redone.0 as f64 / count, redone.1 as f64 / count),
+        original: Percentiles::of(&mut original),
+        original_slots: engine.slots,
     }
 }
 

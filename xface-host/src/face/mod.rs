@@ -21,9 +21,11 @@ mod build;
 pub mod controls;
 pub mod morph;
 mod normals;
+mod original;
 mod product;
 pub mod rigid;
 
+use std::borrow::Cow;
 use std::collections::{BTreeMap, HashMap};
 use std::ops::Range;
 use std::path::PathBuf;
@@ -429,13 +431,18 @@ impl Face {
 
     /// Steps 1–3 of a frame (controls, deformers, rigid parts), without the normals.
     pub fn deform_positions(&self, frame: &FapFrame, pose: &mut Pose) {
+        self.deform_played(&self.played(frame), pose);
+    }
+
+    /// `frame` as this face plays it: under Xface's conventions, with Xface's lip FAP copies.
+    fn played<'a>(&self, frame: &'a FapFrame) -> Cow<'a, FapFrame> {
         match self.conventions {
             FapConventions::Xface => {
                 let mut copy = frame.clone();
                 crate::mpeg4::xface_lip_copies(&mut copy);
-                self.deform_played(&copy, pose);
+                Cow::Owned(copy)
             }
-            FapConventions::Mpeg4 => self.deform_played(frame, pose),
+            FapConventions::Mpeg4 => Cow::Borrowed(frame),
         }
     }
 
@@ -780,6 +787,15 @@ impl Face {
 fn triangle_normal(t: [u32; 3], positions: &[Vec3]) -> glam::Vec3A {
     let [a, b, c] = t.map(|v| glam::Vec3A::from_array(positions[v as usize]));
     (b - a).cross(c - a)
+}
+
+/// A frame of these (FAP number, value) pairs, for the tests.
+#[cfg(test)]
+fn test_frame(faps: &[(u32, f32)]) -> FapFrame {
+    let mut frame = FapFrame::new();
+    faps.iter()
+        .for_each(|&(f, v)| frame.set(FapId::new(f).unwrap(), v));
+    frame
 }
 
 /// `n` made unit length (+z for a zero vector).

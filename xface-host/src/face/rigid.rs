@@ -103,13 +103,7 @@ impl Head {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn frame(faps: &[(u32, f32)]) -> FapFrame {
-        let mut frame = FapFrame::new();
-        faps.iter()
-            .for_each(|&(f, v)| frame.set(FapId::new(f).unwrap(), v));
-        frame
-    }
+    use crate::face::test_frame as frame;
 
     fn close(a: Vec3, b: Vec3) -> bool {
         (0..3).all(|k| (a[k] - b[k]).abs() < 1e-5)
