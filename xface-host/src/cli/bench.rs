@@ -94,6 +94,13 @@ pub fn run(args: BenchArgs, registry: &Registry) -> anyhow::Result<ExitCode> {
         "  the deformation runs {:.1}x the original's speed, in this run ({kept} weights in slots, {dropped} dropped past eight a vertex)",
         costs.original.median / costs.deformation.median.max(f64::MIN_POSITIVE),
     );
+    let nonlinear = face.nonlinear_regions();
+    if !nonlinear.is_empty() {
+        outln!(
+            "  (the original's loop has the linear regions only: {} are in the deformation alone)",
+            nonlinear.join(", ")
+        );
+    }
     Ok(ExitCode::SUCCESS)
 }
 
